@@ -1,0 +1,71 @@
+"""One value policy: images are float32 in [0, 1]; shape maps float32 (H, W, 4)."""
+
+import numpy as np
+
+from ._errors import ShapemapError
+
+
+def as_float32(image):
+    """Return `image` as float32, scaling unsigned integers to [0, 1].
+
+    Parameters
+    ----------
+    image : ndarray
+        uint8, uint16, bool or floating-point array of any shape.
+
+    Returns
+    -------
+    out : ndarray of float32
+        Integers are divided by their dtype's maximum; floats are cast, never
+        rescaled; float32 input is returned as it is (no copy).
+
+    Examples
+    --------
+    >>> as_float32(np.array([0, 128, 255], dtype=np.uint8))
+    array([0.       , 0.5019608, 1.       ], dtype=float32)
+    """
+    image = np.asarray(image)
+    if image.dtype == np.float32:
+        return image
+    if image.dtype == np.bool_:
+        return image.astype(np.float32)
+    if image.dtype.kind == "u":
+        return image.astype(np.float32) / np.float32(np.iinfo(image.dtype).max)
+    if image.dtype.kind == "f":
+        return image.astype(np.float32)
+    raise ShapemapError(f"unsupported image dtype {image.dtype}; use uint8, uint16 or float")
+
+
+def check_image(image, *, name="image", channels=(1, 3, 4)):
+    """Validate an image array and return it as float32 (H, W, C).
+
+    A 2-D array gains a channel axis. NaN or infinite values, or a channel
+    count outside `channels`, raise :class:`ShapemapError` naming `name`.
+    """
+    image = as_float32(image)
+    if image.ndim == 2:
+        image = image[:, :, None]
+    if image.ndim != 3 or image.shape[2] not in channels:
+        raise ShapemapError(
+            f"`{name}` must be (H, W) or (H, W, C) with C in {channels}; got shape {image.shape}"
+        )
+    if image.shape[0] == 0 or image.shape[1] == 0:
+        raise ShapemapError(f"`{name}` is empty (shape {image.shape})")
+    if not np.isfinite(image).all():
+        raise ShapemapError(f"`{name}` contains NaN or infinite values")
+    return image
+
+
+def split_alpha(image):
+    """Split a float32 (H, W, C) image into RGB (H, W, 3) and alpha (H, W) or None.
+
+    Grey is repeated to three channels.
+    """
+    c = image.shape[2]
+    if c == 1:
+        return np.repeat(image, 3, axis=2), None
+    if c == 2:
+        return np.repeat(image[:, :, :1], 3, axis=2), image[:, :, 1]
+    if c == 3:
+        return image, None
+    return image[:, :, :3], image[:, :, 3]

@@ -1,0 +1,370 @@
+"""The shape-map format (SPEC §2) and ordinary image I/O.
+
+In memory a shape map is float32 (H, W, 4) holding (x, y, d, c): x, y in
+[-1, 1], thickness d and coverage c in [0, 1]. As an image it is
+r = x, g = y with the middle code exactly zero (8-bit x = (r - 128) / 127,
+16-bit x = (r - 32768) / 32767), b = d, alpha = c.
+"""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ._dtype import as_float32, check_image
+from ._errors import ShapemapError
+from ._io import atomic_path
+
+# The code of x = 0 and the codes per unit of x, per integer depth.
+_ZERO = {np.dtype(np.uint8): (128, 127), np.dtype(np.uint16): (32768, 32767)}
+_BITS = {8: np.uint8, 16: np.uint16}
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif")
+ARRAY_SUFFIXES = (".npy", ".npz")
+# Formats OpenCV does not read (or reads without alpha / palette transparency).
+_PIL_SUFFIXES = (".tga", ".gif")
+
+
+class ShapeMap:
+    """A shape map: float32 (H, W, 4) array of (x, y, d, c), see SPEC §2.
+
+    Parameters
+    ----------
+    data : (H, W, 4) or (H, W, 3) array_like
+        x, y in [-1, 1] (values outside are clipped), d in [0, 1], c in [0, 1].
+        With three channels the coverage is 1 where d > 0, else 0.
+
+    Examples
+    --------
+    >>> sm = ShapeMap(np.zeros((2, 3, 4), np.float32))
+    >>> sm.shape, sm.x.dtype
+    ((2, 3), dtype('float32'))
+    """
+
+    def __init__(self, data):
+        data = np.asarray(data)
+        if isinstance(data, np.ndarray) and data.dtype.kind == "u":
+            data = decode_shapemap(data)
+        data = np.asarray(data, dtype=np.float32)
+        if data.ndim != 3 or data.shape[2] not in (3, 4) or 0 in data.shape[:2]:
+            raise ShapemapError(f"a shape map must be (H, W, 4) (x, y, d, c); got shape {data.shape}")
+        if not np.isfinite(data).all():
+            raise ShapemapError("the shape map contains NaN or infinite values")
+        if data.shape[2] == 3:
+            data = np.dstack([data, (data[:, :, 2] > 0).astype(np.float32)])
+        out = np.empty(data.shape, np.float32)
+        np.clip(data[:, :, :2], -1, 1, out=out[:, :, :2])
+        np.clip(data[:, :, 2:], 0, 1, out=out[:, :, 2:])
+        out.flags.writeable = False
+        self.data = out
+
+    @classmethod
+    def from_channels(cls, x, y, d, c=None):
+        """Build a shape map from (H, W) channels; `c` defaults to d > 0."""
+        d = np.asarray(d, np.float32)
+        if c is None:
+            c = (d > 0).astype(np.float32)
+        return cls(np.stack([x, y, d, c], axis=-1).astype(np.float32))
+
+    x = property(lambda self: self.data[:, :, 0], doc="x component, (H, W) float32 in [-1, 1].")
+    y = property(lambda self: self.data[:, :, 1], doc="y component (up), (H, W) float32 in [-1, 1].")
+    d = property(lambda self: self.data[:, :, 2], doc="thickness, (H, W) float32 in [0, 1].")
+    c = property(lambda self: self.data[:, :, 3], doc="coverage, (H, W) float32 in [0, 1].")
+    shape = property(lambda self: self.data.shape[:2], doc="(H, W).")
+
+    def __array__(self, dtype=None, copy=None):
+        return self.data if dtype is None else self.data.astype(dtype)
+
+    def __repr__(self):
+        h, w = self.shape
+        return f"ShapeMap({w}x{h}, coverage {float(self.c.mean()):.3f})"
+
+
+def as_shapemap(shape):
+    """Return `shape` (ShapeMap, array or path) as a :class:`ShapeMap`."""
+    if isinstance(shape, ShapeMap):
+        return shape
+    if isinstance(shape, (str, Path)):
+        return read_shapemap(shape)
+    return ShapeMap(shape)
+
+
+def decode_shapemap(image, *, convention="opengl"):
+    """Decode an encoded shape-map image to float32 (H, W, 4) (x, y, d, c).
+
+    Parameters
+    ----------
+    image : (H, W, 3) or (H, W, 4) uint8, uint16 or float array
+        r, g, b[, alpha]. Floats are taken as r in [0, 1] with x = 2r - 1.
+    convention : {'opengl', 'directx'}
+        'directx' maps have green growing downwards; y is negated on reading.
+
+    Returns
+    -------
+    data : (H, W, 4) float32
+        Without alpha, c = 1 where d > 0, else 0.
+
+    Examples
+    --------
+    >>> px = np.array([[[128, 255, 255, 255], [1, 128, 0, 0]]], np.uint8)
+    >>> decode_shapemap(px)[0]
+    array([[ 0.,  1.,  1.,  1.],
+           [-1.,  0.,  0.,  0.]], dtype=float32)
+    """
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise ShapemapError(f"a shape-map image must be RGB or RGBA; got shape {image.shape}")
+    if image.dtype in _ZERO:
+        zero, unit = _ZERO[image.dtype]
+        xy = (image[:, :, :2].astype(np.float32) - zero) / np.float32(unit)
+        rest = as_float32(image[:, :, 2:])
+    elif image.dtype.kind == "f":
+        xy = image[:, :, :2].astype(np.float32) * 2 - 1
+        rest = image[:, :, 2:].astype(np.float32)
+    else:
+        raise ShapemapError(f"unsupported shape-map dtype {image.dtype}")
+    if not (np.isfinite(xy).all() and np.isfinite(rest).all()):
+        raise ShapemapError("the shape map contains NaN or infinite values")
+    out = np.empty(image.shape[:2] + (4,), np.float32)
+    np.clip(xy, -1, 1, out=out[:, :, :2])
+    np.clip(rest[:, :, 0], 0, 1, out=out[:, :, 2])
+    if image.shape[2] == 4:
+        np.clip(rest[:, :, 1], 0, 1, out=out[:, :, 3])
+    else:
+        out[:, :, 3] = out[:, :, 2] > 0
+    if _check_convention(convention) == "directx":
+        out[:, :, 1] *= -1
+    return out
+
+
+def encode_shapemap(shape, *, bits=16, convention="opengl"):
+    """Encode a shape map as an RGBA integer image (inverse of :func:`decode_shapemap`).
+
+    Parameters
+    ----------
+    shape : ShapeMap or (H, W, 4) float array
+    bits : {8, 16}
+    convention : {'opengl', 'directx'}
+
+    Returns
+    -------
+    image : (H, W, 4) uint8 or uint16
+        Codes are rounded, so decoding is exact to half a code.
+
+    Examples
+    --------
+    >>> sm = np.array([[[0.0, 1.0, 0.5, 1.0]]], np.float32)
+    >>> encode_shapemap(sm, bits=8)
+    array([[[128, 255, 128, 255]]], dtype=uint8)
+    """
+    data = as_shapemap(shape).data
+    if bits not in _BITS:
+        raise ShapemapError(f"`bits` must be 8 or 16; got {bits!r}")
+    dtype = np.dtype(_BITS[bits])
+    zero, unit = _ZERO[dtype]
+    top = np.iinfo(dtype).max
+    xy = data[:, :, :2].copy()
+    if _check_convention(convention) == "directx":
+        xy[:, :, 1] *= -1
+    out = np.empty(data.shape, dtype)
+    out[:, :, :2] = np.rint(zero + unit * xy)
+    out[:, :, 2:] = np.rint(data[:, :, 2:] * top)
+    return out
+
+
+def _check_convention(convention):
+    if convention not in ("opengl", "directx"):
+        raise ShapemapError(f"`convention` must be 'opengl' or 'directx'; got {convention!r}")
+    return convention
+
+
+def read_shapemap(path, *, convention="opengl"):
+    """Read a shape map from PNG (8/16-bit), TIFF, .npy or .npz.
+
+    .npy / .npz hold the float (x, y, d[, c]) array itself (.npz: the first
+    array, or the one named ``shapemap``); image files hold the encoding.
+
+    Returns
+    -------
+    ShapeMap
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in ARRAY_SUFFIXES:
+        data = _read_array(path)
+        if convention == "directx":
+            data = data.astype(np.float32, copy=True)
+            data[:, :, 1] *= -1
+        return ShapeMap(data)
+    image = _read_raw(path)
+    if image.ndim == 2 or image.shape[2] not in (3, 4):
+        raise ShapemapError(f"{path}: a shape map must be an RGB or RGBA image; this one has "
+                            f"{1 if image.ndim == 2 else image.shape[2]} channel(s)")
+    return ShapeMap(decode_shapemap(image, convention=convention))
+
+
+def write_shapemap(path, shape, *, bits=16, convention="opengl"):
+    """Write a shape map: 16-bit RGBA PNG/TIFF by default, or .npy/.npz floats.
+
+    The file is written to a temporary name and renamed, so an interrupted
+    write never leaves a half-written map.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    sm = as_shapemap(shape)
+    if suffix in ARRAY_SUFFIXES:
+        with atomic_path(path) as tmp:
+            if suffix == ".npy":
+                np.save(tmp, sm.data)
+            else:
+                np.savez_compressed(tmp, shapemap=sm.data)
+        return
+    if suffix not in (".png", ".tif", ".tiff"):
+        raise ShapemapError(f"{path}: shape maps are written as .png, .tif, .tiff, .npy or .npz")
+    _write_raw(path, encode_shapemap(sm, bits=bits, convention=convention))
+
+
+def _read_array(path):
+    try:
+        loaded = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise ShapemapError(f"{path}: cannot read array file ({exc})") from None
+    if isinstance(loaded, np.lib.npyio.NpzFile):
+        with loaded:
+            names = loaded.files
+            if not names:
+                raise ShapemapError(f"{path}: the .npz file holds no array")
+            loaded = loaded["shapemap" if "shapemap" in names else names[0]]
+    if loaded.dtype.kind != "f":
+        raise ShapemapError(f"{path}: an array shape map must be float; got {loaded.dtype}")
+    return loaded
+
+
+def _read_raw(path):
+    """Read an image file as stored: (H, W) or (H, W, C) uint8/uint16/float, RGB order."""
+    path = Path(path)
+    if not path.is_file():
+        raise ShapemapError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix in _PIL_SUFFIXES or _is_palette(path):
+        return _read_pil(path)
+    buf = np.fromfile(path, dtype=np.uint8)
+    image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
+    if image is None:
+        return _read_pil(path)
+    if image.ndim == 3:
+        order = [2, 1, 0] if image.shape[2] == 3 else [2, 1, 0, 3]
+        image = image[:, :, order[: image.shape[2]]] if image.shape[2] in (3, 4) else image
+    return np.ascontiguousarray(image)
+
+
+def _is_palette(path):
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            return im.mode in ("P", "PA", "LA", "1")
+    except (UnidentifiedImageError, OSError):
+        return False
+
+
+def _read_pil(path):
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            if im.mode in ("P", "PA"):
+                im = im.convert("RGBA" if ("transparency" in im.info or im.mode == "PA") else "RGB")
+            elif im.mode == "1":
+                im = im.convert("L")
+            elif im.mode == "CMYK":
+                im = im.convert("RGB")
+            elif im.mode in ("I;16", "I;16B", "I;16L"):
+                return np.array(im, dtype=np.uint16)
+            return np.array(im)
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
+        raise ShapemapError(f"{path}: cannot read image ({exc})") from None
+
+
+def _write_raw(path, image):
+    """Encode an RGB(A)/grey integer image by suffix and write it atomically."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        order = [2, 1, 0] if image.shape[2] == 3 else [2, 1, 0, 3]
+        image = image[:, :, order]
+    image = np.ascontiguousarray(image)
+    ext = ".tif" if suffix == ".tiff" else suffix
+    if ext in (".jpg", ".jpeg", ".webp", ".bmp") and image.dtype != np.uint8:
+        raise ShapemapError(f"{path}: {ext} holds 8 bits only; use --bits 8 or a .png/.tif output")
+    try:
+        ok, data = cv2.imencode(ext, image)
+    except cv2.error as exc:
+        raise ShapemapError(f"{path}: cannot encode {ext} ({exc})") from None
+    if not ok:
+        raise ShapemapError(f"{path}: cannot encode {ext}")
+    with atomic_path(path) as tmp:
+        data.tofile(tmp)
+
+
+def read_image(path):
+    """Read an ordinary image (background, environment, foreground).
+
+    Parameters
+    ----------
+    path : str or Path
+        PNG (8/16-bit, grey, RGB, RGBA, palette), TIFF, JPEG, TGA, BMP, WebP,
+        GIF, or .npy float (H, W[, C]) in [0, 1].
+
+    Returns
+    -------
+    image : (H, W, C) float32 in [0, 1]
+        C is 1 (grey), 3 (RGB) or 4 (RGBA); alpha is kept. ``image.info``
+        is not available; the source depth is returned by :func:`image_bits`.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        return check_image(_read_array(path), name=str(path), channels=(1, 2, 3, 4))
+    raw = _read_raw(path)
+    return check_image(raw, name=str(path), channels=(1, 2, 3, 4))
+
+
+def image_bits(path):
+    """Bit depth of an image file as stored: 8 or 16 (floats count as 16)."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        return 16
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            if im.mode.startswith("I;16") or im.mode in ("I", "F"):
+                return 16
+            if path.suffix.lower() not in (".png", ".tif", ".tiff"):
+                return 8
+    except (UnidentifiedImageError, OSError):
+        pass
+    return 16 if _read_raw(path).dtype != np.uint8 else 8
+
+
+def write_image(path, image, *, bits=8):
+    """Write a float image in [0, 1] (H, W[, C]) as 8- or 16-bit, atomically.
+
+    Values are clipped to [0, 1] and rounded. JPEG, WebP and BMP take 8 bits
+    only; PNG and TIFF take both.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "grey.png"
+    >>> write_image(p, np.full((2, 2), 0.5, np.float32))
+    >>> read_image(p)[0, 0]
+    array([0.5019608], dtype=float32)
+    """
+    if bits not in _BITS:
+        raise ShapemapError(f"`bits` must be 8 or 16; got {bits!r}")
+    image = as_float32(image)
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    top = np.iinfo(_BITS[bits]).max
+    data = np.rint(np.clip(image, 0, 1) * top).astype(_BITS[bits])
+    _write_raw(path, data)

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# System libraries the project needs beyond PyPI: Mesa's offscreen OpenGL (EGL,
+# for pyrender) and the fonts/browser used by the browser tests, when present.
+set -euo pipefail
+if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends \
+    libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 libglx-mesa0 libosmesa6 \
+    > /dev/null
