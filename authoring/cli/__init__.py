@@ -1,0 +1,1 @@
+"""Command-line tools that make shape maps; each is ``main(argv=None) -> int``."""
