@@ -4,6 +4,9 @@ See ``SPEC.md`` (shipped beside the paper) for the contract: coordinates,
 encoding, the compositing equation and Fresnel.
 """
 
+from ._color import linear_to_srgb, srgb_to_linear
+from ._composite import DEFAULTS, Compositor, composite, resolve_params
+from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT, default_background, default_environment
 from ._dtype import as_float32, check_image
 from ._errors import ShapemapError
 from ._format import (
@@ -17,9 +20,35 @@ from ._format import (
     write_image,
     write_shapemap,
 )
+from ._fresnel import FRESNEL_HI, FRESNEL_LO, fresnel_weight, parse_curve
 from ._io import atomic_path, check_output_path
+from ._pyramid import BlurPyramid
+from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
+from ._sequence import parse_sweep, write_sequence
 
 __all__ = [
+    "BlurPyramid",
+    "Compositor",
+    "DEFAULTS",
+    "DEFAULT_BACKGROUND",
+    "DEFAULT_ENVIRONMENT",
+    "FRESNEL_HI",
+    "FRESNEL_LO",
+    "Layer",
+    "Scene",
+    "gloss_from_map",
+    "load_scene",
+    "parse_sweep",
+    "render_scene",
+    "write_sequence",
+    "composite",
+    "default_background",
+    "default_environment",
+    "fresnel_weight",
+    "linear_to_srgb",
+    "parse_curve",
+    "resolve_params",
+    "srgb_to_linear",
     "ShapeMap",
     "ShapemapError",
     "as_float32",

@@ -1,0 +1,418 @@
+"""The compositing equation of SPEC §4:
+
+    CI = α·FI + (1 − α)·( c·( f·EI(R) + (1 − f)·BI(T) ) + (1 − c)·BI )
+
+:class:`Compositor` holds the inputs and caches what does not change between
+two renders (blur pyramids, the layer's crops, Fresnel parameters), so that an
+artist dragging a slider pays only for the lookups; :func:`composite` is the
+one-shot function.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ._color import linear_to_srgb, srgb_to_linear
+from ._dtype import check_image, split_alpha
+from ._errors import ShapemapError
+from ._format import as_shapemap, read_image
+from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
+from ._pyramid import BlurPyramid
+from ._sample import EDGE_MODES
+
+#: Every parameter of :func:`composite` with its default (SPEC §5).
+DEFAULTS = {
+    "a": 0.5,
+    "ior": None,
+    "alpha_g": 1.0,
+    "scale": 0.25,
+    "w": 0.5,
+    "gloss": 0.0,
+    "translucency": 0.0,
+    "adaptive_blur": 0.1,
+    "fresnel_lo": FRESNEL_LO,
+    "fresnel_hi": FRESNEL_HI,
+    "fresnel_t": "euclid",
+    "mirror": False,
+    "no_reflection": False,
+    "reflection": "sphere",
+    "env_distance": 1.0,
+    "env_center": (0.0, 0.0),
+    "at": (0, 0),
+    "edge": "clamp",
+    "tile": False,
+    "linear": False,
+    "allow_extreme": False,
+}
+REFLECTION_MODES = ("sphere", "plane")
+#: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
+#: (n_z < 1/√2) hit the plane at most 1/RZ_MIN·D away instead of at infinity.
+RZ_MIN = 0.1
+_LUT_SIZE = 65536
+
+
+def resolve_params(params):
+    """Check the parameters of :func:`composite` and fill in the defaults.
+
+    Returns a dict with every key of :data:`DEFAULTS`; ``a`` is set from
+    ``ior`` when given (a = log2 η). Raises :class:`ShapemapError` naming the
+    parameter for a bad value.
+
+    Examples
+    --------
+    >>> round(resolve_params({"ior": 1.5})["a"], 3)
+    0.585
+    """
+    unknown = set(params) - set(DEFAULTS)
+    if unknown:
+        raise ShapemapError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+    p = {**DEFAULTS, **params}
+    if p["ior"] is not None:
+        if not (np.isfinite(p["ior"]) and p["ior"] > 0):
+            raise ShapemapError(f"`ior` must be a positive number; got {p['ior']!r}")
+        p["a"] = math.log2(p["ior"])
+    for name in ("a", "alpha_g", "scale", "w", "translucency", "adaptive_blur", "env_distance"):
+        try:
+            p[name] = float(p[name])
+        except (TypeError, ValueError):
+            raise ShapemapError(f"`{name}` must be a number; got {p[name]!r}") from None
+        if not math.isfinite(p[name]):
+            raise ShapemapError(f"`{name}` must be finite; got {p[name]!r}")
+    if not p["allow_extreme"] and not -1 <= p["a"] <= 1:
+        raise ShapemapError(f"`a` must lie in [-1, 1] (got {p['a']:g}); pass allow_extreme=True (--allow-extreme) to go beyond")
+    if not 0 <= p["alpha_g"] <= 1:
+        raise ShapemapError(f"`alpha_g` must lie in [0, 1]; got {p['alpha_g']:g}")
+    if not 0 < p["w"] <= 1:
+        raise ShapemapError(f"`w` must lie in (0, 1]; got {p['w']:g}")
+    for name in ("scale", "translucency", "adaptive_blur", "env_distance"):
+        if p[name] < 0:
+            raise ShapemapError(f"`{name}` must not be negative; got {p[name]:g}")
+    gloss = p["gloss"]
+    if np.ndim(gloss) == 0:
+        p["gloss"] = float(gloss)
+        if not (math.isfinite(p["gloss"]) and p["gloss"] >= 0):
+            raise ShapemapError(f"`gloss` must be a non-negative number; got {gloss!r}")
+    else:
+        gloss = np.asarray(gloss, np.float32)
+        if gloss.ndim != 2 or not np.isfinite(gloss).all() or gloss.min() < 0:
+            raise ShapemapError("a per-pixel `gloss` must be a finite, non-negative (H, W) array")
+        p["gloss"] = gloss
+    if p["fresnel_t"] not in FRESNEL_T_CHOICES:
+        raise ShapemapError(f"`fresnel_t` must be one of {', '.join(FRESNEL_T_CHOICES)}; got {p['fresnel_t']!r}")
+    if p["reflection"] not in REFLECTION_MODES:
+        raise ShapemapError(f"`reflection` must be 'sphere' or 'plane'; got {p['reflection']!r}")
+    if p["edge"] not in EDGE_MODES:
+        raise ShapemapError(f"`edge` must be one of {', '.join(EDGE_MODES)}; got {p['edge']!r}")
+    if p["mirror"] and p["no_reflection"]:
+        raise ShapemapError("`mirror` and `no_reflection` exclude each other")
+    p["fresnel_lo"] = parse_curve(p["fresnel_lo"], name="fresnel_lo")
+    p["fresnel_hi"] = parse_curve(p["fresnel_hi"], name="fresnel_hi")
+    for name, kind in (("env_center", float), ("at", int)):
+        try:
+            a, b = p[name]
+            p[name] = (kind(a), kind(b))
+        except (TypeError, ValueError):
+            raise ShapemapError(f"`{name}` must be a pair of numbers; got {p[name]!r}") from None
+    return p
+
+
+def _load(image, name):
+    if isinstance(image, (str, Path)):
+        image = read_image(image)
+    return check_image(image, name=name, channels=(1, 2, 3, 4))
+
+
+class Compositor:
+    """Inputs of a composite, with the caches that make repeated renders fast.
+
+    Parameters
+    ----------
+    shape : ShapeMap, (h, w, 4) float32 array or path
+    background : (H, W[, C]) array or path
+        Float in [0, 1] (or uint8/uint16); alpha, if any, is ignored.
+    environment : array or path, optional
+        The image reflected; defaults to the background (as in the paper's
+        figures, where one image serves as both).
+    foreground : (h, w[, C]) array or path, optional
+        Painted over the layer with its alpha (1 where it has none); same
+        size as the shape map.
+
+    Examples
+    --------
+    >>> sm = np.zeros((4, 4, 4), np.float32)
+    >>> comp = Compositor(sm, np.full((6, 6, 3), 0.5, np.float32))
+    >>> float(comp.render(at=(1, 1)).max())
+    0.5
+    """
+
+    def __init__(self, shape, background, environment=None, foreground=None):
+        self.shape = as_shapemap(shape)
+        self.background, _ = split_alpha(_load(background, "background"))
+        if environment is None:
+            self.environment = self.background
+        else:
+            self.environment, _ = split_alpha(_load(environment, "environment"))
+        self.foreground = self.foreground_alpha = None
+        if foreground is not None:
+            fg = _load(foreground, "foreground")
+            if fg.shape[:2] != self.shape.shape:
+                raise ShapemapError(
+                    f"the foreground is {fg.shape[1]}x{fg.shape[0]} but the shape map is "
+                    f"{self.shape.shape[1]}x{self.shape.shape[0]}; they must match"
+                )
+            rgb, alpha = split_alpha(fg)
+            self.foreground = rgb
+            self.foreground_alpha = np.ones(rgb.shape[:2], np.float32) if alpha is None else alpha
+        self._cache = {}
+
+    # -- caches --------------------------------------------------------------
+    def _cached(self, key, build):
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
+
+    def _colors(self, which, linear):
+        image = getattr(self, which)
+        if not linear or image is None:
+            return image
+        return self._cached(("linear", which), lambda: srgb_to_linear(image))
+
+    def _pyramid(self, which, edge, linear):
+        return self._cached(("pyramid", which, edge, linear),
+                            lambda: BlurPyramid(self._colors(which, linear), edge=edge))
+
+    def _layout(self, at, tile):
+        """Where the layer lies: window in the background, layer indices, coverage box."""
+        return self._cached(("layout", at, tile), lambda: _Layout(self.shape, self.background.shape[:2], at, tile))
+
+    # -- rendering -----------------------------------------------------------
+    def render(self, **params):
+        """Composite with the given parameters (see :func:`composite`).
+
+        Returns
+        -------
+        out : (H, W, 3) float32 in [0, 1]
+        """
+        p = resolve_params(params)
+        linear = p["linear"]
+        bg = self._colors("background", linear)
+        out = self.background.copy()
+        lay = self._layout(p["at"], p["tile"])
+        if lay.empty:
+            return out
+        win = lay.window
+        inner = bg[win].copy()
+        if lay.box is not None:
+            inner[lay.box] = self._refract_reflect(lay, p, bg)
+        if self.foreground is not None and p["alpha_g"] > 0:
+            fg = self._colors("foreground", linear)[lay.rows[:, None], lay.cols[None, :]]
+            alpha = (p["alpha_g"] * self.foreground_alpha[lay.rows[:, None], lay.cols[None, :]])[:, :, None]
+            inner += alpha * (fg - inner)
+        out[win] = linear_to_srgb(inner) if linear else inner
+        np.clip(out, 0, 1, out=out)
+        return out
+
+    def _refract_reflect(self, lay, p, bg):
+        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
+        g = lay.fields
+        k = p["a"] * p["scale"] * lay.m
+        cols = g.cols + np.float32(-k) * g.dx
+        rows = g.rows + np.float32(k) * g.dy
+        sigma = p["translucency"]
+        if p["adaptive_blur"] > 0 and k != 0:
+            sigma = np.float32(p["translucency"]) + np.float32(p["adaptive_blur"] * abs(k)) * g.dlen
+        bt = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+        base = bg[lay.window][lay.box]
+        c = g.c[:, :, None]
+        if p["no_reflection"]:
+            return base + c * (bt - base)
+        env = self._reflection(lay, p)
+        if p["mirror"]:
+            return base + c * (env - base)
+        f = self._fresnel(lay, p)
+        return base + c * (bt - base + f[:, :, None] * (env - bt))
+
+    def _fresnel(self, lay, p):
+        t_code = self._cached(("t", p["at"], p["tile"], p["fresnel_t"], p["w"]),
+                              lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
+        lut = fresnel_lut(p["a"], p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE)
+        return lut[t_code]
+
+    def _reflection(self, lay, p):
+        env = self.environment
+        he, we = env.shape[:2]
+        cx, cy = p["env_center"]
+        if p["reflection"] == "sphere":
+            ucol, vrow = self._cached(("sphere", p["at"], p["tile"]), lay.sphere_uv)
+        else:
+            ucol, vrow = self._cached(("plane", p["at"], p["tile"], p["w"], p["env_distance"]),
+                                      lambda: lay.plane_uv(p["w"], p["env_distance"]))
+        cols = (ucol + np.float32(cx)) * np.float32(we) - np.float32(0.5)
+        rows = (np.float32(1 - cy) - vrow) * np.float32(he) - np.float32(0.5)
+        gloss = p["gloss"]
+        if np.ndim(gloss) == 2:
+            if gloss.shape != self.shape.shape:
+                raise ShapemapError(f"the gloss map is {gloss.shape[1]}x{gloss.shape[0]} but the shape map "
+                                    f"is {self.shape.shape[1]}x{self.shape.shape[0]}")
+            gloss = lay.crop_box(gloss)
+        return self._pyramid("environment", "wrap", p["linear"]).sample(cols, rows, gloss)
+
+
+class _Fields:
+    """Per-pixel inputs over the coverage box, computed once per layout."""
+
+    def __init__(self, data, cols, rows):
+        x, y, d, c = (np.ascontiguousarray(data[:, :, i]) for i in range(4))
+        self.x, self.y, self.d, self.c = x, y, d, c
+        self.cols, self.rows = cols, rows
+        self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign
+        self.dlen = d * np.hypot(x, y)
+
+
+class _Layout:
+    """The layer's footprint on the background for one placement and tiling."""
+
+    def __init__(self, shape, bg_shape, at, tile):
+        H, W = bg_shape
+        h, w = shape.shape
+        x0, y0 = at
+        self.m = min(h, w)
+        self.hw = (h, w)
+        if tile:
+            r0, r1, c0, c1 = 0, H, 0, W
+            self.rows = np.mod(np.arange(H) - y0, h)
+            self.cols = np.mod(np.arange(W) - x0, w)
+        else:
+            r0, r1 = max(0, y0), min(H, y0 + h)
+            c0, c1 = max(0, x0), min(W, x0 + w)
+            self.rows = np.arange(r0, max(r0, r1)) - y0
+            self.cols = np.arange(c0, max(c0, c1)) - x0
+        self.empty = r1 <= r0 or c1 <= c0
+        self.window = (slice(r0, r1), slice(c0, c1))
+        self.box = None
+        if self.empty:
+            return
+        cov = shape.c[self.rows[:, None], self.cols[None, :]] > 0
+        if not cov.any():
+            return
+        rr = np.flatnonzero(cov.any(axis=1))
+        cc = np.flatnonzero(cov.any(axis=0))
+        self.box = (slice(rr[0], rr[-1] + 1), slice(cc[0], cc[-1] + 1))
+        self.box_rows = self.rows[self.box[0]]  # layer indices inside the box
+        self.box_cols = self.cols[self.box[1]]
+        data = shape.data[self.box_rows[:, None], self.box_cols[None, :]]
+        grid_r, grid_c = np.meshgrid(np.arange(r0 + rr[0], r0 + rr[-1] + 1, dtype=np.float32),
+                                     np.arange(c0 + cc[0], c0 + cc[-1] + 1, dtype=np.float32), indexing="ij")
+        self.fields = _Fields(data, grid_c, grid_r)
+
+    def crop_box(self, layer_array):
+        """A per-layer-pixel (h, w) array cut to the coverage box."""
+        return np.asarray(layer_array, np.float32)[self.box_rows[:, None], self.box_cols[None, :]]
+
+    def normal(self, w):
+        """The unit normal of SPEC §3 for flattening w, over the box."""
+        g = self.fields
+        wx, wy = np.float32(w) * g.x, np.float32(w) * g.y
+        r2 = wx * wx + wy * wy
+        nz = np.sqrt(np.maximum(0, 1 - r2))
+        norm = np.maximum(1, np.sqrt(r2))  # |(wx, wy, nz)|: 1 unless w·|(x, y)| > 1
+        return wx / norm, wy / norm, nz / norm
+
+    def fresnel_t_code(self, mode, w, size):
+        """t of SPEC §4 quantised to a LUT index (uint16; 1/65535 steps)."""
+        g = self.fields
+        if mode == "euclid":
+            t = np.minimum(1, np.hypot(g.x, g.y))
+        elif mode == "linf":
+            t = np.minimum(1, np.maximum(np.abs(g.x), np.abs(g.y)))
+        else:
+            t = 1 - self.normal(w)[2]
+        return np.rint(np.clip(t, 0, 1) * (size - 1)).astype(np.uint16 if size <= 65536 else np.uint32)
+
+    def sphere_uv(self):
+        """R of sphere mode without the centre offset: (0.5x + 0.5, 0.5y + 0.5)."""
+        g = self.fields
+        return 0.5 * g.x + np.float32(0.5), 0.5 * g.y + np.float32(0.5)
+
+    def plane_uv(self, w, distance):
+        """Where the reflected eye ray meets the environment plane, in layer (u, v)."""
+        h, wd = self.hw
+        nx, ny, nz = self.normal(w)
+        rz = np.maximum(2 * nz * nz - 1, np.float32(RZ_MIN))
+        u = (self.box_cols.astype(np.float32) + 0.5) / wd
+        v = 1 - (self.box_rows.astype(np.float32) + 0.5) / h
+        u_hit = u[None, :] + np.float32(distance * self.m / wd) * (2 * nz * nx) / rz
+        v_hit = v[:, None] + np.float32(distance * self.m / h) * (2 * nz * ny) / rz
+        return u_hit.astype(np.float32), v_hit.astype(np.float32)
+
+
+def composite(shape, background, environment=None, foreground=None, **params):
+    """Composite a shape-mapped layer over a background (SPEC §4).
+
+    Parameters
+    ----------
+    shape : ShapeMap, (h, w, 4) float32 array (x, y, d, c) or path
+    background : (H, W[, C]) float32 array in [0, 1] or path
+    environment : array or path, optional
+        Reflected image; defaults to the background.
+    foreground : (h, w[, C]) array or path, optional
+        Painted over the layer with opacity α = alpha_g·α_FI.
+    a : float, default 0.5
+        Index control in [−1, 1] (a = log2 η); set `ior` instead to give η.
+    ior : float, optional
+    alpha_g : float, default 1
+        Global opacity of the foreground.
+    scale : float, default 0.25
+        Displacement scale s, in layer shorter sides.
+    w : float, default 0.5
+        Flattening of the normal (SPEC §3), in (0, 1].
+    gloss : float or (h, w) array, default 0
+        Gaussian σ of the environment blur, environment pixels.
+    translucency : float, default 0
+        Gaussian σ of the background blur, pixels.
+    adaptive_blur : float, default 0.1
+        Extra σ per pixel of refraction displacement.
+    fresnel_lo, fresnel_hi : str, optional
+        The a = −1 and a = +1 Fresnel curves, ``'t:f,t:f,...'``.
+    fresnel_t : {'euclid', 'linf', 'nz'}
+    mirror : bool
+        f = 1 (no refraction shows).
+    no_reflection : bool
+        f = 0.
+    reflection : {'sphere', 'plane'}
+    env_distance : float, default 1
+        Plane mode: distance D of the environment plane, layer shorter sides.
+    env_center : (float, float)
+        Offset (cx, cy) of the reflection in environment units (v up).
+    at : (int, int)
+        Background pixel (x0, y0) of the layer's top-left corner.
+    edge : {'clamp', 'reflect', 'wrap'}
+        Background samples outside the image.
+    tile : bool
+        Repeat the shape map (and foreground) over the whole background.
+    linear : bool
+        Composite in linear light (inputs and output are sRGB).
+    allow_extreme : bool
+        Let `a` leave [−1, 1].
+
+    Returns
+    -------
+    out : (H, W, 3) float32 in [0, 1]
+
+    Notes
+    -----
+    Inputs go through :func:`render.as_float32` once. The environment wraps;
+    background samples follow `edge`. Blurs come from a mip pyramid with a
+    per-pixel level (see ``render/_pyramid.py``). For repeated renders of the
+    same inputs use :class:`Compositor`, which keeps its pyramids.
+
+    Examples
+    --------
+    >>> sm = np.zeros((8, 8, 4), np.float32); sm[..., 2:] = 1; sm[..., 0] = 0.5
+    >>> bg = np.tile(np.linspace(0, 1, 16, dtype=np.float32), (16, 1))
+    >>> out = composite(sm, bg, no_reflection=True, adaptive_blur=0)
+    >>> round(float(out[0, 4, 0] - bg[0, 4]), 4)   # moved −a·d·s·m·x = −0.5 px
+    -0.0333
+    """
+    return Compositor(shape, background, environment, foreground).render(**params)

@@ -1,0 +1,155 @@
+"""Blur by a mip pyramid with a per-pixel level, as GPUs do (trilinear lookups).
+
+Level 0 is the image itself (σ = 0); level k ≥ 1 is a Gaussian of
+σ_k = 2^((k − 1)/2) pixels (two levels per octave: 1, 1.41, 2, 2.83, 4, …),
+stored at 1/f_k of the size with f_k the largest power of two that keeps
+σ_k ≥ 2 stored pixels. A lookup with blur σ blends the two levels around it
+with the weight that makes the blend's variance σ², so a constant σ that falls
+on a level is that level's Gaussian and one between levels is close to it.
+"""
+
+import math
+
+import cv2
+import numpy as np
+
+from ._sample import edge_mode, sample
+
+
+def sigma_of_level(k):
+    """The blur σ (level-0 pixels) of pyramid level k."""
+    return 0.0 if k == 0 else 2.0 ** ((k - 1) / 2)
+
+
+def factor_of_level(k):
+    """How many level-0 pixels one stored pixel of level k spans (a power of two)."""
+    return 1 if k == 0 else max(1, 2 ** int(math.floor(math.log2(sigma_of_level(k) / 2) + 1e-9)))
+
+
+def level_of_sigma(sigma):
+    """Fractional pyramid level λ for blur σ (pixels); σ may be an array.
+
+    The integer part names the lower level, the fraction is the weight of the
+    upper one, chosen so that the blend's variance is σ².
+
+    Examples
+    --------
+    >>> level_of_sigma(np.array([0.0, 0.5, 1.0, 2.0, 8.0]))
+    array([0.  , 0.25, 1.  , 3.  , 7.  ], dtype=float32)
+    """
+    s = np.asarray(sigma, np.float32)
+    s2 = s * s
+    with np.errstate(divide="ignore"):
+        k = np.where(s < 1, 0, 1 + np.floor(2 * np.log2(np.maximum(s, 1)) + 1e-6))
+    lo2 = np.where(k == 0, 0, np.exp2(k - 1))  # σ_k²
+    frac = np.where(k == 0, s2, s2 / np.maximum(lo2, 1) - 1)
+    return (k + np.clip(frac, 0, 1)).astype(np.float32)
+
+
+def _stored_variance(k):
+    # The truth a lookup is compared with is a Gaussian looked up bilinearly at
+    # full size; a lookup in a level of factor f adds the variance of a wider
+    # tent (on average over sub-pixel phases f²/6 rather than 1/6): store less.
+    return sigma_of_level(k) ** 2 - (factor_of_level(k) ** 2 - 1) / 6
+
+
+def _blur(image, sigma, border):
+    if sigma <= 0:
+        return image
+    if border == cv2.BORDER_WRAP:  # GaussianBlur has no wrap: pad periodically, blur, crop
+        pad = int(math.ceil(4 * sigma))
+        big = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_WRAP)
+        out = cv2.GaussianBlur(big, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+        out = out[pad:-pad, pad:-pad]
+    else:
+        out = cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
+    return out[:, :, None] if out.ndim == 2 else out
+
+
+class BlurPyramid:
+    """A lazily built Gaussian mip pyramid of one image, for blurred lookups.
+
+    Parameters
+    ----------
+    image : (H, W, C) float32
+    edge : {'clamp', 'reflect', 'wrap'}
+        How the blur and the lookups treat the outside of the image.
+
+    Examples
+    --------
+    >>> img = np.zeros((64, 64, 1), np.float32); img[32, 32] = 1
+    >>> pyr = BlurPyramid(img)
+    >>> f = factor_of_level(7)   # σ = 8, stored at a quarter of the size
+    >>> f, round(float(pyr.level(7).sum() * f * f), 3)   # mass is kept
+    (4, 1.0)
+    """
+
+    def __init__(self, image, *, edge="clamp"):
+        self.edge = edge
+        self._border = edge_mode(edge)
+        self._levels = [image]
+
+    def level(self, k):
+        """The image at level k (built on first use, then kept)."""
+        while len(self._levels) <= k:
+            n = len(self._levels)
+            prev = self._levels[-1]
+            f_prev, f = factor_of_level(n - 1), factor_of_level(n)
+            grow = _stored_variance(n) - _stored_variance(n - 1)  # level-0 px²
+            if f == f_prev:
+                self._levels.append(_blur(prev, math.sqrt(grow) / f, self._border))
+            else:  # blur in the previous level's pixels, then a 2×2 area average (+1/4)
+                blurred = _blur(prev, math.sqrt(max(grow / f_prev**2 - 0.25, 0)), self._border)
+                h, w = prev.shape[:2]
+                small = cv2.resize(blurred, ((w + 1) // 2, (h + 1) // 2), interpolation=cv2.INTER_AREA)
+                self._levels.append(small[:, :, None] if small.ndim == 2 else small)
+        return self._levels[k]
+
+    def _sample_level(self, k, cols, rows):
+        img = self.level(k)
+        h0, w0 = self._levels[0].shape[:2]
+        h, w = img.shape[:2]
+        if (h, w) != (h0, w0):
+            cols = (cols + 0.5) * np.float32(w / w0) - 0.5
+            rows = (rows + 0.5) * np.float32(h / h0) - 0.5
+        return sample(img, cols, rows, edge=self.edge)
+
+    def sample(self, cols, rows, sigma=0.0):
+        """Look up the image blurred by `sigma` at (cols, rows).
+
+        Parameters
+        ----------
+        cols, rows : (h, w) float32
+            Positions in pixels of level 0.
+        sigma : float or (h, w) float32
+            Gaussian σ in pixels, constant or per pixel.
+
+        Returns
+        -------
+        out : (h, w, C) float32
+            With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
+        """
+        if np.ndim(sigma) == 0:
+            lam = float(level_of_sigma(float(sigma)))
+            k = int(math.floor(lam))
+            frac = lam - k
+            out = self._sample_level(k, cols, rows)
+            if frac > 0:
+                out = out * np.float32(1 - frac) + self._sample_level(k + 1, cols, rows) * np.float32(frac)
+            return out
+        lam = level_of_sigma(sigma)
+        top = int(math.ceil(float(lam.max())))
+        if top == 0:
+            return self._sample_level(0, cols, rows)
+        out = np.zeros(cols.shape + (self._levels[0].shape[2],), np.float32)
+        for k in range(top + 1):
+            weight = np.maximum(0, 1 - np.abs(lam - k))
+            hit = weight > 0
+            if not hit.any():
+                continue
+            # Only the bounding box of the pixels that use this level is looked up.
+            r = np.flatnonzero(hit.any(axis=1))
+            c = np.flatnonzero(hit.any(axis=0))
+            box = (slice(r[0], r[-1] + 1), slice(c[0], c[-1] + 1))
+            out[box] += weight[box][:, :, None] * self._sample_level(k, cols[box], rows[box])
+        return out

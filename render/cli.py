@@ -1,0 +1,155 @@
+"""`shapecomp`: composite a shape-mapped layer (or a scene) over a background."""
+
+from pathlib import Path
+
+from ._composite import DEFAULTS, REFLECTION_MODES, Compositor
+from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
+from ._errors import ShapemapError
+from ._format import image_bits, read_image
+from ._fresnel import FRESNEL_T_CHOICES
+from ._io import check_output_path
+from ._sample import EDGE_MODES
+from ._scene import gloss_from_map, load_scene, render_scene
+from ._sequence import parse_sweep, write_sequence
+from .clitools import make_parser, pair, progress, run_cli
+
+EPILOG = """\
+examples:
+  shapecomp samples/bottle/shape.png -o bottle.png
+  shapecomp samples/sphere/shape.png -b photo.jpg -e sky.png --ior 1.5 --gloss 3 --at 120,40 -o out.png
+  shapecomp samples/sphere/shape.png --sweep a=-1:1:24 --fps 12 -o sweep.gif
+  shapecomp --scene samples/scene.toml -o scene.png
+
+Without -b and -e the shipped background (a rocket launch photograph) and
+environment (a tileable coffee photograph) are used. Units follow SPEC.md:
+--gloss and --translucency are Gaussian sigmas in pixels, --scale is in
+layer shorter sides, --at is the layer's top-left corner in background pixels.
+"""
+
+# flag name -> composite() keyword, for the parameters passed through as they are
+_PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
+         "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center",
+         "at", "edge", "tile", "linear", "allow_extreme")
+
+
+def build_parser():
+    p = make_parser("shapecomp", "Composite a shape map's refraction and reflection over a background "
+                    "(the equation of SPEC.md §4).", EPILOG)
+    p.add_argument("shape", nargs="?", help="shape map (PNG 8/16-bit, TIFF, .npy/.npz)")
+    p.add_argument("-b", "--background", help="background image (default: the shipped photograph)")
+    p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
+    p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
+    p.add_argument("-o", "--output", required=True,
+                   help="output image (.png, .tif, .jpg); with --sweep a .gif, .mp4 or a folder")
+    g = p.add_argument_group("refraction")
+    a = g.add_mutually_exclusive_group()
+    a.add_argument("--a", type=float, default=DEFAULTS["a"], metavar="A",
+                   help="index control a = log2(eta) in [-1, 1] (default %(default)s)")
+    a.add_argument("--ior", type=float, metavar="ETA", help="index of refraction instead of --a (1.5: glass)")
+    g.add_argument("--scale", type=float, default=DEFAULTS["scale"], metavar="S",
+                   help="displacement scale, in layer shorter sides (default %(default)s; 1 = the paper's)")
+    g.add_argument("--w", type=float, default=DEFAULTS["w"], metavar="W",
+                   help="normal flattening in (0, 1] for plane reflection and --fresnel-t nz (default %(default)s)")
+    g.add_argument("--translucency", type=float, default=DEFAULTS["translucency"], metavar="T",
+                   help="background blur sigma in pixels (default %(default)s)")
+    g.add_argument("--adaptive-blur", type=float, default=DEFAULTS["adaptive_blur"], metavar="K",
+                   help="extra blur sigma per pixel of displacement (default %(default)s)")
+    g.add_argument("--edge", choices=sorted(EDGE_MODES), default=DEFAULTS["edge"],
+                   help="background samples outside the image (default %(default)s)")
+    g.add_argument("--allow-extreme", action="store_true", help="let --a leave [-1, 1]")
+    g = p.add_argument_group("reflection")
+    r = g.add_mutually_exclusive_group()
+    r.add_argument("--mirror", action="store_true", help="reflection only (f = 1)")
+    r.add_argument("--no-reflection", action="store_true", help="refraction only (f = 0)")
+    g.add_argument("--reflection", choices=REFLECTION_MODES, default=DEFAULTS["reflection"],
+                   help="sphere: the paper's (x, y) lookup; plane: an environment plane in front (default %(default)s)")
+    g.add_argument("--env-distance", type=float, default=DEFAULTS["env_distance"], metavar="D",
+                   help="plane mode: the plane's distance in layer shorter sides (default %(default)s)")
+    g.add_argument("--env-center", type=lambda s: pair(s, name="--env-center"), default=DEFAULTS["env_center"],
+                   metavar="CX,CY", help="offset of the reflection in environment units, v up (default 0,0)")
+    g.add_argument("--gloss", type=float, default=DEFAULTS["gloss"], metavar="G",
+                   help="environment blur sigma in environment pixels (default %(default)s)")
+    g.add_argument("--gloss-map", metavar="FILE",
+                   help="grey image, shape-map size: per-pixel gloss = value x G (x 8 without --gloss)")
+    g = p.add_argument_group("Fresnel")
+    g.add_argument("--fresnel-lo", default=DEFAULTS["fresnel_lo"], metavar="CURVE",
+                   help="curve t:f,t:f,... for a = -1 (default: Schlick, leaving glass)")
+    g.add_argument("--fresnel-hi", default=DEFAULTS["fresnel_hi"], metavar="CURVE",
+                   help="curve t:f,t:f,... for a = +1 (default: Schlick, entering glass)")
+    g.add_argument("--fresnel-t", choices=FRESNEL_T_CHOICES, default=DEFAULTS["fresnel_t"],
+                   help="incidence parameter: euclid |(x,y)|, linf max(|x|,|y|), nz 1 - n_z (default %(default)s)")
+    g = p.add_argument_group("layer and output")
+    g.add_argument("--alpha-g", type=float, default=DEFAULTS["alpha_g"], metavar="G",
+                   help="global opacity of the foreground in [0, 1] (default %(default)s)")
+    g.add_argument("--at", type=lambda s: pair(s, kind=int, name="--at"), default=DEFAULTS["at"], metavar="X,Y",
+                   help="background pixel of the layer's top-left corner (default 0,0)")
+    g.add_argument("--tile", action="store_true", help="repeat the shape map over the whole background")
+    g.add_argument("--linear", action="store_true", help="composite in linear light (inputs are sRGB)")
+    g.add_argument("--bits", type=int, choices=(8, 16), help="output depth (default: the background's)")
+    g = p.add_argument_group("scenes and sweeps")
+    g.add_argument("--scene", metavar="TOML", help="render a multi-layer scene file instead of SHAPE")
+    g.add_argument("--sweep", metavar="NAME=START:STOP:COUNT",
+                   help="render COUNT frames with NAME from START to STOP (e.g. a=-1:1:24)")
+    g.add_argument("--fps", type=float, default=24, help="frames per second of a swept GIF/MP4 (default %(default)s)")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _params(args):
+    params = {k: getattr(args, k) for k in _PASS}
+    if args.ior is None:
+        params.pop("ior")
+    return params
+
+
+def _run(args):
+    if args.scene:
+        if args.shape:
+            raise ShapemapError("give either SHAPE or --scene, not both")
+        scene = load_scene(args.scene)
+        check_output_path(args.output, [args.scene, *scene.inputs()])
+        bits = args.bits or scene.bits or image_bits(scene.background)
+        _write(args.output, render_scene(scene), bits)
+        return 0
+    if not args.shape:
+        raise ShapemapError("a shape map (SHAPE) or --scene is required")
+    background = args.background or DEFAULT_BACKGROUND
+    environment = args.environment or DEFAULT_ENVIRONMENT
+    inputs = [args.shape, background, environment, args.foreground, args.gloss_map]
+    check_output_path(args.output, inputs)
+    for path in inputs:
+        if path is not None and not Path(path).is_file():
+            raise ShapemapError(f"{path}: no such file")
+    comp = Compositor(args.shape, background, environment, args.foreground)
+    params = _params(args)
+    if args.gloss_map:
+        params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
+    bits = args.bits or image_bits(background)
+    if args.sweep:
+        name, values = parse_sweep(args.sweep)
+        if name == "a":
+            params.pop("ior", None)
+        comp.render(**{**params, name: float(values[0])})  # a bad value fails before anything is written
+        frames = (comp.render(**{**params, name: float(v)}) for v in values)
+        bar = progress(frames, total=len(values), desc="frames", quiet=args.quiet)
+        write_sequence(bar, args.output, fps=args.fps, bits=bits)
+        return 0
+    _write(args.output, comp.render(**params), bits)
+    return 0
+
+
+def _write(path, image, bits):
+    from ._format import write_image
+
+    if Path(path).suffix.lower() in (".jpg", ".jpeg", ".webp", ".bmp"):
+        bits = 8
+    write_image(path, image, bits=bits)
+
+
+def main(argv=None):
+    """Entry point of ``shapecomp``; returns the exit status."""
+    return run_cli(build_parser(), _run, argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
