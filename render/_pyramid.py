@@ -80,17 +80,29 @@ class BlurPyramid:
     >>> img = np.zeros((64, 64, 1), np.float32); img[32, 32] = 1
     >>> pyr = BlurPyramid(img)
     >>> f = factor_of_level(7)   # σ = 8, stored at a quarter of the size
-    >>> f, round(float(pyr.level(7).sum() * f * f), 3)   # mass is kept
+    >>> f, round(float(pyr.level(7).sum() * f * f), 3)   # mass is kept (margin is zero)
     (4, 1.0)
     """
+
+    #: Margin (level-0 pixels) added around the image before blurring: cascading
+    #: blurs with a replicated border is not one blur of the replicated image,
+    #: so blurred levels are built from the image extended by its edge mode.
+    PAD = 64
 
     def __init__(self, image, *, edge="clamp"):
         self.edge = edge
         self._border = edge_mode(edge)
-        self._levels = [image]
+        self._image = image
+        self._levels = None  # levels ≥ 1, of the padded image; built on demand
 
     def level(self, k):
-        """The image at level k (built on first use, then kept)."""
+        """The image at level k (built on first use, then kept); k ≥ 1 includes the margin."""
+        if k == 0:
+            return self._image
+        if self._levels is None:
+            pad = self.PAD
+            padded = cv2.copyMakeBorder(self._image, pad, pad, pad, pad, self._border)
+            self._levels = [padded[:, :, None] if padded.ndim == 2 else padded]
         while len(self._levels) <= k:
             n = len(self._levels)
             prev = self._levels[-1]
@@ -107,11 +119,16 @@ class BlurPyramid:
 
     def _sample_level(self, k, cols, rows):
         img = self.level(k)
-        h0, w0 = self._levels[0].shape[:2]
-        h, w = img.shape[:2]
-        if (h, w) != (h0, w0):
-            cols = (cols + 0.5) * np.float32(w / w0) - 0.5
-            rows = (rows + 0.5) * np.float32(h / h0) - 0.5
+        if k > 0:
+            if self._border == cv2.BORDER_REPLICATE:
+                # clamp looks up the blurred image's own edge, as at level 0
+                cols = np.clip(cols, 0, self._image.shape[1] - 1)
+                rows = np.clip(rows, 0, self._image.shape[0] - 1)
+            pad = self.PAD
+            h0, w0 = self._image.shape[0] + 2 * pad, self._image.shape[1] + 2 * pad
+            h, w = img.shape[:2]
+            cols = (cols + (pad + 0.5)) * np.float32(w / w0) - 0.5
+            rows = (rows + (pad + 0.5)) * np.float32(h / h0) - 0.5
         return sample(img, cols, rows, edge=self.edge)
 
     def sample(self, cols, rows, sigma=0.0):
@@ -141,7 +158,7 @@ class BlurPyramid:
         top = int(math.ceil(float(lam.max())))
         if top == 0:
             return self._sample_level(0, cols, rows)
-        out = np.zeros(cols.shape + (self._levels[0].shape[2],), np.float32)
+        out = np.zeros(cols.shape + (self._image.shape[2],), np.float32)
         for k in range(top + 1):
             weight = np.maximum(0, 1 - np.abs(lam - k))
             hit = weight > 0

@@ -325,13 +325,7 @@ BORDER_BOUND = {3: 2e-3, 6: 6.5e-3}
 NDIMAGE_MODE = {"clamp": "nearest", "reflect": "reflect", "wrap": "wrap"}
 
 
-CLAMP_BORDER_XFAIL = pytest.mark.xfail(
-    strict=True,
-    reason="render 8179f0c: with edge='clamp' the translucency blur near the border is not a "
-           "clamp-extended Gaussian (0.018 off at T=3, 0.045 at T=6); /work/notes/reference-findings.md")
-
-
-@pytest.mark.parametrize("edge", [pytest.param("clamp", marks=CLAMP_BORDER_XFAIL), "reflect", "wrap"])
+@pytest.mark.parametrize("edge", ["clamp", "reflect", "wrap"])
 @pytest.mark.parametrize("sigma", [3, 6])
 def test_translucency_border_follows_the_edge_mode(sigma, edge):
     rng = np.random.default_rng(5)
