@@ -1,0 +1,37 @@
+"""Shape maps from photographs lit by a red and a green half-space light.
+
+See ``docs/photo2shapemap.md``. The entry point is :func:`photo_to_shapemap`;
+the mask, levels and thickness steps are public so they can be used alone.
+"""
+
+from ._mask import (
+    border_is_flat,
+    chroma_key_mask,
+    clean_plate_mask,
+    feather_coverage,
+    grabcut_mask,
+    object_mask,
+)
+from ._photo import (
+    apply_levels,
+    check_colour_photo,
+    denoise_channels,
+    dome_thickness,
+    photo_to_shapemap,
+    srgb_to_linear,
+)
+
+__all__ = [
+    "apply_levels",
+    "border_is_flat",
+    "check_colour_photo",
+    "chroma_key_mask",
+    "clean_plate_mask",
+    "denoise_channels",
+    "dome_thickness",
+    "feather_coverage",
+    "grabcut_mask",
+    "object_mask",
+    "photo_to_shapemap",
+    "srgb_to_linear",
+]

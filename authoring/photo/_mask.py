@@ -1,0 +1,275 @@
+"""Object masks for photographs: clean plate, GrabCut, chroma key; coverage."""
+
+import cv2
+import numpy as np
+
+from render import ShapemapError
+
+MASK_METHODS = ("auto", "grabcut", "chroma")
+
+
+def _disk(radius):
+    r = max(1, int(round(radius)))
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+
+
+def _auto_threshold(values):
+    """Ridler–Calvard (isodata) threshold: midway between the two classes' means.
+
+    Midway is where a blurred step edge crosses, so the mask's edge lands on
+    the object's edge (scikit-image's implementation).
+    """
+    from skimage.filters import threshold_isodata
+
+    return float(threshold_isodata(values, nbins=256))
+
+
+def _clean(mask, *, radius, min_fraction=0.001):
+    """Open, close, drop specks and pinholes smaller than `min_fraction` of the image."""
+    m = mask.astype(np.uint8)
+    if radius >= 1:
+        k = _disk(radius)
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    min_size = max(4, int(min_fraction * m.size))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_size
+    m = keep[labels]
+    n, labels, stats, _ = cv2.connectedComponentsWithStats((~m).astype(np.uint8), connectivity=4)
+    fill = np.zeros(n, bool)
+    fill[1:] = stats[1:, cv2.CC_STAT_AREA] < min_size
+    return m | fill[labels]
+
+
+def _radius_for(shape):
+    """Morphology radius: about 0.4 % of the shorter side, at least 1 px."""
+    return max(1.0, 0.004 * min(shape))
+
+
+def clean_plate_mask(photo, plate, *, threshold=None):
+    """Object mask from the difference to a clean plate (the shot without the object).
+
+    Parameters
+    ----------
+    photo, plate : (H, W, 3) float32 in [0, 1]
+        Both as stored (sRGB-encoded), the same size.
+    threshold : float, optional
+        On the largest per-channel difference (3x3 median-filtered), in
+        [0, 1]. Default: six noise sigmas above the
+        background's typical difference, at least 0.03.
+
+    Returns
+    -------
+    mask : (H, W) bool
+
+    Examples
+    --------
+    >>> plate = np.full((40, 40, 3), 0.5, np.float32)
+    >>> photo = plate.copy(); photo[10:30, 10:30] = 0.9
+    >>> clean_plate_mask(photo, plate).sum()  # 20 x 20, corners rounded off
+    np.int64(396)
+    """
+    if plate.shape != photo.shape:
+        raise ShapemapError(f"the clean plate is {plate.shape[1]}x{plate.shape[0]} but the photo is "
+                            f"{photo.shape[1]}x{photo.shape[0]}; they must be the same size")
+    # A 3x3 median removes noise specks but, unlike a blur, keeps the edge in place.
+    diff = cv2.medianBlur(np.abs(photo - plate).max(axis=2), 3)
+    if threshold is None:
+        threshold = _noise_threshold(diff)
+    mask = diff > threshold
+    return _clean(mask, radius=_radius_for(mask.shape))
+
+
+def _noise_threshold(diff, *, k=6.0, floor=0.03):
+    """A threshold `k` noise sigmas above the background's differences.
+
+    The background class is what lies below the isodata threshold; its noise
+    sigma is 1.4826 times its median absolute deviation.
+    """
+    split = _auto_threshold(diff) if diff.max() > floor else floor
+    low = diff[diff <= split]
+    if low.size < 16:
+        return floor
+    med = np.median(low)
+    sigma = 1.4826 * np.median(np.abs(low - med))
+    return float(max(floor, med + k * sigma))
+
+
+def _border(image, width):
+    return np.concatenate([image[:width].reshape(-1, image.shape[2]),
+                           image[-width:].reshape(-1, image.shape[2]),
+                           image[:, :width].reshape(-1, image.shape[2]),
+                           image[:, -width:].reshape(-1, image.shape[2])])
+
+
+def _border_width(shape):
+    return max(2, int(round(0.02 * min(shape))))
+
+
+def border_is_flat(photo, *, spread=0.04):
+    """True where the image border is one flat colour (a chroma-key backdrop).
+
+    `spread` is the largest allowed median absolute deviation per channel.
+    """
+    border = _border(photo, _border_width(photo.shape[:2]))
+    mad = np.median(np.abs(border - np.median(border, axis=0)), axis=0)
+    return bool(mad.max() <= spread)
+
+
+def chroma_key_mask(photo, *, key_color=None, threshold=None):
+    """Object mask by a chroma key: pixels far from the backdrop colour.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) float32 in [0, 1]
+    key_color : (3,) float, optional
+        The backdrop colour as stored; default the median colour of the border.
+    threshold : float, optional
+        On the Euclidean RGB distance to `key_color`. Default: the
+        isodata threshold of the distances, at least 0.08.
+
+    Returns
+    -------
+    mask : (H, W) bool
+
+    Examples
+    --------
+    >>> photo = np.zeros((40, 40, 3), np.float32); photo[..., 2] = 1
+    >>> photo[5:25, 8:20] = (0.6, 0.3, 0.0)
+    >>> chroma_key_mask(photo).sum()  # 20 x 12, corners rounded off
+    np.int64(236)
+    """
+    if key_color is None:
+        key_color = np.median(_border(photo, _border_width(photo.shape[:2])), axis=0)
+    key = np.asarray(key_color, np.float32).reshape(1, 1, 3)
+    dist = np.sqrt(((photo - key) ** 2).sum(axis=2))
+    dist = cv2.medianBlur(dist.astype(np.float32), 3)
+    if threshold is None:
+        threshold = max(0.08, _auto_threshold(dist)) if dist.max() > 0.08 else 0.08
+    mask = dist > threshold
+    return _clean(mask, radius=_radius_for(mask.shape))
+
+
+def grabcut_mask(photo, *, max_pixels=1_000_000, iterations=5, refine=True, blue_hint=True):
+    """Object mask by OpenCV's GrabCut, seeded from the image border.
+
+    The border band (2 % of the shorter side) is certain background, the
+    rest probable foreground. GrabCut runs on a copy of at most `max_pixels`
+    (it costs about 2 s per megapixel); its mask is brought back to full size
+    by a guided filter (cv2.ximgproc) with the full-size photo as guide, so
+    the edge follows the photo's edges rather than the small copy's pixels.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) float32 in [0, 1]
+        As stored (sRGB-encoded).
+    max_pixels : int
+    iterations : int
+    refine : bool
+        False: upsample the small mask only (nearest), no guided refinement.
+    blue_hint : bool
+        The object is lit by the red and green lights only, so its blue is
+        near zero: pixels whose linear blue exceeds 0.05 max(red, green) + 0.004
+        start as probable background instead of probable foreground. Turn
+        it off for photos with blue ambient light on the object.
+
+    Returns
+    -------
+    mask : (H, W) bool
+    """
+    h, w = photo.shape[:2]
+    scale = min(1.0, (max_pixels / (h * w)) ** 0.5)
+    small_size = (max(8, int(round(w * scale))), max(8, int(round(h * scale))))
+    small = photo if scale == 1.0 else cv2.resize(photo, small_size, interpolation=cv2.INTER_AREA)
+    small8 = np.clip(np.rint(small * 255), 0, 255).astype(np.uint8)[:, :, ::-1].copy()
+    seed = np.full(small8.shape[:2], cv2.GC_PR_FGD, np.uint8)
+    if blue_hint:
+        from ._photo import srgb_to_linear
+
+        lin = srgb_to_linear(small)
+        seed[lin[:, :, 2] > 0.05 * lin[:, :, :2].max(axis=2) + 0.004] = cv2.GC_PR_BGD
+    b = _border_width(seed.shape)
+    seed[:b] = seed[-b:] = cv2.GC_BGD
+    seed[:, :b] = seed[:, -b:] = cv2.GC_BGD
+    bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+    cv2.setRNGSeed(0)
+    cv2.grabCut(small8, seed, None, bgd, fgd, iterations, cv2.GC_INIT_WITH_MASK)
+    fg = ((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD)).astype(np.float32)
+    fg = _clean(fg > 0.5, radius=_radius_for(fg.shape)).astype(np.float32)
+    if scale == 1.0:
+        return fg > 0.5
+    if not refine:
+        return cv2.resize(fg, (w, h), interpolation=cv2.INTER_NEAREST) > 0.5
+    up = cv2.resize(fg, (w, h), interpolation=cv2.INTER_LINEAR)
+    radius = max(2, int(round(2 / scale)))
+    soft = cv2.ximgproc.guidedFilter(guide=photo, src=up, radius=radius, eps=1e-3)
+    return soft > 0.5
+
+
+def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=1_000_000):
+    """Automatic object mask: a chroma key on a flat backdrop, else GrabCut.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) float32 in [0, 1]
+        As stored (sRGB-encoded).
+    method : {'auto', 'grabcut', 'chroma'}
+        'auto' keys when the border is one flat colour (:func:`border_is_flat`).
+
+    Returns
+    -------
+    mask : (H, W) bool
+    """
+    if method not in MASK_METHODS:
+        raise ShapemapError(f"`method` must be one of {', '.join(MASK_METHODS)}; got {method!r}")
+    if method == "chroma" or (method == "auto" and (key_color is not None or border_is_flat(photo))):
+        return chroma_key_mask(photo, key_color=key_color, threshold=threshold)
+    return grabcut_mask(photo, max_pixels=max_pixels)
+
+
+def feather_coverage(mask, *, feather=1.0):
+    """Coverage from a hard mask: a Gaussian of σ = `feather` px across its edge.
+
+    Returns
+    -------
+    c : (H, W) float32 in [0, 1]; `mask` itself (as float) for ``feather == 0``.
+
+    Examples
+    --------
+    >>> m = np.zeros((1, 8), bool); m[0, 4:] = True
+    >>> feather_coverage(np.repeat(m, 8, 0), feather=1.0)[4].round(2)
+    array([0.  , 0.  , 0.06, 0.3 , 0.7 , 0.94, 1.  , 1.  ], dtype=float32)
+    """
+    c = mask.astype(np.float32)
+    if feather > 0:
+        c = cv2.GaussianBlur(c, (0, 0), float(feather), borderType=cv2.BORDER_REPLICATE)
+        c[c < 1e-3] = 0
+        c[c > 1 - 1e-3] = 1
+    return c
+
+
+def nearest_fill(values, trusted):
+    """Copy into every pixel outside `trusted` the values of its nearest trusted pixel.
+
+    Parameters
+    ----------
+    values : (H, W, C) float32
+    trusted : (H, W) bool, with at least one True
+
+    Returns
+    -------
+    out : (H, W, C) float32
+    """
+    _, labels = cv2.distanceTransformWithLabels((~trusted).astype(np.uint8), cv2.DIST_L2, 5,
+                                                labelType=cv2.DIST_LABEL_PIXEL)
+    rows, cols = np.nonzero(trusted)  # labels number the zero pixels in raster order, from 1
+    idx = labels - 1
+    return values[rows[idx], cols[idx]]
+
+
+def components(mask):
+    """8-connected parts of `mask`: (labels (H, W) int32, count)."""
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    return labels, n - 1
+

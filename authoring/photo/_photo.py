@@ -1,0 +1,376 @@
+"""Shape maps from photographs lit by a red and a green half-space source.
+
+For a large source filling the half-space on the side of L, a Lambertian
+surface receives irradiance proportional to (1 + n·L) / 2, which is the
+shape-map encoding r = (x + 1) / 2: once the camera's tone curve is undone,
+the photo's linear red and green are the vector field up to the object's
+albedo, the exposure and an offset, which per-object levels remove.
+"""
+
+import cv2
+import numpy as np
+
+from render import ShapeMap, ShapemapError, as_float32
+
+from ._mask import (
+    chroma_key_mask,
+    clean_plate_mask,
+    components,
+    feather_coverage,
+    grabcut_mask,
+    nearest_fill,
+    object_mask,
+)
+
+OUTSIDE = {"yellow": (1.0, 1.0, 0.0), "neutral": (0.0, 0.0, 0.0)}
+DENOISE = ("none", "guided", "bilateral")
+LEVELS_PERCENTILES = (0.1, 99.9)
+
+
+def srgb_to_linear(image):
+    """Undo the sRGB tone curve (IEC 61966-2-1) of a float image in [0, 1].
+
+    Examples
+    --------
+    >>> srgb_to_linear(np.array([0.0, 0.04045, 0.5, 1.0], np.float32)).round(4)
+    array([0.    , 0.0031, 0.214 , 1.    ], dtype=float32)
+    """
+    image = as_float32(image)
+    return np.where(image <= 0.04045, image / np.float32(12.92),
+                    ((image + np.float32(0.055)) / np.float32(1.055)) ** np.float32(2.4)
+                    ).astype(np.float32)
+
+
+def check_colour_photo(photo, *, name="photo"):
+    """Return the RGB part of `photo` as float32 (H, W, 3); refuse greyscale photos."""
+    photo = as_float32(photo)
+    if photo.ndim == 2 or photo.shape[2] in (1, 2):
+        raise ShapemapError(f"`{name}` is a greyscale image; photo2shapemap needs a colour photo "
+                            "whose red and green channels hold the two lights")
+    if photo.ndim != 3 or photo.shape[2] not in (3, 4):
+        raise ShapemapError(f"`{name}` must be (H, W, 3) RGB; got shape {photo.shape}")
+    photo = photo[:, :, :3]
+    if not np.isfinite(photo).all():
+        raise ShapemapError(f"`{name}` contains NaN or infinite values")
+    if np.array_equal(photo[:, :, 0], photo[:, :, 1]) and np.array_equal(photo[:, :, 1], photo[:, :, 2]):
+        raise ShapemapError(f"`{name}` is greyscale (red = green = blue everywhere); photo2shapemap "
+                            "needs a colour photo whose red and green channels hold the two lights")
+    return np.ascontiguousarray(photo)
+
+
+LEVELS = ("auto", "silhouette", "global")
+
+
+def _levels_of(values, percentiles):
+    lo, hi = np.percentile(values, percentiles, axis=0)
+    return lo, np.maximum(hi, lo + 1e-6)
+
+
+def _outward_normals(mask):
+    """Unit outward normal of the mask's edge, (H, W, 2) (x right, y up)."""
+    soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 2.0)
+    gy, gx = np.gradient(soft)
+    o = np.dstack([-gx, gy])  # outward = down the coverage slope; rows grow downwards
+    return o / np.maximum(np.linalg.norm(o, axis=2, keepdims=True), 1e-12)
+
+
+def _silhouette_levels(values, outward, percentiles):
+    """Fit value = a + b o per channel on the silhouette ring; levels a -/+ b.
+
+    At an occluding contour the normal lies in the image plane and equals the
+    contour's outward normal o, so the light's full range shows there. Two
+    passes: a least-squares fit, then a refit without residuals over 3 MADs.
+    Falls back to percentiles when the ring is too small or the fit is flat.
+    """
+    lo, hi = np.empty(2), np.empty(2)
+    fallback = _levels_of(values, percentiles) if len(values) else (np.zeros(2), np.ones(2))
+    for ch in range(2):
+        v, o = values[:, ch], outward[:, ch]
+        keep = np.ones(len(v), bool)
+        coef = None
+        for _ in range(2):
+            if keep.sum() < 20 or np.ptp(o[keep]) < 1:
+                coef = None
+                break
+            a = np.stack([np.ones(keep.sum()), o[keep]], axis=1)
+            coef = np.linalg.lstsq(a, v[keep], rcond=None)[0]
+            res = v - (coef[0] + coef[1] * o)
+            mad = np.median(np.abs(res[keep])) + 1e-9
+            keep = np.abs(res) <= 3 * 1.4826 * mad
+        if coef is None or coef[1] <= 1e-6:
+            lo[ch], hi[ch] = fallback[0][ch], fallback[1][ch]
+        else:
+            lo[ch], hi[ch] = coef[0] - coef[1], coef[0] + coef[1]
+    return lo, hi
+
+
+def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02):
+    """Map each channel's range over the object onto [0, 1].
+
+    Parameters
+    ----------
+    rg : (H, W, 2) float32
+        Linear red and green.
+    mask : (H, W) bool
+        Pixels whose values are trusted (the object, without its edge).
+    levels : 'auto', 'global', 'silhouette' or sequence of 2 or 4 floats
+        'auto': robust percentiles (`percentiles`, default 0.1 and 99.9)
+        per connected part of `mask`, so objects of different albedo in one
+        photo each reach full range. 'global': the same over the whole
+        object. 'silhouette': per part, the values on a 2-px ring inside the
+        edge, fitted against the edge's outward normal o as ``a + b o``, give
+        lo = a - b (o = -1) and hi = a + b (at an occluding contour the normal
+        is o): better on a sphere, worse on outlines with small bumps. Parts
+        smaller than `min_part` of the object use the whole object's.
+        Numbers: (lo, hi) for both channels or
+        (red lo, red hi, green lo, green hi), in linear units.
+
+    Returns
+    -------
+    out : (H, W, 2) float32 in [0, 1]
+    """
+    if percentiles is None:
+        percentiles = LEVELS_PERCENTILES
+    if isinstance(levels, str):
+        if levels not in LEVELS:
+            raise ShapemapError(f"`levels` must be one of {', '.join(LEVELS)} or numbers; got {levels!r}")
+        if levels == "silhouette":
+            outward = _outward_normals(mask)
+            ring = mask & ~cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+
+            def estimate(sel):
+                r = sel & ring
+                return _silhouette_levels(rg[r], outward[r], percentiles)
+        else:
+            def estimate(sel):
+                return _levels_of(rg[sel], percentiles)
+        lo_map = np.empty_like(rg)
+        hi_map = np.empty_like(rg)
+        lo, hi = estimate(mask)
+        lo_map[:], hi_map[:] = lo, hi
+        labels, n = components(mask)
+        if levels != "global" and n > 1:
+            # Each pixel of the image takes the levels of its nearest part.
+            fill_labels = nearest_fill(labels[:, :, None].astype(np.float32), mask)[:, :, 0]
+            counts = np.bincount(labels.ravel(), minlength=n + 1)
+            for k in range(1, n + 1):
+                if counts[k] < min_part * mask.sum():
+                    continue
+                part_lo, part_hi = estimate(labels == k)
+                sel = fill_labels == k
+                lo_map[sel], hi_map[sel] = part_lo, part_hi
+    else:
+        vals = [float(v) for v in levels]
+        if len(vals) == 2:
+            vals = vals * 2
+        if len(vals) != 4 or vals[1] <= vals[0] or vals[3] <= vals[2]:
+            raise ShapemapError("`levels` must be 'auto', 'global', 'silhouette', 'LO,HI' or 'RLO,RHI,GLO,GHI' "
+                                f"with each HI > LO; got {levels!r}")
+        lo_map = np.array([vals[0], vals[2]], np.float32)
+        hi_map = np.array([vals[1], vals[3]], np.float32)
+    out = (rg - lo_map) / (hi_map - lo_map)
+    return np.clip(out, 0, 1).astype(np.float32)
+
+
+def denoise_channels(values, guide, *, method="guided", radius=4, eps=1e-3):
+    """Edge-preserving smoothing of (H, W, C) float32 `values` (opencv-contrib).
+
+    'guided': He et al.'s guided filter (cv2.ximgproc.guidedFilter) with
+    `guide` (H, W, 3) as guide, window radius `radius` px, regularisation
+    `eps` (in squared guide units). 'bilateral': cv2.bilateralFilter with a
+    spatial sigma of `radius` px and a range sigma of sqrt(`eps`) * 10.
+    """
+    if method not in DENOISE:
+        raise ShapemapError(f"`denoise` must be one of {', '.join(DENOISE)}; got {method!r}")
+    if method == "none" or radius <= 0:
+        return values
+    if method == "guided":
+        return cv2.ximgproc.guidedFilter(guide=guide, src=values, radius=int(radius), eps=float(eps))
+    return cv2.bilateralFilter(values, d=-1, sigmaColor=float(np.sqrt(eps) * 10),
+                               sigmaSpace=float(radius))
+
+
+def dome_thickness(mask):
+    """Thickness that is 0 at the boundary and grows inwards, per part.
+
+    ``d = sqrt(1 - (1 - t)²)`` with t the distance to the mask's edge (half a
+    pixel less than the distance to the nearest background pixel centre) over
+    its maximum in the part; for a disk this is the sphere's sqrt(1 - r²).
+
+    Examples
+    --------
+    >>> m = np.zeros((7, 7), bool); m[1:6, 1:6] = True
+    >>> dome_thickness(m)[3].round(2)
+    array([0.  , 0.6 , 0.92, 1.  , 0.92, 0.6 , 0.  ], dtype=float32)
+    """
+    from scipy import ndimage
+
+    dist = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    labels, n = components(mask)
+    if n == 0:
+        return np.zeros(mask.shape, np.float32)
+    peak = np.zeros(n + 1, np.float32)
+    peak[1:] = ndimage.maximum(dist, labels, index=np.arange(1, n + 1))
+    t = np.clip((dist - 0.5) / np.maximum(peak[labels] - 0.5, 1e-6), 0, 1)
+    return (np.sqrt(1 - (1 - t) ** 2) * mask).astype(np.float32)
+
+
+def _as_mask(mask, shape, name):
+    mask = as_float32(mask)
+    if mask.ndim == 3:
+        # An RGBA or grey+alpha image gives its alpha; otherwise the first channel.
+        mask = mask[:, :, -1] if mask.shape[2] in (2, 4) else mask[:, :, 0]
+    if mask.shape != shape:
+        raise ShapemapError(f"`{name}` is {mask.shape[1]}x{mask.shape[0]} but the photo is "
+                            f"{shape[1]}x{shape[0]}; they must be the same size")
+    return mask
+
+
+def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", key_color=None,
+                      threshold=None, red_from="right", green_from="top", linear=False,
+                      levels="auto", denoise="none", denoise_radius=4, denoise_eps=1e-3,
+                      thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=1_000_000,
+                      on_step=None):
+    """Make a shape map from one photo lit by a red and a green half-space light.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) uint8, uint16 or float array in [0, 1]
+        sRGB-encoded as cameras store it, unless `linear`.
+    mask : (H, W) array, optional
+        The object (values > 0.5; soft values are used as coverage). Wins
+        over `clean_plate` and the automatic masks.
+    clean_plate : (H, W, 3) array, optional
+        The same shot without the object: the mask is where they differ.
+    auto_mask : {'auto', 'grabcut', 'chroma'}
+        Without `mask` or `clean_plate`: GrabCut seeded from the border, or
+        a chroma key on a flat backdrop; 'auto' keys when the border is flat
+        (or `key_color` is given) and uses GrabCut otherwise.
+    key_color : (3,) float in [0, 1], optional
+        Backdrop colour for the chroma key (as stored); default the border's.
+    threshold : float, optional
+        Clean-plate or chroma-key threshold (see :func:`clean_plate_mask`,
+        :func:`chroma_key_mask`).
+    red_from : {'right', 'left'}
+        Side of the red light; 'right' gives SPEC §1's +x directly.
+    green_from : {'top', 'bottom'}
+    linear : bool
+        The photo is already linear (e.g. an EXR render): no tone curve to undo.
+    levels : 'auto', 'global', 'silhouette' or sequence of floats
+        See :func:`apply_levels`.
+    denoise : {'none', 'guided', 'bilateral'}
+    denoise_radius : int
+    denoise_eps : float
+        See :func:`denoise_channels`.
+    thickness : float, 'dome' or (H, W) array
+        d inside the object: a constant (the paper's 0.5), 'dome'
+        (:func:`dome_thickness`) or an image in [0, 1].
+    feather : float
+        σ in px of the Gaussian that turns the hard mask's edge into coverage
+        (ignored for a soft `mask`).
+    outside : {'yellow', 'neutral'}
+        What (x, y, d) hold where the coverage is 0: (1, 1, 0) as in the
+        paper, or (0, 0, 0).
+    max_grabcut_pixels : int
+    on_step : callable, optional
+        Called with a short label after each stage (for progress bars).
+
+    Returns
+    -------
+    ShapeMap
+
+    Notes
+    -----
+    The red and green are taken where the object is certainly inside (its
+    hard mask shrunk by one pixel, away from edge pixels mixed with the
+    background) and copied outwards from the nearest such pixel, so the
+    feathered edge carries the object's vectors, not the background's.
+
+    Examples
+    --------
+    A synthetic linear photo of a ball whose red and green are
+    0.7 (1 + x) / 2 and 0.7 (1 + y) / 2, with levels given:
+
+    >>> v, u = np.mgrid[1:-1:65j, -1:1:65j]
+    >>> ball = u**2 + v**2 < 0.8
+    >>> photo = np.dstack([0.35 * (1 + u), 0.35 * (1 + v), 0.3 + 0 * u]).astype(np.float32)
+    >>> sm = photo_to_shapemap(photo, mask=ball, linear=True, levels=(0, 0.7))
+    >>> sm.x[32, 8:57:8].round(3), u[32, 8:57:8]
+    (array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75], dtype=float32), array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75]))
+    >>> sm.data[0, 0]  # outside: coverage 0, painted yellow
+    array([1., 1., 0., 0.], dtype=float32)
+    """
+    step = on_step or (lambda label: None)
+    photo = check_colour_photo(photo)
+    shape = photo.shape[:2]
+    if red_from not in ("right", "left"):
+        raise ShapemapError(f"`red_from` must be 'right' or 'left'; got {red_from!r}")
+    if green_from not in ("top", "bottom"):
+        raise ShapemapError(f"`green_from` must be 'top' or 'bottom'; got {green_from!r}")
+    if outside not in OUTSIDE:
+        raise ShapemapError(f"`outside` must be 'yellow' or 'neutral'; got {outside!r}")
+    if denoise not in DENOISE:
+        raise ShapemapError(f"`denoise` must be one of {', '.join(DENOISE)}; got {denoise!r}")
+    if feather < 0:
+        raise ShapemapError(f"`feather` must be >= 0; got {feather!r}")
+
+    soft = None
+    if mask is not None:
+        m = _as_mask(mask, shape, "mask")
+        hard = m > 0.5
+        if np.any((m > 0.01) & (m < 0.99)):
+            soft = np.clip(m, 0, 1)
+    elif clean_plate is not None:
+        plate = check_colour_photo(clean_plate, name="clean_plate")
+        hard = clean_plate_mask(photo, plate, threshold=threshold)
+    else:
+        hard = object_mask(photo, method=auto_mask, key_color=key_color, threshold=threshold,
+                           max_pixels=max_grabcut_pixels)
+    step("mask")
+    if not hard.any():
+        raise ShapemapError("no object found in the photo (the mask is empty); pass --mask, "
+                            "--clean-plate or another --auto-mask")
+    if hard.all():
+        raise ShapemapError("the mask covers the whole photo: no background found; pass --mask "
+                            "or --clean-plate")
+    coverage = soft if soft is not None else feather_coverage(hard, feather=feather)
+
+    lin = photo if linear else srgb_to_linear(photo)
+    trusted = cv2.erode(hard.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    if trusted.sum() < 16:
+        trusted = hard
+    rg = nearest_fill(np.ascontiguousarray(lin[:, :, :2]), trusted)
+    step("linear")
+    if denoise != "none":
+        guide = nearest_fill(lin, trusted)
+        rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
+        step("denoise")
+    rg = apply_levels(rg, trusted, levels=levels)
+    xy = rg * 2 - 1
+    if red_from == "left":
+        xy[:, :, 0] *= -1
+    if green_from == "bottom":
+        xy[:, :, 1] *= -1
+    step("levels")
+
+    if isinstance(thickness, str):
+        if thickness != "dome":
+            raise ShapemapError(f"`thickness` must be a number, 'dome' or an image; got {thickness!r}")
+        d = dome_thickness(hard)
+        d = np.maximum(d, 1.0 / 255) * (coverage > 0)
+    elif np.ndim(thickness) == 0:
+        t = float(thickness)
+        if not 0 <= t <= 1:
+            raise ShapemapError(f"a constant thickness must be in [0, 1]; got {t}")
+        d = np.full(shape, t, np.float32)
+    else:
+        d = np.clip(_as_mask(thickness, shape, "thickness"), 0, 1)
+    paint = np.asarray(OUTSIDE[outside], np.float32)
+    out = np.empty(shape + (4,), np.float32)
+    out[:, :, :2] = xy
+    out[:, :, 2] = d
+    out[:, :, 3] = coverage
+    out[coverage <= 0, :3] = paint
+    step("done")
+    return ShapeMap(out)
+
