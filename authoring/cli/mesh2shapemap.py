@@ -1,0 +1,146 @@
+"""`mesh2shapemap`: a shape map from a 3D mesh (normals plus ray-traversed thickness)."""
+
+import warnings
+
+from render import ShapemapError
+from render.clitools import make_parser, progress, run_cli
+
+EPILOG = """\
+examples:
+  mesh2shapemap samples/meshes/wine_bottle.glb -o bottle.png --size 512 --preview bottle_preview.png
+  mesh2shapemap model.obj -o side.png --view left --rotate 0,0,15 --samples 3 --extent 2.5
+
+World axes as in glTF/OBJ: +y up, the object's front faces +z; the camera is
+orthographic and looks along -z (SPEC §1). --view left puts the camera at -x,
+the same as --rotate 0,90,0; --rotate turns the object after --view about the
+image's x (right), y (up) and z (towards you) axes, in that order, in degrees.
+Thickness d is the length of the view ray inside the mesh; rays that meet an
+open surface are repaired by ray parity and reported as a warning.
+"""
+
+
+def build_parser():
+    from authoring.mesh import BACKENDS, THICKNESS_MODES, VIEWS
+
+    p = make_parser("mesh2shapemap", "Render a shape map (x, y = view-space normal, d = thickness, "
+                    "c = coverage; SPEC §2) of a mesh.", EPILOG)
+    p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
+    p.add_argument("mesh", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened)")
+    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
+    g = p.add_argument_group("view")
+    g.add_argument("--size", default="1024", metavar="W[xH]", help="image size in pixels (default 1024)")
+    g.add_argument("--view", choices=list(VIEWS), default="front",
+                   help="camera position: front looks along -z at the +z side (default front)")
+    g.add_argument("--rotate", metavar="RX,RY,RZ",
+                   help="degrees about the image's x, y, z axes, applied after --view")
+    g.add_argument("--margin", type=float, default=0.05, metavar="F",
+                   help="free border when fitting, share of the shorter side (default %(default)s)")
+    g.add_argument("--extent", metavar="S|X0,X1,Y0,Y1",
+                   help="place instead of fit: the shorter side spans S world units around the view "
+                        "axis, or the view-space window X0,X1,Y0,Y1 (same scale across frames)")
+    g = p.add_argument_group("shading")
+    g.add_argument("--samples", type=int, default=2, metavar="N",
+                   help="N x N rays per pixel for antialiasing; coverage = share that hit (default 2)")
+    g.add_argument("--thickness", choices=THICKNESS_MODES, default="max",
+                   help="max: ray length inside / the largest; normal-z: d = n_z (default max)")
+    g.add_argument("--thickness-scale", type=float, metavar="L",
+                   help="L world units map to d = 1 instead of the largest (consistent across frames)")
+    g.add_argument("--flat", action="store_true", help="face normals instead of interpolated vertex normals")
+    g.add_argument("--crease", type=float, default=30.0, metavar="DEG",
+                   help="edges sharper than DEG keep crisp normals (default %(default)s; 180 smooths all)")
+    g = p.add_argument_group("output")
+    g.add_argument("--backend", choices=BACKENDS, default="embree",
+                   help="embree: Embree rays (default); triangle: trimesh's pure-Python rays (slow); "
+                        "raster: OpenGL offscreen (EGL) with depth peeling")
+    g.add_argument("--bits", type=int, choices=(8, 16), default=16, help="bits per channel (default 16)")
+    g.add_argument("--preview", metavar="PNG",
+                   help="also write the map composited over the shipped background, for a quick look")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings")
+    return p
+
+
+def _numbers(text, name, counts):
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) not in counts:
+        want = " or ".join(str(c) for c in counts)
+        raise ShapemapError(f"{name} must be {want} comma-separated numbers; got {text!r}")
+    return vals
+
+
+def parse_size(text):
+    """``'512'`` -> (512, 512); ``'640x480'`` -> (640, 480)."""
+    parts = text.lower().split("x")
+    try:
+        if len(parts) not in (1, 2):
+            raise ValueError
+        vals = [int(p) for p in parts]
+    except ValueError:
+        raise ShapemapError(f"--size must be W or WxH in pixels; got {text!r}") from None
+    if min(vals) < 1:
+        raise ShapemapError(f"--size must be at least 1 pixel; got {text!r}")
+    return (vals[0], vals[-1])
+
+
+def preview_image(sm):
+    """The shape map composited over the shipped background, resized to cover it."""
+    import cv2
+    import numpy as np
+
+    import render
+
+    H, W = sm.shape
+    bg = render.default_background()
+    k = max(W / bg.shape[1], H / bg.shape[0])
+    bw, bh = max(W, round(bg.shape[1] * k)), max(H, round(bg.shape[0] * k))
+    bg = cv2.resize(bg, (bw, bh), interpolation=cv2.INTER_AREA if k < 1 else cv2.INTER_LINEAR)
+    y0, x0 = (bh - H) // 2, (bw - W) // 2
+    bg = np.ascontiguousarray(bg[y0:y0 + H, x0:x0 + W])
+    return render.composite(sm, bg, render.default_environment())
+
+
+def _run(args):
+    import render
+    from authoring.mesh import MeshRepairWarning, mesh_to_shapemap
+
+    size = parse_size(args.size)
+    rotate = _numbers(args.rotate, "--rotate", (3,)) if args.rotate else None
+    extent = None
+    if args.extent:
+        extent = _numbers(args.extent, "--extent", (1, 4))
+        extent = extent[0] if len(extent) == 1 else extent
+    render.check_output_path(args.output, [args.mesh])
+    if args.preview:
+        render.check_output_path(args.preview, [args.mesh, args.output])
+
+    with progress(total=1, desc="rays", quiet=args.quiet, unit="ray", unit_scale=True) as bar:
+        def tick(done, total):
+            bar.total = total
+            bar.update(done - bar.n)
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", MeshRepairWarning)
+            sm = mesh_to_shapemap(
+                args.mesh, size=size, view=args.view, rotate=rotate, margin=args.margin,
+                extent=extent, samples=args.samples, thickness=args.thickness,
+                thickness_scale=args.thickness_scale, flat=args.flat, crease=args.crease,
+                backend=args.backend, progress=tick)
+    for w in caught:
+        if not args.quiet:
+            print(f"mesh2shapemap: warning: {w.message}", file=__import__("sys").stderr)
+    preview = preview_image(sm) if args.preview else None
+    render.write_shapemap(args.output, sm, bits=args.bits)
+    if preview is not None:
+        render.write_image(args.preview, preview, bits=8)
+    return 0
+
+
+def main(argv=None):
+    """Entry point of ``mesh2shapemap``; returns the exit status."""
+    return run_cli(build_parser(), _run, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

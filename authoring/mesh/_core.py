@@ -1,0 +1,246 @@
+"""mesh_to_shapemap: trace (or rasterise) a view, then shade and measure."""
+
+import dataclasses
+import time
+import warnings
+
+import numpy as np
+
+from render import ShapeMap, ShapemapError
+
+from ._hits import barycentric_2d
+from ._load import load_mesh
+from ._view import image_extent, sample_grid, view_rotation
+
+THICKNESS_MODES = ("max", "normal-z")
+# On a watertight mesh a few odd rays are numerical (a ray grazing a silhouette
+# edge): counted in the report, warned about only above this share of pixels.
+_GLITCH_SHARE = 0.01
+
+
+class MeshRepairWarning(UserWarning):
+    """Some view rays saw an open or inconsistent surface and were repaired."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MeshReport:
+    """What :func:`mesh_to_shapemap` did, for logs and tests.
+
+    ``thickness_unit`` is the world length that became d = 1 (the largest
+    thickness under ``thickness='max'``, `thickness_scale` otherwise, 0 for
+    ``'normal-z'``); ``repaired_share`` is repaired pixels / covered pixels.
+    """
+
+    backend: str
+    faces: int
+    watertight: bool
+    window: tuple
+    rays: int
+    thickness_rays: int
+    repaired_rays: int
+    repaired_pixels: int
+    covered_pixels: int
+    repaired_share: float
+    thickness_unit: float
+    seconds: float
+
+
+def _backend(name):
+    from . import _raster, _rays
+
+    backends = {
+        "embree": lambda *a, **k: _rays.trace_rays(*a, engine="embree", **k),
+        "triangle": lambda *a, **k: _rays.trace_rays(*a, engine="triangle", **k),
+        "raster": _raster.trace_raster,
+    }
+    if name not in backends:
+        raise ShapemapError(f"`backend` must be one of {', '.join(BACKENDS)}; got {name!r}")
+    return backends[name]
+
+
+#: Backend names: 'embree' (default), 'triangle' (trimesh's pure-Python rays),
+#: 'raster' (OpenGL offscreen through pyrender's EGL platform, depth peeling).
+BACKENDS = ("embree", "triangle", "raster")
+
+
+def _size(size):
+    if np.ndim(size) == 0:
+        size = (size, size)
+    try:
+        W, H = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ShapemapError(f"`size` must be W or (W, H); got {size!r}") from None
+    if W < 1 or H < 1 or W != size[0] or H != size[1]:
+        raise ShapemapError(f"`size` must be positive whole numbers; got {tuple(size)!r}")
+    return W, H
+
+
+def _shading_mesh(mesh, flat, crease):
+    """The mesh whose vertex normals the shading interpolates: split at creases."""
+    import trimesh
+
+    if flat or crease >= 180 or len(mesh.face_adjacency_angles) == 0:
+        return mesh
+    if mesh.face_adjacency_angles.max() <= np.radians(crease):
+        return mesh
+    return trimesh.graph.smooth_shade(mesh, angle=np.radians(crease), facet_minarea=None)
+
+
+def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=None, margin=0.05,
+                     extent=None, samples=2, thickness="max", thickness_scale=None, flat=False,
+                     crease=30.0, backend="embree", return_report=False, progress=None):
+    """Render a shape map of a mesh: view-space normals and thickness (SPEC §2).
+
+    Parameters
+    ----------
+    mesh_or_path : str, os.PathLike, trimesh.Trimesh or trimesh.Scene
+        Anything :func:`load_mesh` takes.
+    size : int or (W, H) int
+        Image size in pixels.
+    view : {'front', 'back', 'left', 'right', 'top', 'bottom'}
+        Where the camera stands; see :data:`VIEWS` (world +y up, front = +z).
+    rotate : (3,) float, optional
+        Degrees about the view's x, y, z axes, applied after `view`.
+    margin : float
+        Free border when fitting the mesh, as a share of the shorter side.
+    extent : float or (4,) float, optional
+        Place instead of fit: the shorter side spans `extent` world units
+        centred on the view axis, or the window (xmin, xmax, ymin, ymax).
+    samples : int
+        N x N stratified rays per pixel; coverage c is the share that hit.
+    thickness : {'max', 'normal-z'}
+        'max': d is the length of the view ray inside the mesh divided by
+        the largest such length (or by `thickness_scale`); 'normal-z': d = n_z.
+    thickness_scale : float, optional
+        World length that maps to d = 1 (longer is clipped), so that frames
+        and objects share one scale. Only with ``thickness='max'``.
+    flat : bool
+        Face normals instead of normals interpolated from the vertices.
+    crease : float
+        Degrees: edges sharper than this keep a crisp normal (smooth shading
+        is split there); 180 smooths everything.
+    backend : {'embree', 'triangle', 'raster'}
+    return_report : bool
+        Also return a :class:`MeshReport`.
+    progress : callable, optional
+        Called as ``progress(done, total)`` with the work units (rays) done.
+
+    Returns
+    -------
+    shapemap : render.ShapeMap
+    report : MeshReport
+        Only with `return_report`.
+
+    Warns
+    -----
+    MeshRepairWarning
+        When view rays met an open or inconsistent surface and their
+        thickness was repaired (see Notes); says the share of pixels. On a
+        watertight mesh only when 1 % of the covered pixels or more are
+        affected (a few grazing rays are rounding, and only counted).
+
+    Notes
+    -----
+    Normals: at each sample, the first surface hit's normal, interpolated
+    from the vertex normals with the hit's barycentric coordinates, turned
+    into view space; where the visible face looks away from the viewer (the
+    inside of an open cup, flipped faces) the normal is flipped to the visible
+    side. x, y and d are averages over the samples that hit; c = hits / N².
+
+    Thickness: all hits along a ray, sorted, summed where the winding number
+    is positive; rays that do not close are repaired by ray parity (see
+    ``inside_length``), counted in the report and warned about.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> sm = mesh_to_shapemap(trimesh.creation.icosphere(3), size=16, margin=0)
+    >>> sm.shape, round(float(sm.d.max()), 2), round(float(sm.c[8, 8]), 2)
+    ((16, 16), 1.0, 1.0)
+    """
+    start = time.perf_counter()
+    W, H = _size(size)
+    if int(samples) != samples or samples < 1:
+        raise ShapemapError(f"`samples` must be a whole number >= 1; got {samples!r}")
+    samples = int(samples)
+    if thickness not in THICKNESS_MODES:
+        raise ShapemapError(f"`thickness` must be one of {', '.join(THICKNESS_MODES)}; got {thickness!r}")
+    if thickness_scale is not None:
+        if thickness != "max":
+            raise ShapemapError("`thickness_scale` applies to thickness='max' only")
+        if not (np.isfinite(thickness_scale) and thickness_scale > 0):
+            raise ShapemapError(f"`thickness_scale` must be a positive length; got {thickness_scale!r}")
+    if not (np.isfinite(crease) and 0 <= crease <= 180):
+        raise ShapemapError(f"`crease` must be in [0, 180] degrees; got {crease!r}")
+    trace = _backend(backend)
+    R = view_rotation(view, rotate)
+
+    mesh = load_mesh(mesh_or_path)
+    watertight = bool(mesh.is_watertight)
+    mesh = _shading_mesh(mesh, flat, crease)
+    verts = mesh.vertices @ R.T
+    tri_xy = verts[mesh.faces][:, :, :2]
+    e1, e2 = tri_xy[:, 1] - tri_xy[:, 0], tri_xy[:, 2] - tri_xy[:, 0]
+    if np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() <= 1e-12 * float(mesh.scale) ** 2:
+        raise ShapemapError("the mesh projects to zero area in this view")
+    window = image_extent(verts, (W, H), margin=margin, extent=extent)
+
+    total = samples * samples * W * H + (W * H if thickness == "max" else 0)
+    done = [0]
+
+    def tick(n):
+        done[0] += n
+        if progress is not None:
+            progress(min(done[0], total), total)
+
+    res = trace(mesh, R, (W, H), window, samples, thickness=thickness == "max", progress=tick)
+
+    # shading: per-sample normals, averaged per pixel over the samples that hit
+    N = samples
+    xs, ys = sample_grid((W, H), window, N)
+    hit = res.face >= 0
+    ri, rj = np.nonzero(hit)
+    f = res.face[ri, rj]
+    if flat:
+        normals = mesh.face_normals[f] @ R.T
+    else:
+        bary = barycentric_2d(tri_xy[f], np.stack([xs[rj], ys[ri]], axis=1))
+        vn = mesh.vertex_normals[mesh.faces[f]]  # (M, 3, 3)
+        normals = np.einsum("mk,mkj->mj", bary, vn) @ R.T
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    back = (mesh.face_normals[f] @ R.T)[:, 2] < 0
+    normals[back] *= -1
+    pix = (ri // N) * W + rj // N
+    count = np.bincount(pix, minlength=W * H)
+    per = np.maximum(count, 1)
+    nx = np.bincount(pix, weights=normals[:, 0], minlength=W * H) / per
+    ny = np.bincount(pix, weights=normals[:, 1], minlength=W * H) / per
+    c = count / float(N * N)
+    covered = count > 0
+
+    if thickness == "normal-z":
+        d = np.bincount(pix, weights=normals[:, 2], minlength=W * H) / per
+        unit = 0.0
+    else:
+        d = res.thickness.ravel().copy()
+        unit = float(thickness_scale) if thickness_scale is not None else float(d.max())
+        d = d / unit if unit > 0 else np.zeros_like(d)
+    d = np.where(covered, np.clip(d, 0, 1), 0.0)
+
+    repaired = res.repaired.ravel() & covered
+    n_cov = int(covered.sum())
+    share = float(repaired.sum()) / max(n_cov, 1)
+    if res.repaired_rays and (not watertight or share >= _GLITCH_SHARE):
+        warnings.warn(
+            f"the mesh is {'watertight' if watertight else 'not watertight'}: {res.repaired_rays} view "
+            f"rays met an open or inconsistent surface and were repaired by ray parity "
+            f"({100 * share:.2f}% of covered pixels)", MeshRepairWarning, stacklevel=2)
+    sm = ShapeMap.from_channels(*(a.reshape(H, W).astype(np.float32) for a in (nx, ny, d, c)))
+    if not return_report:
+        return sm
+    report = MeshReport(
+        backend=backend, faces=int(len(mesh.faces)), watertight=watertight, window=window,
+        rays=res.rays, thickness_rays=res.thickness_rays, repaired_rays=res.repaired_rays,
+        repaired_pixels=int(repaired.sum()), covered_pixels=n_cov, repaired_share=share,
+        thickness_unit=unit, seconds=time.perf_counter() - start)
+    return sm, report

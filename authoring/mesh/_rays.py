@@ -1,0 +1,186 @@
+"""Ray backends: Embree (``embreex``) and trimesh's pure-Python engine, one interface.
+
+An engine answers two questions for rays ``origins + t * direction``:
+``first(origins, direction)`` gives the face each ray hits first (-1 for a
+miss) and ``all(origins, direction)`` gives every hit as flat arrays
+(ray index, t, +1 entering / -1 leaving). :func:`trace_rays` drives either
+engine over the sample grid of a view.
+"""
+
+import numpy as np
+
+from ._hits import inside_length, pad_hits
+from ._view import sample_grid
+
+_CHUNK = 1 << 18  # rays per call: bounds memory and feeds the progress bar
+_MAX_HITS = 256
+
+
+class EmbreeEngine:
+    """Intel Embree through ``embreex``: about 10M first-hit rays/s on one core."""
+
+    name = "embree"
+
+    def __init__(self, mesh, *, eps):
+        try:
+            from embreex import rtcore_scene
+            from embreex.mesh_construction import TriangleMesh
+        except ImportError as exc:  # pragma: no cover - embreex is a dependency
+            raise ImportError("ray backend 'embree' needs `pip install embreex`") from exc
+        # embree works in float32: move the mesh to its own centre first
+        self._origin = mesh.bounds.mean(axis=0)
+        self._scene = rtcore_scene.EmbreeScene(robust=True)
+        TriangleMesh(scene=self._scene, vertices=(mesh.vertices - self._origin).astype(np.float32),
+                     indices=np.asarray(mesh.faces, dtype=np.int32))
+        self._normals = np.asarray(mesh.face_normals)
+        self._eps = eps
+
+    def _run(self, origins, direction):
+        o = (origins - self._origin).astype(np.float32)
+        d = np.broadcast_to(direction.astype(np.float32), o.shape)
+        res = self._scene.run(o, np.ascontiguousarray(d), output=1)
+        return res["primID"].astype(np.int64), res["tfar"].astype(np.float64)
+
+    def first(self, origins, direction):
+        face, _ = self._run(origins, direction)
+        return face
+
+    def all(self, origins, direction):
+        n = len(origins)
+        origins = np.array(origins, dtype=np.float64)
+        travelled = np.zeros(n)
+        last = np.full(n, -1, np.int64)
+        live = np.arange(n)
+        rays, ts, faces = [], [], []
+        for _ in range(_MAX_HITS):
+            if not len(live):
+                break
+            face, t = self._run(origins[live], direction)
+            hit = face >= 0
+            live, face, t = live[hit], face[hit], t[hit]
+            travelled[live] += t
+            new = face != last[live]  # a ray stuck on the face it left is not a new hit
+            rays.append(live[new])
+            ts.append(travelled[live[new]])
+            faces.append(face[new])
+            last[live] = face
+            step = t + self._eps
+            origins[live] += step[:, None] * direction
+            travelled[live] += self._eps
+        ray = np.concatenate(rays) if rays else np.zeros(0, np.int64)
+        face = np.concatenate(faces) if faces else np.zeros(0, np.int64)
+        t = np.concatenate(ts) if ts else np.zeros(0)
+        return ray, t, _sign(self._normals[face], direction)
+
+
+class TriangleEngine:
+    """trimesh's pure-Python (numpy + rtree) ray-triangle engine: slow, dependency-light."""
+
+    name = "triangle"
+
+    def __init__(self, mesh, *, eps):
+        from trimesh.ray.ray_triangle import RayMeshIntersector
+
+        self._ray = RayMeshIntersector(mesh)
+        self._normals = np.asarray(mesh.face_normals)
+
+    def _hits(self, origins, direction, multiple):
+        d = np.broadcast_to(direction, origins.shape)
+        face, ray, loc = self._ray.intersects_id(origins, d, multiple_hits=multiple,
+                                                 return_locations=True)
+        t = np.einsum("ij,j->i", loc - origins[ray], direction)
+        return np.asarray(ray, np.int64), t, np.asarray(face, np.int64)
+
+    def first(self, origins, direction):
+        ray, t, face = self._hits(origins, direction, True)
+        out = np.full(len(origins), -1, np.int64)
+        order = np.lexsort((-t, ray))  # per ray, the smallest t is written last
+        out[ray[order]] = face[order]
+        return out
+
+    def all(self, origins, direction):
+        ray, t, face = self._hits(origins, direction, True)
+        return ray, t, _sign(self._normals[face], direction)
+
+
+RAY_ENGINES = {"embree": EmbreeEngine, "triangle": TriangleEngine}
+
+
+def _sign(face_normals, direction):
+    """+1 where a ray enters through the face (it faces the ray), -1 where it leaves."""
+    return np.where(face_normals @ direction < 0, 1, -1).astype(np.int32)
+
+
+def _chunks(n, progress):
+    for lo in range(0, n, _CHUNK):
+        hi = min(n, lo + _CHUNK)
+        yield slice(lo, hi)
+        if progress is not None:
+            progress(hi - lo)
+
+
+class RayTrace:
+    """What a backend returns (see ``_core``): per-sample faces, per-pixel thickness."""
+
+    def __init__(self, face, thickness, repaired, rays, thickness_rays, repaired_rays):
+        self.face = face                    # (N*H, N*W) int64, -1 = miss
+        self.thickness = thickness          # (H, W) float64 world units, mean over hit rays
+        self.repaired = repaired            # (H, W) bool, a repaired ray in the pixel
+        self.rays = rays                    # first-hit rays cast
+        self.thickness_rays = thickness_rays
+        self.repaired_rays = repaired_rays
+
+
+def trace_rays(mesh, rotation, size, window, samples, *, engine="embree", thickness=True,
+               progress=None):
+    """Cast the view's rays with a ray engine.
+
+    First hits at every one of the N x N samples of each pixel (normals and
+    coverage); all hits for thickness at one ray per fully covered pixel (its
+    centre: thickness is smooth) and at every hitting sample of a pixel on the
+    silhouette, averaged per pixel.
+    """
+    W, H = size
+    N = samples
+    eps = 1e-5 * float(mesh.scale)
+    eng = RAY_ENGINES[engine](mesh, eps=eps)
+    direction = rotation.T @ np.array([0.0, 0.0, -1.0])
+    z0 = float((mesh.vertices @ rotation.T)[:, 2].max()) + 1e-3 * float(mesh.scale) + eps
+
+    def origins(x, y):
+        pts = np.stack([x, y, np.full(len(x), z0)], axis=1)
+        return pts @ rotation  # view -> world (R is orthogonal)
+
+    xs, ys = sample_grid(size, window, N)
+    X = np.broadcast_to(xs[None, :], (N * H, N * W)).ravel()
+    Y = np.broadcast_to(ys[:, None], (N * H, N * W)).ravel()
+    face = np.empty(X.size, np.int64)
+    for sl in _chunks(X.size, progress):
+        face[sl] = eng.first(origins(X[sl], Y[sl]), direction)
+    face = face.reshape(N * H, N * W)
+    hit = face >= 0
+    rays = int(X.size)
+
+    thick = np.zeros((H, W))
+    repaired = np.zeros((H, W), bool)
+    if not thickness:
+        return RayTrace(face, thick, repaired, rays, 0, 0)
+    count = hit.reshape(H, N, W, N).sum(axis=(1, 3))
+    full = count == N * N
+    partial_sample = hit & ~np.repeat(np.repeat(full, N, axis=0), N, axis=1)
+    cx, cy = sample_grid(size, window, 1)
+    fi, fj = np.nonzero(full)
+    si, sj = np.nonzero(partial_sample)
+    tx = np.concatenate([cx[fj], xs[sj]])
+    ty = np.concatenate([cy[fi], ys[si]])
+    pix = np.concatenate([fi * W + fj, (si // N) * W + sj // N])
+    length = np.empty(len(tx))
+    bad = np.empty(len(tx), bool)
+    for sl in _chunks(len(tx), progress):
+        ray, t, s = eng.all(origins(tx[sl], ty[sl]), direction)
+        t_pad, s_pad = pad_hits(ray, t, s, sl.stop - sl.start, eps=eps)
+        length[sl], bad[sl] = inside_length(t_pad, s_pad)
+    n_per = np.bincount(pix, minlength=H * W)
+    thick = (np.bincount(pix, weights=length, minlength=H * W) / np.maximum(n_per, 1)).reshape(H, W)
+    repaired = (np.bincount(pix, weights=bad, minlength=H * W) > 0).reshape(H, W)
+    return RayTrace(face, thick, repaired, rays, int(len(tx)), int(bad.sum()))
