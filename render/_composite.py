@@ -8,9 +8,11 @@ artist dragging a slider pays only for the lookups; :func:`composite` is the
 one-shot function.
 """
 
+import hashlib
 import math
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from ._color import linear_to_srgb, srgb_to_linear
@@ -167,24 +169,36 @@ class Compositor:
         self._cache = {}
 
     # -- caches --------------------------------------------------------------
-    def _cached(self, key, build):
-        if key not in self._cache:
-            self._cache[key] = build()
-        return self._cache[key]
+    def _cached(self, kind, key, build):
+        """Memoise `build()` under (kind, key), keeping the last two keys of each kind.
+
+        Two, so that a slider moving back and forth between renders, or a
+        preview and a full render, do not rebuild; no more, so that dragging
+        through many values does not pile up memory.
+        """
+        slot = self._cache.setdefault(kind, {})
+        if key in slot:
+            slot[key] = slot.pop(key)  # most recent last
+        else:
+            while len(slot) >= 2:
+                slot.pop(next(iter(slot)))
+            slot[key] = build()
+        return slot[key]
 
     def _colors(self, which, linear):
         image = getattr(self, which)
         if not linear or image is None:
             return image
-        return self._cached(("linear", which), lambda: srgb_to_linear(image))
+        return self._cached("linear-" + which, True, lambda: srgb_to_linear(image))
 
     def _pyramid(self, which, edge, linear):
-        return self._cached(("pyramid", which, edge, linear),
+        return self._cached("pyramid-" + which, (edge, linear),
                             lambda: BlurPyramid(self._colors(which, linear), edge=edge))
 
     def _layout(self, at, tile):
         """Where the layer lies: window in the background, layer indices, coverage box."""
-        return self._cached(("layout", at, tile), lambda: _Layout(self.shape, self.background.shape[:2], at, tile))
+        return self._cached("layout", (at, tile),
+                            lambda: _Layout(self.shape, self.background.shape[:2], at, tile, self.foreground_alpha))
 
     # -- rendering -----------------------------------------------------------
     def render(self, **params):
@@ -196,67 +210,95 @@ class Compositor:
         """
         p = resolve_params(params)
         linear = p["linear"]
-        bg = self._colors("background", linear)
         out = self.background.copy()
         lay = self._layout(p["at"], p["tile"])
-        if lay.empty:
+        fg_box = lay.fg_box if self.foreground is not None and p["alpha_g"] > 0 else None
+        region = lay.region(fg_box)
+        if region is None:
             return out
-        win = lay.window
-        inner = bg[win].copy()
+        bg = self._colors("background", linear)
+        work = bg[region].copy()
         if lay.box is not None:
-            inner[lay.box] = self._refract_reflect(lay, p, bg)
-        if self.foreground is not None and p["alpha_g"] > 0:
-            fg = self._colors("foreground", linear)[lay.rows[:, None], lay.cols[None, :]]
-            alpha = (p["alpha_g"] * self.foreground_alpha[lay.rows[:, None], lay.cols[None, :]])[:, :, None]
-            inner += alpha * (fg - inner)
-        out[win] = linear_to_srgb(inner) if linear else inner
-        np.clip(out, 0, 1, out=out)
+            work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
+        if fg_box is not None:
+            fg, fg_alpha = self._cached("foreground", (p["at"], p["tile"], linear),
+                                        lambda: lay.crop(self._colors("foreground", linear), fg_box,
+                                                         self.foreground_alpha))
+            sub = lay.within(fg_box, region)
+            work[sub] = _blend(fg, work[sub], fg_alpha * np.float32(p["alpha_g"]))
+        if linear:
+            work = linear_to_srgb(work)
+        np.clip(work, 0, 1, out=work)
+        out[region] = work
         return out
 
     def _refract_reflect(self, lay, p, bg):
         """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
-        cols = g.cols + np.float32(-k) * g.dx
-        rows = g.rows + np.float32(k) * g.dy
+        cols = cv2.scaleAdd(g.dx, -k, g.cols)
+        rows = cv2.scaleAdd(g.dy, k, g.rows)
         sigma = p["translucency"]
         if p["adaptive_blur"] > 0 and k != 0:
-            sigma = np.float32(p["translucency"]) + np.float32(p["adaptive_blur"] * abs(k)) * g.dlen
-        bt = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
-        base = bg[lay.window][lay.box]
-        c = g.c[:, :, None]
-        if p["no_reflection"]:
-            return base + c * (bt - base)
-        env = self._reflection(lay, p)
-        if p["mirror"]:
-            return base + c * (env - base)
-        f = self._fresnel(lay, p)
-        return base + c * (bt - base + f[:, :, None] * (env - bt))
+            sigma = g.dlen * np.float32(p["adaptive_blur"] * abs(k)) + np.float32(p["translucency"])
+        inside = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+        if not p["no_reflection"]:
+            env = self._reflection(lay, p)
+            if p["mirror"]:
+                inside = env
+            else:
+                inside = _blend(env, inside, self._fresnel(lay, p))
+        if g.fully_covered:
+            return inside
+        base = bg[lay.box]
+        out = _blend(inside, base, g.c)
+        np.copyto(out, base, where=g.uncovered)  # exactly the background where c = 0
+        return out
 
     def _fresnel(self, lay, p):
-        t_code = self._cached(("t", p["at"], p["tile"], p["fresnel_t"], p["w"]),
+        t_code = self._cached("fresnel-t", (p["at"], p["tile"], p["fresnel_t"], p["w"]),
                               lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
         lut = fresnel_lut(p["a"], p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE)
-        return lut[t_code]
+        return np.take(lut, t_code)
 
     def _reflection(self, lay, p):
-        env = self.environment
-        he, we = env.shape[:2]
-        cx, cy = p["env_center"]
-        if p["reflection"] == "sphere":
-            ucol, vrow = self._cached(("sphere", p["at"], p["tile"]), lay.sphere_uv)
-        else:
-            ucol, vrow = self._cached(("plane", p["at"], p["tile"], p["w"], p["env_distance"]),
-                                      lambda: lay.plane_uv(p["w"], p["env_distance"]))
-        cols = (ucol + np.float32(cx)) * np.float32(we) - np.float32(0.5)
-        rows = (np.float32(1 - cy) - vrow) * np.float32(he) - np.float32(0.5)
+        """EI(R) over the coverage box; it does not depend on a, so a slider on a reuses it."""
         gloss = p["gloss"]
         if np.ndim(gloss) == 2:
             if gloss.shape != self.shape.shape:
                 raise ShapemapError(f"the gloss map is {gloss.shape[1]}x{gloss.shape[0]} but the shape map "
                                     f"is {self.shape.shape[1]}x{self.shape.shape[0]}")
+            gloss_key = hashlib.blake2b(np.ascontiguousarray(gloss, np.float32).tobytes(), digest_size=16).digest()
+        else:
+            gloss_key = gloss
+        key = (p["at"], p["tile"], p["reflection"], p["env_center"], gloss_key, p["linear"])
+        if p["reflection"] == "plane":
+            key += (p["w"], p["env_distance"])
+        return self._cached("reflection", key, lambda: self._lookup_environment(lay, p))
+
+    def _lookup_environment(self, lay, p):
+        he, we = self.environment.shape[:2]
+        cx, cy = p["env_center"]
+        if p["reflection"] == "sphere":
+            ucol, vrow = lay.sphere_uv()
+        else:
+            ucol, vrow = lay.plane_uv(p["w"], p["env_distance"])
+        cols = (ucol + np.float32(cx)) * np.float32(we) - np.float32(0.5)
+        rows = (np.float32(1 - cy) - vrow) * np.float32(he) - np.float32(0.5)
+        gloss = p["gloss"]
+        if np.ndim(gloss) == 2:
             gloss = lay.crop_box(gloss)
         return self._pyramid("environment", "wrap", p["linear"]).sample(cols, rows, gloss)
+
+
+def _blend(top, bottom, weight):
+    """weight·top + (1 − weight)·bottom for (h, w, 3) images and an (h, w) weight.
+
+    OpenCV's blendLinear divides by (w₁ + w₂ + 1e-5); scaling both weights by
+    1e5 makes that a relative error of 1e-10 instead of 1e-5.
+    """
+    w1 = weight * np.float32(1e5)
+    return cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1)
 
 
 class _Fields:
@@ -268,12 +310,27 @@ class _Fields:
         self.cols, self.rows = cols, rows
         self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign
         self.dlen = d * np.hypot(x, y)
+        self.fully_covered = bool((c >= 1).all())
+        self.uncovered = (c <= 0)[:, :, None]
+
+
+def _bbox(mask, r0, c0):
+    """Bounding box of `mask` as background slices, offset by (r0, c0); None if empty."""
+    rr = np.flatnonzero(mask.any(axis=1))
+    if rr.size == 0:
+        return None
+    cc = np.flatnonzero(mask.any(axis=0))
+    return (slice(r0 + rr[0], r0 + rr[-1] + 1), slice(c0 + cc[0], c0 + cc[-1] + 1))
 
 
 class _Layout:
-    """The layer's footprint on the background for one placement and tiling."""
+    """The layer's footprint on the background for one placement and tiling.
 
-    def __init__(self, shape, bg_shape, at, tile):
+    Boxes are pairs of slices in background pixels: `box` holds the covered
+    pixels (c > 0), `fg_box` the pixels the foreground paints (α_FI > 0).
+    """
+
+    def __init__(self, shape, bg_shape, at, tile, fg_alpha=None):
         H, W = bg_shape
         h, w = shape.shape
         x0, y0 = at
@@ -288,23 +345,49 @@ class _Layout:
             c0, c1 = max(0, x0), min(W, x0 + w)
             self.rows = np.arange(r0, max(r0, r1)) - y0
             self.cols = np.arange(c0, max(c0, c1)) - x0
-        self.empty = r1 <= r0 or c1 <= c0
-        self.window = (slice(r0, r1), slice(c0, c1))
-        self.box = None
-        if self.empty:
+        self.origin = (r0, c0)  # background pixel of window row/column 0
+        self.box = self.fg_box = None
+        if r1 <= r0 or c1 <= c0:
             return
-        cov = shape.c[self.rows[:, None], self.cols[None, :]] > 0
-        if not cov.any():
+        if fg_alpha is not None:
+            self.fg_box = _bbox(self._take(fg_alpha) > 0, r0, c0)
+        self.box = _bbox(self._take(shape.c) > 0, r0, c0)
+        if self.box is None:
             return
-        rr = np.flatnonzero(cov.any(axis=1))
-        cc = np.flatnonzero(cov.any(axis=0))
-        self.box = (slice(rr[0], rr[-1] + 1), slice(cc[0], cc[-1] + 1))
-        self.box_rows = self.rows[self.box[0]]  # layer indices inside the box
-        self.box_cols = self.cols[self.box[1]]
+        self.box_rows, self.box_cols = self._indices(self.box)
         data = shape.data[self.box_rows[:, None], self.box_cols[None, :]]
-        grid_r, grid_c = np.meshgrid(np.arange(r0 + rr[0], r0 + rr[-1] + 1, dtype=np.float32),
-                                     np.arange(c0 + cc[0], c0 + cc[-1] + 1, dtype=np.float32), indexing="ij")
+        grid_r, grid_c = np.meshgrid(np.arange(self.box[0].start, self.box[0].stop, dtype=np.float32),
+                                     np.arange(self.box[1].start, self.box[1].stop, dtype=np.float32),
+                                     indexing="ij")
         self.fields = _Fields(data, grid_c, grid_r)
+
+    def _take(self, layer_array, box=None):
+        rows, cols = (self.rows, self.cols) if box is None else self._indices(box)
+        return layer_array[rows[:, None], cols[None, :]]
+
+    def _indices(self, box):
+        """Layer rows and columns under a background box."""
+        r0, c0 = self.origin
+        return (self.rows[box[0].start - r0 : box[0].stop - r0], self.cols[box[1].start - c0 : box[1].stop - c0])
+
+    def region(self, fg_box=None):
+        """The smallest background box that holds the coverage box and `fg_box`."""
+        boxes = [b for b in (self.box, fg_box) if b is not None]
+        if not boxes:
+            return None
+        return (slice(min(b[0].start for b in boxes), max(b[0].stop for b in boxes)),
+                slice(min(b[1].start for b in boxes), max(b[1].stop for b in boxes)))
+
+    @staticmethod
+    def within(box, region):
+        """`box` relative to `region` (both background boxes)."""
+        return (slice(box[0].start - region[0].start, box[0].stop - region[0].start),
+                slice(box[1].start - region[1].start, box[1].stop - region[1].start))
+
+    def crop(self, fg_rgb, box, fg_alpha):
+        """Foreground colour and alpha under a background box."""
+        return (np.ascontiguousarray(self._take(fg_rgb, box)),
+                np.ascontiguousarray(self._take(fg_alpha, box)))
 
     def crop_box(self, layer_array):
         """A per-layer-pixel (h, w) array cut to the coverage box."""

@@ -16,6 +16,9 @@ import numpy as np
 from ._sample import edge_mode, sample
 
 
+_GUTTER = 2  # pixels of replicated edge around each level in the atlas
+
+
 def sigma_of_level(k):
     """The blur σ (level-0 pixels) of pyramid level k."""
     return 0.0 if k == 0 else 2.0 ** ((k - 1) / 2)
@@ -158,6 +161,68 @@ class BlurPyramid:
         top = int(math.ceil(float(lam.max())))
         if top == 0:
             return self._sample_level(0, cols, rows)
+        atlas, yoff, sx, sy = self._atlas(top)
+        if atlas is None:
+            return self._sample_by_level(lam, top, cols, rows)
+        # Trilinear in two lookups: every level sits in one atlas image, so each
+        # pixel's lower and upper level are fetched by one remap each.
+        lo = np.minimum(lam.astype(np.int32), top - 1)
+        frac = lam - lo.astype(np.float32)
+        cols, rows = self._fold(cols, rows)
+        cols += np.float32(self.PAD + 0.5)
+        rows += np.float32(self.PAD + 0.5)
+        samples = []
+        for k in (lo, lo + 1):
+            ac = cols * np.take(sx, k) + np.float32(_GUTTER - 0.5)
+            ar = rows * np.take(sy, k) + np.take(yoff, k)
+            samples.append(cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE))
+        w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
+        out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
+        return out[:, :, None] if out.ndim == 2 else out
+
+    def _fold(self, cols, rows):
+        """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
+        h, w = self._image.shape[:2]
+        if self._border == cv2.BORDER_REPLICATE:
+            return np.clip(cols, 0, w - 1), np.clip(rows, 0, h - 1)
+        if self._border == cv2.BORDER_WRAP:
+            return (np.mod(cols + 0.5, w, dtype=np.float32) - np.float32(0.5),
+                    np.mod(rows + 0.5, h, dtype=np.float32) - np.float32(0.5))
+        out = []
+        for x, n in ((cols, w), (rows, h)):  # half-sample symmetric, period 2n
+            t = np.mod(x + 0.5, 2 * n, dtype=np.float32)
+            out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
+        return out
+
+    def _atlas(self, top):
+        """Levels 0..top stacked in one image with gutters; (None, …) if too tall for remap."""
+        if getattr(self, "_atlas_cache", None) is not None and self._atlas_cache[0] >= top:
+            return self._atlas_cache[1:]
+        self.level(top)
+        levels = [cv2.copyMakeBorder(self._levels[k], _GUTTER, _GUTTER, _GUTTER, _GUTTER, cv2.BORDER_REPLICATE)
+                  for k in range(top + 1)]
+        height = sum(lv.shape[0] for lv in levels)
+        if height >= 32000:  # remap's fixed-point coordinates stop at 32767
+            return None, None, None, None
+        width = levels[0].shape[1]
+        channels = self._image.shape[2]
+        atlas = np.zeros((height, width, channels), np.float32)
+        yoff, sx, sy = [], [], []
+        h0, w0 = self._levels[0].shape[:2]
+        y = 0
+        for k, lv in enumerate(levels):
+            atlas[y : y + lv.shape[0], : lv.shape[1]] = lv.reshape(lv.shape[0], lv.shape[1], channels)
+            hk, wk = self._levels[k].shape[:2]
+            yoff.append(y + _GUTTER - 0.5)
+            sx.append(wk / w0)
+            sy.append(hk / h0)
+            y += lv.shape[0]
+        atlas = atlas[:, :, 0] if channels == 1 else atlas
+        tables = tuple(np.asarray(t, np.float32) for t in (yoff, sx, sy))
+        self._atlas_cache = (top, atlas, *tables)
+        return (atlas, *tables)
+
+    def _sample_by_level(self, lam, top, cols, rows):
         out = np.zeros(cols.shape + (self._image.shape[2],), np.float32)
         for k in range(top + 1):
             weight = np.maximum(0, 1 - np.abs(lam - k))
