@@ -291,7 +291,7 @@ def test_zero_blur_leaves_the_other_lookup_unblurred():
 
 # The blur is a mip pyramid with a per-pixel level (SPEC §4), an approximation of
 # the Gaussian. Max |render − exact Gaussian| measured on these inputs (14 Dec 2026):
-# translucency T=3: 7.0e-4, T=6: 3.9e-3; gloss G=3: 3.7e-4, G=5: 2.3e-3.
+# translucency T=3: 7.0e-4, T=6: 3.9e-3 (3.7e-3 after 5915090); gloss G=3: 3.7e-4, G=5: 2.3e-3.
 # Each bound is ~1.5x the measured value.
 TRANSLUCENCY_BOUND = {3: 1.1e-3, 6: 6e-3}
 GLOSS_BOUND = {3: 5.5e-4, 5: 3.4e-3}
@@ -319,8 +319,9 @@ def test_gloss_is_a_gaussian_blur_of_the_environment(sigma):
 
 # A layer covering the whole background pushes samples across every border, so
 # the blur's edge handling counts: a Gaussian of the background extended by the
-# edge mode. Measured with reflect / wrap (max over both): T=3 1.3e-3, T=6 4.2e-3;
-# the bounds are ~1.5x that, and clamp is held to the same.
+# edge mode. Measured (clamp / reflect / wrap): T=3 9.0e-4 / 1.3e-3 / 8.4e-4,
+# T=6 4.0e-3 / 4.1e-3 / 4.2e-3; the bounds are ~1.5x the largest. (Before 5915090
+# clamp's border was 0.018 / 0.045 off: the levels were not built from the clamped image.)
 BORDER_BOUND = {3: 2e-3, 6: 6.5e-3}
 NDIMAGE_MODE = {"clamp": "nearest", "reflect": "reflect", "wrap": "wrap"}
 
