@@ -1,0 +1,348 @@
+"""Physical refraction through a shape map (issue 8): Snell's law at both surfaces.
+
+The paper's refraction T = uv − a·d·s·(x, y) is linear for artistic control.
+This module is the second, physical mode: the eye ray refracts into the
+object at the front normal, travels through it, refracts out of its back and
+goes on to a background plane behind the layer.
+
+Geometry (pixels; x right, y up, z towards the viewer; the layer's middle is
+z = 0; m is the layer's shorter side)
+
+- Front surface at z = +d·L·m/2, the normal n of SPEC §3 (flattening w).
+- ``back='mirror'`` (default): the object is taken as symmetric about the
+  layer's mid-plane, so its back surface is z = −d·L·m/2 with the front
+  normal mirrored, (n_x, n_y, −n_z), at the exit point. This is exact for a
+  ball and for any body of revolution whose axis lies in the image plane.
+  The exit point is found by marching the refracted ray against the
+  thickness map (see :func:`snell_lookup` for the method and its accuracy).
+- ``back='flat'``: the back is the plane z = −L·m/2 with normal (0, 0, −1)
+  and the front is at z = (d − 1/2)·L·m (thickness d·L·m as before); the exit
+  point is found in closed form.
+- The background plane is at z = −D·m.
+
+Rules where the physics has no finite answer
+
+- d = 0 (or c = 0): no material; the ray passes straight through, unshifted,
+  with transmission 1.
+- Total internal reflection (TIR) on the way out (or on the way in, for
+  η < 1): no light is transmitted; the pixel is flagged in the TIR mask, its
+  transmission weight is 0 (so the compositor shows the reflected
+  environment there, f = 1), and its sample position is where the ray would
+  have gone had it continued undeviated (finite, never NaN).
+- The exit ray's |E_z| is clamped from below at :data:`EZ_MIN`, so a grazing
+  exit lands at most (depth to the plane)/EZ_MIN away instead of at infinity;
+  a background plane in front of the exit point is met at the exit point.
+"""
+
+import math
+
+import cv2
+import numpy as np
+
+from ._errors import ShapemapError
+
+BACK_MODES = ("mirror", "flat")
+MARCH_METHODS = ("fixed-point", "march")
+#: Floor of |E_z| for the ray that leaves the object (grazing exits).
+EZ_MIN = 0.05
+#: Floor of |T_z| for the ray inside the object.
+TZ_MIN = 1e-3
+#: Default number of lookups of the thickness map per method.
+DEFAULT_STEPS = {"fixed-point": 8, "march": 48}
+
+
+def schlick(cos, ior):
+    """Schlick's reflectance R₀ + (1 − R₀)(1 − cos θ)⁵, R₀ = ((η − 1)/(η + 1))².
+
+    `cos` is the cosine on the optically thinner side of the interface.
+
+    Examples
+    --------
+    >>> schlick(np.array([1.0, 0.0], np.float32), 1.5)
+    array([0.04, 1.  ], dtype=float32)
+    """
+    r0 = np.float32(((ior - 1) / (ior + 1)) ** 2)
+    c = np.clip(1 - np.asarray(cos, np.float32), 0, 1)
+    c2 = c * c
+    return r0 + np.float32(1 - r0) * (c2 * c2 * c)
+
+
+def _normal(x, y, w):
+    """SPEC §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²))))."""
+    wx, wy = np.float32(w) * x, np.float32(w) * y
+    r2 = wx * wx + wy * wy
+    nz = np.sqrt(np.maximum(0, 1 - r2))
+    norm = np.maximum(1, np.sqrt(r2))
+    return wx / norm, wy / norm, nz / norm
+
+
+def _lookup(image, cols, rows):
+    """Bilinear lookup, zero outside (OpenCV remap: positions on a 1/32-pixel grid)."""
+    out = cv2.remap(image, cols, rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out
+
+
+def _check(ior, object_depth, bg_distance, w, back, method):
+    for name, value in (("ior", ior), ("object_depth", object_depth), ("bg_distance", bg_distance), ("w", w)):
+        if not (np.isscalar(value) and math.isfinite(value)):
+            raise ShapemapError(f"`{name}` must be a finite number; got {value!r}")
+    if ior <= 0:
+        raise ShapemapError(f"`ior` must be positive; got {ior:g}")
+    if object_depth < 0:
+        raise ShapemapError(f"`object_depth` must not be negative; got {object_depth:g}")
+    if bg_distance < 0:
+        raise ShapemapError(f"`bg_distance` must not be negative; got {bg_distance:g}")
+    if not 0 < w <= 1:
+        raise ShapemapError(f"`w` must lie in (0, 1]; got {w:g}")
+    if back not in BACK_MODES:
+        raise ShapemapError(f"`back` must be one of {', '.join(BACK_MODES)}; got {back!r}")
+    if method not in MARCH_METHODS:
+        raise ShapemapError(f"`method` must be one of {', '.join(MARCH_METHODS)}; got {method!r}")
+
+
+def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=None, w=0.5,
+                 back="mirror", cols=None, rows=None, method="fixed-point", steps=None):
+    """Where each pixel's eye ray meets the background, by Snell's law at both surfaces.
+
+    Parameters
+    ----------
+    x, y, d : (h, w) float32
+        The shape map's fields over the region (the coverage box), SPEC §2.
+    c : (h, w) float32, optional
+        Coverage; where c = 0 there is no material (default: d > 0 is covered).
+    ior : float
+        Index of refraction η of the object (the surroundings have 1).
+    object_depth : float, default 1
+        L: the thickness d = 1 is L layer shorter sides.
+    bg_distance : float, default 1
+        D: the background plane is D layer shorter sides behind the layer's middle.
+    m : float, optional
+        The layer's shorter side in pixels (default: min(h, w) of the arrays).
+    w : float, default 0.5
+        Normal flattening of SPEC §3, in (0, 1]; w = 1 when (x, y) are true normals.
+    back : {'mirror', 'flat'}
+        The back surface: the front mirrored about the mid-plane, or a plane.
+    cols, rows : (h, w) float32, optional
+        Background pixel of each array pixel (default: the array indices).
+    method : {'fixed-point', 'march'}
+        How the crossing of the back surface is found (``back='mirror'``).
+    steps : int, optional
+        Lookups of the thickness map: fixed-point iterations (default 8) or
+        uniform march steps (default 48, then one secant refinement).
+
+    Returns
+    -------
+    cols, rows : (h, w) float32
+        Background sample positions, pixels (rows grow downwards).
+    weight : (h, w) float32 in [0, 1]
+        Transmission (1 − F_in)(1 − F_out), Schlick's approximation for η;
+        1 where there is no material, 0 under total internal reflection.
+    tir : (h, w) bool
+        Total internal reflection (the ray does not leave, or does not enter).
+
+    Notes
+    -----
+    The crossing of the back surface z = −h(p), h = d·L·m/2, solves
+    f(t) = h₀ + t·T_z + h(p₀ + t·T_xy) = 0 for the ray p₀ + t·T.
+
+    - ``'fixed-point'`` iterates t ← (h₀ + h(p(t)))/(−T_z) from the straight
+      chord t₀ = 2h₀/(−T_z). Each iteration is one bilinear lookup of h. It
+      contracts where |∇h·T_xy| < |T_z|, everywhere but a thin ring at the
+      rim of a ball where the ray meets the far side at a steep angle.
+    - ``'march'`` steps uniformly from t = 0 to where the ray passes below
+      the deepest back point, keeps the first sign change of f and refines it
+      by one secant step (linear interpolation of f).
+
+    Measured on the exact glass ball (256², η = 1.5, D = 3; docs/snell.md):
+    fixed-point with 8 lookups reaches 0.02 px median error of the
+    background coordinate, the uniform march needs about 48 lookups to come
+    near it, so fixed-point is the default.
+
+    Examples
+    --------
+    >>> n = 5
+    >>> x = np.zeros((n, n), np.float32); y = x.copy(); d = np.full((n, n), 0.5, np.float32)
+    >>> cols, rows, weight, tir = snell_lookup(x, y, d, ior=1.5)
+    >>> float(np.abs(cols - np.arange(n)).max()), round(float(weight[0, 0]), 4), bool(tir.any())
+    (0.0, 0.9216, False)
+    """
+    _check(ior, object_depth, bg_distance, w, back, method)
+    x = np.asarray(x, np.float32)
+    y = np.asarray(y, np.float32)
+    d = np.asarray(d, np.float32)
+    if x.shape != y.shape or x.shape != d.shape or x.ndim != 2:
+        raise ShapemapError("`x`, `y` and `d` must be (h, w) arrays of one shape")
+    h_, w_ = d.shape
+    if m is None:
+        m = min(h_, w_)
+    if steps is None:
+        steps = DEFAULT_STEPS[method]
+    covered = d > 0 if c is None else (np.asarray(c) > 0) & (d > 0)
+    jj = np.arange(w_, dtype=np.float32)[None, :]
+    ii = np.arange(h_, dtype=np.float32)[:, None]
+    if cols is None:
+        cols = np.broadcast_to(jj, d.shape)
+    if rows is None:
+        rows = np.broadcast_to(ii, d.shape)
+    if ior == 1 or object_depth == 0:  # no interface (Schlick would still reflect at grazing angles)
+        return (np.array(cols, np.float32), np.array(rows, np.float32),
+                np.ones(d.shape, np.float32), np.zeros(d.shape, bool))
+    # x, y where they stand for a surface; the NaN guard makes any map safe
+    x = np.where(covered, np.nan_to_num(x), np.float32(0))
+    y = np.where(covered, np.nan_to_num(y), np.float32(0))
+    eta = np.float32(ior)
+    half = np.float32(object_depth * m / 2)
+    h0 = np.where(covered, np.clip(d, 0, None), np.float32(0)) * half
+
+    # 1. Refraction into the object at the front normal: I = (0, 0, −1), r = 1/η.
+    nx, ny, nz = _normal(x, y, w)
+    r = np.float32(1 / ior)
+    k_in = 1 - r * r * (1 - nz * nz)
+    tir_in = k_in < 0
+    cos_t_in = np.sqrt(np.maximum(k_in, 0))
+    beta = r * nz - cos_t_in
+    tx, ty = beta * nx, beta * ny
+    tz = np.minimum(beta * nz - r, np.float32(-TZ_MIN))
+    inv_tz = np.float32(-1) / tz  # > 0
+    # in array pixels: columns follow +x, rows follow −y
+    vc, vr = tx, -ty
+
+    # 2. The crossing of the back surface.
+    if back == "flat":
+        t = 2 * h0 * inv_tz
+        pc, pr = jj + t * vc, ii + t * vr
+        z_exit = np.full(d.shape, -half, np.float32)
+        bx = by = np.zeros_like(d)
+        bz = np.full(d.shape, -1, np.float32)
+    else:
+        hmap = h0.astype(np.float32)
+        t = _crossing(hmap, h0, vc, vr, inv_tz, jj, ii, method, steps, float(h0.max(initial=0)))
+        pc, pr = jj + t * vc, ii + t * vr
+        z_exit = h0 + t * tz
+        # the normal at the exit point, from the covered neighbours only (normalised convolution)
+        cov = covered.astype(np.float32)
+        xyc = _lookup(np.dstack([x * cov, y * cov, cov]), pc, pr)
+        wsum = np.maximum(xyc[:, :, 2], np.float32(1e-6))
+        bx, by, bz = _normal(xyc[:, :, 0] / wsum, xyc[:, :, 1] / wsum, w)
+        bz = -bz
+
+    # 3. Refraction out of the back: inward normal N = −n_b faces the ray.
+    cos_i = tx * bx + ty * by + tz * bz
+    sign = np.where(cos_i >= 0, np.float32(1), np.float32(-1))  # n_b·T < 0 only where the map disagrees
+    cos_i = np.abs(cos_i)
+    k_out = 1 - eta * eta * (1 - cos_i * cos_i)
+    tir_out = k_out < 0
+    cos_t_out = np.sqrt(np.maximum(k_out, 0))
+    gamma = (eta * cos_i - cos_t_out) * sign  # E = ηT − gamma·n_b
+    ex = eta * tx - gamma * bx
+    ey = eta * ty - gamma * by
+    ez = eta * tz - gamma * bz
+    tir = (tir_in | tir_out) & covered
+    # under TIR the ray goes on undeviated (position only; its weight is 0)
+    ex = np.where(tir, tx, ex)
+    ey = np.where(tir, ty, ey)
+    ez = np.minimum(np.where(tir, tz, ez), np.float32(-EZ_MIN))
+
+    # 4. On to the background plane z = −D·m.
+    depth = np.maximum(z_exit + np.float32(bg_distance * m), 0)
+    s = depth / -ez
+    dc = pc + s * ex - jj
+    dr = pr - s * ey - ii
+    moved = covered & ~tir_in
+    out_c = cols + np.where(moved, dc, 0).astype(np.float32)
+    out_r = rows + np.where(moved, dr, 0).astype(np.float32)
+
+    # Fresnel: Schlick on the thinner side (air for η ≥ 1) of each interface.
+    if ior >= 1:
+        f_in, f_out = schlick(nz, ior), schlick(cos_t_out, ior)
+    else:
+        f_in, f_out = schlick(cos_t_in, ior), schlick(cos_i, ior)
+    weight = np.where(covered, (1 - f_in) * (1 - f_out), np.float32(1))
+    weight = np.where(tir, np.float32(0), weight).astype(np.float32)
+    return out_c.astype(np.float32), out_r.astype(np.float32), weight, tir
+
+
+def _crossing(hmap, h0, vc, vr, inv_tz, jj, ii, method, steps, hmax):
+    """Ray parameter t of the first crossing of z = −h(p) (see :func:`snell_lookup`)."""
+    if method == "fixed-point":
+        t = 2 * h0 * inv_tz
+        for _ in range(steps):
+            h = _lookup(hmap, jj + t * vc, ii + t * vr)
+            t = (h0 + h) * inv_tz
+        return t
+    # uniform march over t ∈ [0, t_end], t_end: the ray is below the deepest back point
+    t_end = (h0 + np.float32(hmax)) * inv_tz
+    dt = t_end / np.float32(steps)
+    t_lo = np.zeros_like(h0)
+    f_lo = 2 * h0  # f(0) = h0 + h(p0) = 2h0
+    t_hi = t_end.copy()
+    f_hi = np.full_like(h0, -1)
+    found = h0 <= 0
+    tz = -1 / inv_tz
+    for k in range(1, steps + 1):
+        tk = dt * np.float32(k)
+        f = h0 + tk * tz + _lookup(hmap, jj + tk * vc, ii + tk * vr)
+        hit = ~found & (f <= 0)
+        t_hi = np.where(hit, tk, t_hi)
+        f_hi = np.where(hit, f, f_hi)
+        ahead = ~found & ~hit
+        t_lo = np.where(ahead, tk, t_lo)
+        f_lo = np.where(ahead, f, f_lo)
+        found |= hit
+    # secant (linear interpolation of f) inside the bracket, then one more secant step
+    t = t_lo + (t_hi - t_lo) * f_lo / np.maximum(f_lo - f_hi, np.float32(1e-12))
+    return np.where(h0 > 0, t, 0)
+
+
+def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.5, back="mirror"):
+    """The artistic index control a that best matches the Snell mode on a shape map.
+
+    The artistic mode moves the background by a·s·m·d·(−x, +y) pixels (SPEC §4);
+    this is the a that minimises the squared difference to the Snell mode's
+    displacement, summed over covered pixels weighted by coverage × Snell
+    transmission (so that rims the Fresnel term hides, and total internal
+    reflection, do not steer the fit).
+
+    Parameters
+    ----------
+    shape : ShapeMap or (h, w, 4) float32 array
+    ior, object_depth, bg_distance, w, back
+        As in :func:`snell_lookup`.
+    scale : float, default 0.25
+        The artistic displacement scale s; only the product a·s is fitted, so a
+        result outside [−1, 1] means: raise `scale` (or pass allow_extreme).
+
+    Returns
+    -------
+    a : float
+        0.0 for a map that does not refract in either mode.
+
+    Examples
+    --------
+    >>> n = 64
+    >>> v, u = np.mgrid[:n, :n]; px = (u + 0.5) / n * 2 - 1; py = 1 - (v + 0.5) / n * 2
+    >>> inside = px**2 + py**2 < 1
+    >>> d = np.where(inside, np.sqrt(np.clip(1 - px**2 - py**2, 0, 1)), 0)
+    >>> sm = np.dstack([px * inside, py * inside, d, inside]).astype(np.float32)
+    >>> round(suggest_a(sm, ior=1.5, object_depth=1, bg_distance=1, scale=1, w=1), 2)
+    1.5
+    """
+    from ._format import as_shapemap
+
+    sm = as_shapemap(shape)
+    if scale <= 0:
+        raise ShapemapError(f"`scale` must be positive; got {scale:g}")
+    x, y, d, c = sm.x, sm.y, sm.d, sm.c
+    h, wd = d.shape
+    m = min(h, wd)
+    cols, rows, weight, tir = snell_lookup(x, y, d, c, ior=ior, object_depth=object_depth,
+                                           bg_distance=bg_distance, w=w, back=back, m=m)
+    jj = np.arange(wd, dtype=np.float64)[None, :]
+    ii = np.arange(h, dtype=np.float64)[:, None]
+    ax = -(d * x).astype(np.float64) * scale * m  # artistic displacement per unit a
+    ay = (d * y).astype(np.float64) * scale * m
+    wt = np.clip(c, 0, 1).astype(np.float64) * weight * ~tir
+    den = float((wt * (ax * ax + ay * ay)).sum())
+    if den <= 0:
+        return 0.0
+    return float((wt * (ax * (cols - jj) + ay * (rows - ii))).sum() / den)

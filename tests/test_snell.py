@@ -1,0 +1,267 @@
+"""The physical (Snell) refraction mode (issue 8) against exact ray traces.
+
+- A glass ball: rays intersected with a true sphere, in closed form (two
+  refractions, then the background plane), for η ∈ {1.33, 1.5}, D ∈ {1, 3}.
+- A flat-backed glass dome (a half ball on a plane) for ``back='flat'``,
+  including where the exact ray is totally internally reflected.
+- A revolved bottle: a ray trace through its trimesh mesh (Embree).
+- η = 1 or d = 0 leaves the background unshifted; no NaN/inf for any map.
+
+Errors are distances in background pixels between the position each covered
+pixel samples and the exact one. Run with ``-s`` to see the figures that
+docs/snell.md quotes.
+"""
+
+import numpy as np
+import pytest
+
+from render import ShapemapError
+from render._snell import snell_lookup, suggest_a
+
+N = 256  # the issue's resolution for the ball
+
+
+def refract(incident, normal, r):
+    """Snell's law for unit vectors (..., 3); `normal` faces the incident ray, r = n1/n2."""
+    c = -(incident * normal).sum(-1, keepdims=True)
+    k = 1 - r * r * (1 - c * c)
+    return r * incident + (r * c - np.sqrt(np.maximum(k, 0))) * normal, k[..., 0] < 0
+
+
+def pixel_offsets(h, w, unit):
+    """(x right, y up) of each pixel centre from the layer's centre, in units of `unit` pixels."""
+    px = (np.arange(w) + 0.5 - w / 2) / unit
+    py = (h / 2 - np.arange(h) - 0.5) / unit
+    return np.meshgrid(px, py)
+
+
+def ball_map(n):
+    """The analytic unit-sphere shape map of SPEC §6, float64 x, y, d, c and pixel offsets."""
+    R = n / 2
+    px, py = pixel_offsets(n, n, 1.0)
+    rho2 = (px**2 + py**2) / R**2
+    inside = rho2 < 1
+    d = np.where(inside, np.sqrt(np.maximum(0, 1 - rho2)), 0)
+    return np.where(inside, px / R, 0), np.where(inside, py / R, 0), d, inside, px, py
+
+
+def to_background(p_exit, e, plane_z, px, py):
+    """Background (col, row) offsets from the pixel where the ray from p_exit along e meets z = plane_z."""
+    with np.errstate(divide="ignore", invalid="ignore"):  # outside the object, or trapped rays
+        s = (p_exit[..., 2] - plane_z) / -e[..., 2]
+    return p_exit[..., 0] + s * e[..., 0] - px, -(p_exit[..., 1] + s * e[..., 1] - py)
+
+
+def ball_exact(n, eta, D):
+    """Exact offsets through a glass sphere of diameter n centred on the mid-plane."""
+    R = n / 2
+    *_, inside, px, py = ball_map(n)
+    p1 = np.stack([px, py, np.sqrt(np.maximum(R * R - px**2 - py**2, 0))], -1)
+    eye = np.broadcast_to([0.0, 0.0, -1.0], p1.shape)
+    t_dir, _ = refract(eye, p1 / R, 1 / eta)
+    p2 = p1 + -2 * (p1 * t_dir).sum(-1, keepdims=True) * t_dir  # the other end of the chord
+    e_dir, tir = refract(t_dir, -p2 / R, eta)
+    assert not tir[inside].any()  # a sphere never traps a ray (entry and exit angles are equal)
+    return to_background(p2, e_dir, -D * n, px, py)
+
+
+def errors_px(got_c, got_r, exact_c, exact_r, mask):
+    err = np.hypot(got_c - exact_c, got_r - exact_r)[mask]
+    return float(np.median(err)), float(np.percentile(err, 90))
+
+
+def snell_offsets(x, y, d, c, **kw):
+    cols, rows, weight, tir = snell_lookup(x.astype(np.float32), y.astype(np.float32), d.astype(np.float32),
+                                           c.astype(np.float32), **kw)
+    h, w = d.shape
+    return cols - np.arange(w)[None, :], rows - np.arange(h)[:, None], weight, tir
+
+
+@pytest.mark.parametrize("method", ["fixed-point", "march"])
+@pytest.mark.parametrize("eta", [1.33, 1.5])
+@pytest.mark.parametrize("D", [1.0, 3.0])
+def test_glass_ball_matches_the_exact_sphere(eta, D, method):
+    x, y, d, inside, *_ = ball_map(N)
+    exact_c, exact_r = ball_exact(N, eta, D)
+    dc, dr, weight, tir = snell_offsets(x, y, d, inside, ior=eta, object_depth=1, bg_distance=D, w=1,
+                                        method=method)
+    med, p90 = errors_px(dc, dr, exact_c, exact_r, inside)
+    # artistic mode at its best a (s = 0.25): a·s·m·d·(−x, +y)
+    a = suggest_a(np.dstack([x, y, d, inside]).astype(np.float32), ior=eta, object_depth=1, bg_distance=D, w=1)
+    s_m = 0.25 * N
+    a_med, a_p90 = errors_px(-a * s_m * d * x, a * s_m * d * y, exact_c, exact_r, inside)
+    print(f"\nball eta={eta} D={D:g} {method}: snell median {med:.3f} px, p90 {p90:.3f} px; "
+          f"artistic a={a:.2f}: median {a_med:.1f} px, p90 {a_p90:.1f} px")
+    # The issue's bounds; measured: fixed-point ≤ 0.005 / 0.07 px, march (48 steps) ≤ 0.01 / 0.3 px.
+    assert med <= 0.5 and p90 <= 2.0
+    # fixed-point: none; the march finds a few rim pixels (≤ 16 of 51 000) trapped
+    assert tir[inside].sum() <= 0.001 * inside.sum()
+    # the linear model cannot follow a ball lens: it misses by more than 10 px median here
+    assert a_med > 10
+
+
+def test_fixed_point_converges_in_fewer_lookups_than_the_march():
+    """The measurement behind the default method (η = 1.5, D = 3: the hardest case)."""
+    x, y, d, inside, *_ = ball_map(N)
+    exact_c, exact_r = ball_exact(N, 1.5, 3.0)
+    kw = dict(ior=1.5, object_depth=1, bg_distance=3.0, w=1)
+    fp = errors_px(*snell_offsets(x, y, d, inside, method="fixed-point", steps=8, **kw)[:2], exact_c, exact_r, inside)
+    march = errors_px(*snell_offsets(x, y, d, inside, method="march", steps=8, **kw)[:2], exact_c, exact_r, inside)
+    print(f"\n8 lookups: fixed-point median/p90 {fp[0]:.3f}/{fp[1]:.3f} px, march {march[0]:.3f}/{march[1]:.3f} px")
+    assert fp[1] < 0.1 and march[1] > 5 * fp[1]  # measured 0.067 px against 1.7 px
+
+
+def dome_exact(n, eta, D, L):
+    """A half ball of radius n/2 on the plane z = −L·n/2 (the flat back), traced exactly."""
+    R = n / 2
+    *_, inside, px, py = ball_map(n)
+    zb = -L * n / 2
+    p1 = np.stack([px, py, zb + np.sqrt(np.maximum(R * R - px**2 - py**2, 0))], -1)
+    eye = np.broadcast_to([0.0, 0.0, -1.0], p1.shape)
+    t_dir, _ = refract(eye, (p1 - [0, 0, zb]) / R, 1 / eta)
+    p2 = p1 + ((p1[..., 2] - zb) / -t_dir[..., 2])[..., None] * t_dir
+    e_dir, tir = refract(t_dir, np.broadcast_to([0.0, 0.0, 1.0], p1.shape), eta)
+    return (*to_background(p2, e_dir, -D * n, px, py), tir, -e_dir[..., 2])
+
+
+@pytest.mark.parametrize("eta", [1.5, 2.0])
+def test_flat_back_matches_an_exact_dome_and_its_total_internal_reflection(eta):
+    n, D = 128, 1.5
+    x, y, d, inside, *_ = ball_map(n)
+    L = 0.5  # the dome's height n/2 is d = 1
+    exact_c, exact_r, exact_tir, exact_ez = dome_exact(n, eta, D, L)
+    dc, dr, weight, tir = snell_offsets(x, y, d, inside, ior=eta, object_depth=L, bg_distance=D, w=1, back="flat")
+    # No march with a flat back: the same closed form in float32, to 0.02 px wherever
+    # the exit ray is steeper than |E_z| = 0.1 (grazing exits amplify float32 rounding
+    # and meet the EZ_MIN clamp). TIR pixels compare as flags only.
+    ok = inside & ~exact_tir & (exact_ez > 0.1)
+    assert np.abs(tir[inside] ^ exact_tir[inside]).sum() == 0
+    assert np.hypot(dc - exact_c, dr - exact_r)[ok].max() < 0.02
+    assert (weight[tir] == 0).all() and (weight[ok] > 0).all()
+    assert np.isfinite(dc).all() and np.isfinite(dr).all()
+    if eta == 2.0:  # rays at the rim meet the flat back beyond the critical angle of 30°
+        assert tir.sum() > 100
+
+
+def bottle_profile(t):
+    """Radius r(t) and r·r'(t) of a flask-like bottle along its axis t ∈ [−1, 1] (units)."""
+    s = np.clip((t + 0.1) / 0.6, 0, 1)
+    g = 0.5 - 0.28 * s * s * (3 - 2 * s)  # a wide body narrowing to a neck towards the top
+    dg = np.where((t > -0.1) & (t < 0.5), -0.28 * 6 * s * (1 - s) / 0.6, 0)
+    root = np.sqrt(np.maximum(1 - t * t, 0))
+    return root * g, -t * g * g + (1 - t * t) * g * dg
+
+
+def test_revolved_bottle_matches_a_ray_trace_through_its_mesh():
+    import trimesh
+    from trimesh.ray.ray_pyembree import RayMeshIntersector
+    from trimesh.triangles import points_to_barycentric
+
+    h, w = 256, 160  # a tall layer: m = 160
+    unit = 0.45 * h  # pixels per bottle unit; the axis spans 0.9·h
+    eta, D = 1.5, 2.0
+    # the mesh: the profile revolved about its axis, turned so the axis is image-up (y)
+    t = np.cos(np.linspace(np.pi, 0, 721))  # denser towards the poles
+    r, _ = bottle_profile(t)
+    r[[0, -1]] = 0
+    mesh = trimesh.creation.revolve(np.column_stack([r * unit, t * unit]), sections=720)
+    mesh.apply_transform([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]])  # (x, y, z) → (x, z, −y)
+    rays = RayMeshIntersector(mesh)
+
+    def cast(origins, dirs):
+        loc, idx, tri = rays.intersects_location(origins, dirs, multiple_hits=False)
+        hit = np.zeros(len(origins), bool)
+        hit[idx] = True
+        points = np.zeros_like(origins)
+        points[idx] = loc
+        bary = points_to_barycentric(mesh.triangles[tri], loc)
+        normals = np.zeros_like(origins)
+        nv = (mesh.vertex_normals[mesh.faces[tri]] * bary[:, :, None]).sum(1)  # Phong normals
+        normals[idx] = nv / np.linalg.norm(nv, axis=1, keepdims=True)
+        return hit, points, normals
+
+    # the shape map, analytic: front z = sqrt(r² − x²), normal ∝ (x, −r·r', z), thickness 2z
+    px, py = pixel_offsets(h, w, 1.0)
+    r_px, rr = bottle_profile(py / unit)
+    r_px = r_px * unit
+    inside = np.abs(px) < r_px
+    z = np.sqrt(np.maximum(r_px**2 - px**2, 0))
+    nvec = np.stack([px, -rr * unit, z], -1)
+    nvec /= np.maximum(np.linalg.norm(nvec, axis=-1, keepdims=True), 1e-12)
+    L = 2 * z.max() / w  # d = 1 is the thickest point
+    x, y = np.where(inside, nvec[..., 0], 0), np.where(inside, nvec[..., 1], 0)
+    d = np.where(inside, 2 * z / (L * w), 0)
+    dc, dr, weight, tir = snell_offsets(x, y, d, inside, ior=eta, object_depth=L, bg_distance=D, w=1)
+
+    # the ray trace: front hit, refraction, back hit, refraction, background plane
+    sel = inside.ravel()
+    origins = np.column_stack([px.ravel(), py.ravel(), np.full(px.size, 4.0 * h)])[sel]
+    down = np.tile([0.0, 0.0, -1.0], (len(origins), 1))
+    hit1, p1, n1 = cast(origins, down)
+    n1 *= -np.sign((n1 * down).sum(1, keepdims=True))  # face the eye ray
+    t_dir, _ = refract(down, n1, 1 / eta)
+    hit2, p2, n2 = cast(p1 + 1e-3 * t_dir, t_dir)
+    n2 *= -np.sign((n2 * t_dir).sum(1, keepdims=True))
+    e_dir, trace_tir = refract(t_dir, n2, eta)
+    ec, er = to_background(p2, e_dir, -D * w, px.ravel()[sel], py.ravel()[sel])
+    snell_tir = tir.ravel()[sel]
+    ok = hit1 & hit2 & ~trace_tir & ~snell_tir
+    med, p90 = errors_px(dc.ravel()[sel], dr.ravel()[sel], ec, er, ok)
+    tir_diff = int((trace_tir != snell_tir).sum())
+    print(f"\nbottle eta={eta} D={D:g}: {sel.sum()} px, {trace_tir.sum()} trapped in the trace, TIR flags differ "
+          f"on {tir_diff}; median {med:.3f} px, p90 {p90:.3f} px")
+    assert hit1.all() and hit2.all()
+    # the shoulders trap rays (total internal reflection); the mode flags the same pixels
+    assert trace_tir.sum() > 1000 and tir_diff <= 0.01 * sel.sum()
+    assert med <= 0.5 and p90 <= 2.0
+
+
+@pytest.mark.parametrize("back", ["mirror", "flat"])
+def test_no_glass_or_no_interface_leaves_the_background_unshifted(back):
+    x, y, d, inside, *_ = ball_map(64)
+    grid_c = np.broadcast_to(np.arange(64, dtype=np.float32), (64, 64))
+    grid_r = grid_c.T
+    # η = 1: no interface, transmission 1
+    cols, rows, weight, tir = snell_lookup(x, y, d, inside, ior=1.0, w=1, back=back)
+    assert (cols == grid_c).all() and (rows == grid_r).all() and (weight == 1).all() and not tir.any()
+    # d = 0 everywhere, with tilted (even x² + y² > 1) normals: no material, no shift
+    cols, rows, weight, tir = snell_lookup(3 * x, y, 0 * d, inside, ior=1.5, w=1, back=back)
+    assert (cols == grid_c).all() and (rows == grid_r).all() and (weight == 1).all()
+    # a d = 0 island inside the ball: those pixels are not shifted, the rest are
+    island = (np.abs(grid_c - 32) < 4) & (np.abs(grid_r - 20) < 4)
+    cols, rows, weight, tir = snell_lookup(x, y, np.where(island, 0, d), inside, ior=1.5, w=1, back=back)
+    assert (cols[island] == grid_c[island]).all() and (rows[island] == grid_r[island]).all()
+    assert np.abs(cols - grid_c)[inside & ~island].max() > 5
+
+
+def test_any_map_gives_finite_positions_and_weights():
+    rng = np.random.default_rng(8)
+    n = 48
+    x = rng.uniform(-3, 3, (n, n)).astype(np.float32)  # far outside the unit disk, too
+    y = rng.uniform(-3, 3, (n, n)).astype(np.float32)
+    d = rng.uniform(0, 1, (n, n)).astype(np.float32)
+    d[rng.random((n, n)) < 0.3] = 0  # d = 0 islands
+    d[:8, :8] = 0
+    c = (rng.random((n, n)) < 0.9).astype(np.float32)
+    for eta in (0.5, 0.9, 1.5, 2.0, 16.0):
+        for w in (0.2, 1.0):
+            for back in ("mirror", "flat"):
+                for method in ("fixed-point", "march"):
+                    cols, rows, weight, tir = snell_lookup(x, y, d, c, ior=eta, object_depth=2.0, bg_distance=0.25,
+                                                           w=w, back=back, method=method)
+                    assert np.isfinite(cols).all() and np.isfinite(rows).all()
+                    assert weight.min() >= 0 and weight.max() <= 1 and (weight[tir] == 0).all()
+    assert np.isfinite(suggest_a(np.dstack([x, y, d, c]), ior=1.5))
+    assert suggest_a(np.zeros((8, 8, 4), np.float32), ior=1.5) == 0.0
+
+
+def test_bad_parameters_name_themselves():
+    z = np.zeros((4, 4), np.float32)
+    with pytest.raises(ShapemapError, match="back"):
+        snell_lookup(z, z, z, ior=1.5, back="curved")
+    with pytest.raises(ShapemapError, match="ior"):
+        snell_lookup(z, z, z, ior=0)
+    with pytest.raises(ShapemapError, match="bg_distance"):
+        snell_lookup(z, z, z, ior=1.5, bg_distance=-1)
+    with pytest.raises(ShapemapError, match="method"):
+        snell_lookup(z, z, z, ior=1.5, method="bisection")
