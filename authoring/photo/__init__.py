@@ -20,6 +20,7 @@ from ._photo import (
     photo_to_shapemap,
     srgb_to_linear,
 )
+from ._preview import preview
 
 __all__ = [
     "apply_levels",
@@ -33,5 +34,6 @@ __all__ = [
     "grabcut_mask",
     "object_mask",
     "photo_to_shapemap",
+    "preview",
     "srgb_to_linear",
 ]

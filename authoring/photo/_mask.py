@@ -207,7 +207,8 @@ def grabcut_mask(photo, *, max_pixels=1_000_000, iterations=5, refine=True, blue
     return soft > 0.5
 
 
-def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=1_000_000):
+def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=1_000_000,
+                blue_hint=True):
     """Automatic object mask: a chroma key on a flat backdrop, else GrabCut.
 
     Parameters
@@ -216,6 +217,10 @@ def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pix
         As stored (sRGB-encoded).
     method : {'auto', 'grabcut', 'chroma'}
         'auto' keys when the border is one flat colour (:func:`border_is_flat`).
+    key_color, threshold
+        See :func:`chroma_key_mask`.
+    max_pixels, blue_hint
+        See :func:`grabcut_mask`.
 
     Returns
     -------
@@ -225,7 +230,7 @@ def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pix
         raise ShapemapError(f"`method` must be one of {', '.join(MASK_METHODS)}; got {method!r}")
     if method == "chroma" or (method == "auto" and (key_color is not None or border_is_flat(photo))):
         return chroma_key_mask(photo, key_color=key_color, threshold=threshold)
-    return grabcut_mask(photo, max_pixels=max_pixels)
+    return grabcut_mask(photo, max_pixels=max_pixels, blue_hint=blue_hint)
 
 
 def feather_coverage(mask, *, feather=1.0):

@@ -186,8 +186,12 @@ def denoise_channels(values, guide, *, method="guided", radius=4, eps=1e-3):
         return values
     if method == "guided":
         return cv2.ximgproc.guidedFilter(guide=guide, src=values, radius=int(radius), eps=float(eps))
-    return cv2.bilateralFilter(values, d=-1, sigmaColor=float(np.sqrt(eps) * 10),
-                               sigmaSpace=float(radius))
+    out = np.empty_like(values)
+    for ch in range(values.shape[2]):  # OpenCV's float bilateral filter takes 1 or 3 channels
+        out[:, :, ch] = cv2.bilateralFilter(np.ascontiguousarray(values[:, :, ch]), d=-1,
+                                            sigmaColor=float(np.sqrt(eps) * 10),
+                                            sigmaSpace=float(radius))
+    return out
 
 
 def dome_thickness(mask):
@@ -230,7 +234,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
                       threshold=None, red_from="right", green_from="top", linear=False,
                       levels="auto", denoise="none", denoise_radius=4, denoise_eps=1e-3,
                       thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=1_000_000,
-                      on_step=None):
+                      blue_hint=True, on_step=None):
     """Make a shape map from one photo lit by a red and a green half-space light.
 
     Parameters
@@ -272,6 +276,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         What (x, y, d) hold where the coverage is 0: (1, 1, 0) as in the
         paper, or (0, 0, 0).
     max_grabcut_pixels : int
+    blue_hint : bool
+        See :func:`grabcut_mask`.
     on_step : callable, optional
         Called with a short label after each stage (for progress bars).
 
@@ -325,7 +331,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         hard = clean_plate_mask(photo, plate, threshold=threshold)
     else:
         hard = object_mask(photo, method=auto_mask, key_color=key_color, threshold=threshold,
-                           max_pixels=max_grabcut_pixels)
+                           max_pixels=max_grabcut_pixels, blue_hint=blue_hint)
     step("mask")
     if not hard.any():
         raise ShapemapError("no object found in the photo (the mask is empty); pass --mask, "

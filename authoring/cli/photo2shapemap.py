@@ -1,0 +1,170 @@
+"""photo2shapemap: a shape map from a photo lit by a red and a green light."""
+
+import argparse
+from pathlib import Path
+
+from render.clitools import make_parser, progress, run_cli
+
+EPILOG = """examples:
+  photo2shapemap bottle.jpg -o bottle_shape.png
+  photo2shapemap shot.png --clean-plate plate.png --thickness dome --denoise guided -o shape.png
+"""
+
+
+def _levels(text):
+    if text in ("auto", "global", "silhouette"):
+        return text
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (2, 4):
+        raise argparse.ArgumentTypeError(
+            f"--levels must be auto, global, silhouette, LO,HI or RLO,RHI,GLO,GHI; got {text!r}")
+    return values
+
+
+def _colour(text):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(0 <= v <= 255 for v in values):
+        raise argparse.ArgumentTypeError(f"--key-color must be R,G,B in 0..255; got {text!r}")
+    return [v / 255 for v in values]
+
+
+def build_parser():
+    p = make_parser(
+        "photo2shapemap",
+        "Make a shape map from one photo of an object lit by a red light on one side and a "
+        "green light above (or below), each filling a half-space: the photo's linear red and "
+        "green are the normal's x and y, up to albedo and exposure (docs/photo2shapemap.md).",
+        EPILOG)
+    p.add_argument("photo", help="the photo (PNG, JPEG, TIFF; sRGB-encoded unless --input-linear)")
+    p.add_argument("-o", "--output", required=True,
+                   help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+    g = p.add_argument_group("object mask (first given wins; default automatic)")
+    g.add_argument("--mask", metavar="FILE",
+                   help="the object's mask (white = object; grey = partial coverage; an RGBA "
+                        "image gives its alpha); same size as the photo")
+    g.add_argument("--clean-plate", metavar="FILE",
+                   help="the same shot without the object: the mask is where they differ")
+    g.add_argument("--auto-mask", choices=("auto", "grabcut", "chroma"), default="auto",
+                   help="without --mask/--clean-plate: GrabCut seeded from the image border "
+                        "(on a copy of at most 1 MP, refined at full size), or a chroma key on "
+                        "a flat backdrop; auto keys when the border is one flat colour "
+                        "(default: %(default)s)")
+    g.add_argument("--key-color", type=_colour, metavar="R,G,B",
+                   help="chroma-key backdrop colour in 0..255 (default: the border's median)")
+    g.add_argument("--threshold", type=float, metavar="T",
+                   help="clean-plate difference or chroma-key distance threshold in [0, 1] "
+                        "(default: automatic)")
+    g.add_argument("--no-blue-hint", action="store_true",
+                   help="GrabCut: do not start bluish pixels as probable background (use when "
+                        "blue ambient light reaches the object)")
+    g.add_argument("--feather", type=float, default=1.0, metavar="PX",
+                   help="Gaussian sigma in pixels that softens the mask's edge into coverage "
+                        "(default: %(default)s; 0 = hard edge)")
+    g.add_argument("--save-mask", metavar="PNG", help="also write the coverage as a grey image")
+    g = p.add_argument_group("lights and levels")
+    g.add_argument("--red-from", choices=("right", "left"), default="right",
+                   help="side of the red light (default: %(default)s, SPEC's +x; the paper's text "
+                        "puts it on the left)")
+    g.add_argument("--green-from", choices=("top", "bottom"), default="top",
+                   help="side of the green light (default: %(default)s)")
+    g.add_argument("--input-linear", action="store_true",
+                   help="the photo is already linear (e.g. an EXR render): do not undo sRGB")
+    g.add_argument("--levels", type=_levels, default="auto", metavar="MODE",
+                   help="map each channel's range over the object onto [0, 1]: auto (robust "
+                        "0.1/99.9 percentiles per separate object), global (one range for all "
+                        "objects), silhouette (fit on the outline), or linear values LO,HI or "
+                        "RLO,RHI,GLO,GHI (default: %(default)s)")
+    g.add_argument("--denoise", choices=("none", "guided", "bilateral"), default="none",
+                   help="edge-preserving denoise of red and green (opencv-contrib guided filter "
+                        "or bilateral filter; default: %(default)s)")
+    g.add_argument("--denoise-radius", type=int, default=4, metavar="PX",
+                   help="denoise window radius / spatial sigma (default: %(default)s)")
+    g.add_argument("--denoise-eps", type=float, default=1e-3, metavar="EPS",
+                   help="guided-filter regularisation in squared linear units (default: %(default)s)")
+    g = p.add_argument_group("thickness and outside")
+    g.add_argument("--thickness", default=None, metavar="dome|VALUE|FILE",
+                   help="blue channel: a constant in [0, 1], 'dome' (0 at the outline, growing "
+                        "inwards; a sphere's profile on a disk) or a grey image (default: 0.5)")
+    g.add_argument("--blue", type=float, default=None, metavar="VALUE",
+                   help="constant thickness, as in the paper (same as --thickness VALUE)")
+    g.add_argument("--outside", choices=("yellow", "neutral"), default="yellow",
+                   help="what the uncovered area holds: yellow (1, 1, 0) as in the paper, or "
+                        "neutral (0.5, 0.5, 0) (default: %(default)s)")
+    p.add_argument("--bits", type=int, choices=(8, 16), default=16,
+                   help="shape-map depth (default: %(default)s)")
+    p.add_argument("--preview", metavar="PNG",
+                   help="also write the shape map composited over the shipped background")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _thickness(args, shape):
+    import render
+
+    if args.blue is not None and args.thickness is not None:
+        raise render.ShapemapError("give --blue or --thickness, not both")
+    if args.blue is not None:
+        return args.blue
+    text = args.thickness
+    if text is None:
+        return 0.5
+    if text == "dome":
+        return "dome"
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    if not Path(text).is_file():
+        raise render.ShapemapError(f"--thickness: {text} is not 'dome', a number or an image file")
+    img = render.read_image(text)
+    return img[:, :, :3].mean(axis=2) if img.shape[2] >= 3 else img[:, :, 0]
+
+
+def _handle(args):
+    import render
+    from authoring.photo import photo_to_shapemap, preview
+
+    outputs = [o for o in (args.output, args.save_mask, args.preview) if o]
+    inputs = [args.photo, args.mask, args.clean_plate, args.thickness]
+    for out in outputs:
+        render.check_output_path(out, inputs)
+    if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
+        raise render.ShapemapError("--output, --save-mask and --preview must be different files")
+    photo = render.read_image(args.photo)
+    mask = render.read_image(args.mask) if args.mask else None
+    plate = render.read_image(args.clean_plate) if args.clean_plate else None
+    thickness = _thickness(args, photo.shape[:2])
+    with progress(total=5, desc="photo2shapemap", quiet=args.quiet) as bar:
+        sm = photo_to_shapemap(
+            photo, mask=mask, clean_plate=plate, auto_mask=args.auto_mask,
+            key_color=args.key_color, threshold=args.threshold, red_from=args.red_from,
+            green_from=args.green_from, linear=args.input_linear, levels=args.levels,
+            denoise=args.denoise, denoise_radius=args.denoise_radius,
+            denoise_eps=args.denoise_eps, thickness=thickness, feather=args.feather,
+            outside=args.outside, blue_hint=not args.no_blue_hint,
+            on_step=lambda label: bar.update(1))
+        shown = preview(sm) if args.preview else None
+    render.write_shapemap(args.output, sm, bits=args.bits)
+    if args.save_mask:
+        render.write_image(args.save_mask, sm.c, bits=8)
+    if shown is not None:
+        render.write_image(args.preview, shown)
+    return 0
+
+
+def main(argv=None):
+    """Run photo2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
+    try:
+        return run_cli(build_parser(), _handle, argv)
+    except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
+        return exc.code if isinstance(exc.code, int) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

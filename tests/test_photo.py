@@ -1,0 +1,201 @@
+"""photo2shapemap against photographs rendered by pyrender (tests/_photo_scenes.py).
+
+The truth (silhouette, shading normals) comes from a trimesh ray cast, not from
+the renderer. Scenes: a bright sphere (albedo 0.85) and an irregular blob of a
+bluish albedo (0.45, 0.35, 0.6), 256x192, 1 code of sensor noise, sRGB-encoded.
+"""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+import _photo_scenes as scenes
+import render
+from authoring.cli.photo2shapemap import main
+from authoring.photo import dome_thickness, photo_to_shapemap, srgb_to_linear
+
+SHAPE = (192, 256)
+
+
+@pytest.fixture(scope="module")
+def objects():
+    return scenes.default_objects()
+
+
+@pytest.fixture(scope="module")
+def truth(objects):
+    return scenes.truth(objects, shape=SHAPE)
+
+
+@pytest.fixture(scope="module")
+def photos(objects):
+    """name -> (photo, clean plate) uint8 sRGB."""
+    out = {}
+    for bg in ("astronaut", "rocket"):
+        out[bg] = (scenes.render_scene(objects, shape=SHAPE, background=bg),
+                   scenes.render_scene(objects, shape=SHAPE, background=bg, with_objects=False,
+                                       seed=1))
+    out["bluescreen"] = (scenes.render_scene(objects, shape=SHAPE, background=(40, 60, 200)), None)
+    return out
+
+
+def iou(sm, mask):
+    m = sm.c >= 0.5
+    return (m & mask).sum() / (m | mask).sum()
+
+
+def mean_angle(sm, mask, normals, *, erode=2):
+    """Mean angle (degrees) between (x, y, sqrt(1 - x² - y²)) and the true normal.
+
+    Over the true silhouette shrunk by `erode` px (edge pixels mix with the
+    background) and inside the recovered mask.
+    """
+    sel = ndimage.binary_erosion(mask, iterations=erode) & (sm.c >= 0.5)
+    x, y = sm.x[sel], sm.y[sel]
+    rec = np.stack([x, y, np.sqrt(np.clip(1 - x * x - y * y, 0, 1))], axis=1)
+    rec /= np.linalg.norm(rec, axis=1, keepdims=True)
+    cos = np.clip((rec * normals[sel]).sum(axis=1), -1, 1)
+    return float(np.degrees(np.arccos(cos)).mean())
+
+
+def test_the_renderer_is_lambertian_under_half_space_lights(objects, truth, photos):
+    # The scene itself: linear red = k rho (1 + n_x) / 2 on the sphere, fitted
+    # slope within 2 % of 0.9 * 0.96 * 0.85 and residual under 0.01 (noise, 64 lights).
+    mask, normals = truth
+    lin = srgb_to_linear(photos["rocket"][0] / np.float32(255))
+    sphere = ndimage.binary_erosion(mask, iterations=2) & (np.arange(SHAPE[1]) < 120)[None, :]
+    a = np.stack([(1 + normals[sphere, 0]) / 2, np.ones(sphere.sum())], axis=1)
+    (slope, offset), res, *_ = np.linalg.lstsq(a, lin[sphere, 0], rcond=None)
+    assert abs(slope / (0.9 * 0.96 * 0.85) - 1) < 0.02
+    assert abs(offset) < 0.01 and np.sqrt(res[0] / sphere.sum()) < 0.01
+    assert np.abs(lin[sphere, 2]).max() < 0.002  # no blue light reaches the object
+
+
+# Measured (256x192, 2 cores): IoU 1 / 0.986 / 0.994 / 0.994 / 0.994 and mean
+# angle 2.96 / 2.61 / 2.99 / 3.11 / 3.03 degrees for mask file / clean plate /
+# GrabCut on astronaut / GrabCut on rocket / chroma key. Bounds: IoU >= 0.98
+# (1 for a given mask), mean angle <= 4 degrees.
+@pytest.mark.parametrize("mode, background", [
+    ("mask", "astronaut"), ("clean-plate", "astronaut"), ("clean-plate", "rocket"),
+    ("grabcut", "astronaut"), ("grabcut", "rocket"), ("chroma", "bluescreen")])
+def test_mask_modes_recover_silhouette_and_normals(mode, background, truth, photos):
+    mask, normals = truth
+    photo, plate = photos[background]
+    kwargs = {"mask": {"mask": mask}, "clean-plate": {"clean_plate": plate},
+              "grabcut": {"auto_mask": "grabcut"}, "chroma": {"auto_mask": "auto"}}[mode]
+    sm = photo_to_shapemap(photo, **kwargs)
+    assert iou(sm, mask) >= (1.0 if mode == "mask" else 0.98)
+    assert mean_angle(sm, mask, normals) <= 4.0
+
+
+def test_undoing_srgb_matters(truth, photos):
+    # Reading the sRGB photo as if linear bends the vectors: at least twice the error.
+    mask, normals = truth
+    photo = photos["rocket"][0]
+    good = mean_angle(photo_to_shapemap(photo, mask=mask), mask, normals)
+    bad = mean_angle(photo_to_shapemap(photo, mask=mask, linear=True), mask, normals)
+    assert bad > 2 * good and bad > 6
+
+
+def test_levels_are_per_object(truth, photos):
+    # One range for both objects leaves the darker blob with short vectors.
+    mask, normals = truth
+    photo = photos["rocket"][0]
+    per_object = mean_angle(photo_to_shapemap(photo, mask=mask), mask, normals)
+    shared = mean_angle(photo_to_shapemap(photo, mask=mask, levels="global"), mask, normals)
+    assert shared > per_object + 2
+
+
+@pytest.mark.parametrize("red_from, green_from", [("left", "top"), ("right", "bottom")])
+def test_lights_from_the_other_sides(objects, truth, red_from, green_from):
+    mask, normals = truth
+    photo = scenes.render_scene(objects, shape=SHAPE, background="rocket", red_from=red_from,
+                                green_from=green_from)
+    sm = photo_to_shapemap(photo, mask=mask, red_from=red_from, green_from=green_from)
+    assert mean_angle(sm, mask, normals) <= 4.0
+    wrong = photo_to_shapemap(photo, mask=mask)
+    assert mean_angle(wrong, mask, normals) > 20
+
+
+@pytest.mark.parametrize("method", ["guided", "bilateral"])
+def test_denoise_keeps_the_error_small(truth, photos, method):
+    # Measured 4.28 (guided, r=2) and 3.63 (bilateral) degrees against 2.96 without: the noise is
+    # 1 code, so smoothing has little to gain; the bound checks it does no harm.
+    mask, normals = truth
+    sm = photo_to_shapemap(photos["rocket"][0], mask=mask, denoise=method, denoise_radius=2,
+                           denoise_eps=1e-4)
+    assert mean_angle(sm, mask, normals) <= 5.0
+
+
+def test_dome_thickness_is_the_sphere_profile():
+    # A disk of radius 60.5 px: d = sqrt(1 - r²), measured mean error 0.0045 and
+    # max 0.095 (the outermost pixels, where the profile is steepest).
+    h = w = 129
+    ii, jj = np.mgrid[:h, :w]
+    r = np.hypot(ii - 64, jj - 64) / 60.5
+    disk = r < 1
+    d = dome_thickness(disk)
+    assert np.abs(d - np.sqrt(np.clip(1 - r**2, 0, 1)))[disk].max() < 0.1
+    assert np.abs(d - np.sqrt(np.clip(1 - r**2, 0, 1)))[disk].mean() < 0.01
+
+
+@pytest.mark.parametrize("outside, paint", [("yellow", (1, 1, 0)), ("neutral", (0, 0, 0))])
+def test_outside_is_painted(truth, photos, outside, paint):
+    mask, _ = truth
+    sm = photo_to_shapemap(photos["rocket"][0], mask=mask, outside=outside, thickness=0.5)
+    np.testing.assert_array_equal(sm.data[sm.c == 0][:, :3], np.broadcast_to(paint, (np.sum(sm.c == 0), 3)))
+    assert np.all(sm.d[sm.c > 0] == 0.5)
+
+
+def test_cli_writes_map_mask_and_preview(tmp_path, photos, truth):
+    mask, normals = truth
+    render.write_image(tmp_path / "photo.png", photos["astronaut"][0] / np.float32(255))
+    out = tmp_path / "shape.png"
+    status = main([str(tmp_path / "photo.png"), "-o", str(out), "--thickness", "dome",
+                   "--save-mask", str(tmp_path / "mask.png"), "--preview", str(tmp_path / "p.png"),
+                   "--quiet"])
+    assert status == 0
+    assert render.image_bits(out) == 16
+    sm = render.read_shapemap(out)
+    assert iou(sm, mask) >= 0.98 and mean_angle(sm, mask, normals) <= 4.0
+    assert render.read_image(tmp_path / "p.png").shape == SHAPE + (3,)
+    assert render.read_image(tmp_path / "mask.png").shape[:2] == SHAPE
+
+
+def _bad(tmp_path, capsys, args):
+    out = tmp_path / "out.png"
+    status = main([*args, "-o", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert not out.exists()
+    assert err.count("\n") == 1 and err.startswith("photo2shapemap: error:") and "Traceback" not in err
+    return err
+
+
+def test_bad_input_greyscale(tmp_path, capsys, photos):
+    grey = photos["rocket"][0].mean(axis=2) / 255
+    render.write_image(tmp_path / "grey.png", grey)
+    assert "greyscale" in _bad(tmp_path, capsys, [str(tmp_path / "grey.png")])
+    render.write_image(tmp_path / "grey3.png", np.dstack([grey] * 3))
+    assert "greyscale" in _bad(tmp_path, capsys, [str(tmp_path / "grey3.png")])
+
+
+def test_bad_input_no_object(tmp_path, capsys):
+    flat = np.zeros((64, 80, 3), np.float32)
+    flat[..., 2] = 0.8
+    flat[..., 0] = 0.1
+    render.write_image(tmp_path / "flat.png", flat)
+    assert "no object" in _bad(tmp_path, capsys, [str(tmp_path / "flat.png")])
+
+
+def test_bad_input_mask_of_another_size(tmp_path, capsys, photos):
+    render.write_image(tmp_path / "photo.png", photos["rocket"][0] / np.float32(255))
+    render.write_image(tmp_path / "mask.png", np.ones((10, 12), np.float32))
+    err = _bad(tmp_path, capsys, [str(tmp_path / "photo.png"), "--mask", str(tmp_path / "mask.png")])
+    assert "same size" in err
+
+
+def test_bad_input_unreadable(tmp_path, capsys):
+    (tmp_path / "broken.png").write_bytes(b"not a png")
+    _bad(tmp_path, capsys, [str(tmp_path / "broken.png")])
+    _bad(tmp_path, capsys, [str(tmp_path / "missing.png")])
