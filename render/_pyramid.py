@@ -16,9 +16,6 @@ import numpy as np
 from ._sample import edge_mode, sample
 
 
-_GUTTER = 2  # pixels of replicated edge around each level in the atlas
-
-
 def sigma_of_level(k):
     """The blur σ (level-0 pixels) of pyramid level k."""
     return 0.0 if k == 0 else 2.0 ** ((k - 1) / 2)
@@ -173,7 +170,7 @@ class BlurPyramid:
         rows += np.float32(self.PAD + 0.5)
         samples = []
         for k in (lo, lo + 1):
-            ac = cols * np.take(sx, k) + np.float32(_GUTTER - 0.5)
+            ac = cols * np.take(sx, k) - np.float32(0.5)
             ar = rows * np.take(sy, k) + np.take(yoff, k)
             samples.append(cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE))
         w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
@@ -195,28 +192,30 @@ class BlurPyramid:
         return out
 
     def _atlas(self, top):
-        """Levels 0..top stacked in one image with gutters; (None, …) if too tall for remap."""
+        """Levels 0..top stacked in one image; (None, …) if too tall for remap.
+
+        Positions are folded into the image first, and every level keeps its
+        share of the margin (PAD / f ≥ 1 stored pixel while f ≤ 64), so a
+        bilinear lookup never reaches into the neighbouring level.
+        """
         if getattr(self, "_atlas_cache", None) is not None and self._atlas_cache[0] >= top:
             return self._atlas_cache[1:]
         self.level(top)
-        levels = [cv2.copyMakeBorder(self._levels[k], _GUTTER, _GUTTER, _GUTTER, _GUTTER, cv2.BORDER_REPLICATE)
-                  for k in range(top + 1)]
+        levels = self._levels[: top + 1]
         height = sum(lv.shape[0] for lv in levels)
-        if height >= 32000:  # remap's fixed-point coordinates stop at 32767
+        if height >= 32000 or factor_of_level(top) > self.PAD:  # remap's coordinates stop at 32767
             return None, None, None, None
-        width = levels[0].shape[1]
-        channels = self._image.shape[2]
-        atlas = np.zeros((height, width, channels), np.float32)
+        h0, w0, channels = levels[0].shape
+        atlas = np.zeros((height, w0, channels), np.float32)
         yoff, sx, sy = [], [], []
-        h0, w0 = self._levels[0].shape[:2]
         y = 0
-        for k, lv in enumerate(levels):
-            atlas[y : y + lv.shape[0], : lv.shape[1]] = lv.reshape(lv.shape[0], lv.shape[1], channels)
-            hk, wk = self._levels[k].shape[:2]
-            yoff.append(y + _GUTTER - 0.5)
+        for lv in levels:
+            hk, wk = lv.shape[:2]
+            atlas[y : y + hk, :wk] = lv
+            yoff.append(y - 0.5)
             sx.append(wk / w0)
             sy.append(hk / h0)
-            y += lv.shape[0]
+            y += hk
         atlas = atlas[:, :, 0] if channels == 1 else atlas
         tables = tuple(np.asarray(t, np.float32) for t in (yoff, sx, sy))
         self._atlas_cache = (top, atlas, *tables)
