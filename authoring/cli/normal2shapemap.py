@@ -1,0 +1,120 @@
+"""normal2shapemap: a shape map from an ordinary tangent-space normal map."""
+
+import sys
+import warnings
+from pathlib import Path
+
+from render.clitools import make_parser, progress, run_cli
+
+EPILOG = """examples:
+  normal2shapemap sprite_normal.png -o sprite_shape.png
+  normal2shapemap rock_n.tga --convention directx --thickness inflate -o rock_shape.png
+"""
+
+
+def build_parser():
+    p = make_parser(
+        "normal2shapemap",
+        "Make a shape map from a tangent-space normal map (Blender, Substance, game engines, "
+        "sprite tools): x, y are the unit normal's image-plane part, d a thickness, c the "
+        "object's coverage (docs/normal2shapemap.md).",
+        EPILOG)
+    p.add_argument("normalmap", help="the normal map: 8- or 16-bit PNG, TIFF, TGA or JPEG")
+    p.add_argument("-o", "--output", required=True,
+                   help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+    p.add_argument("--convention", choices=("opengl", "directx"), default="opengl",
+                   help="green grows upwards (opengl: Blender, Substance's OpenGL preset, SPEC) "
+                        "or downwards (directx: Unreal, 3ds Max) (default: %(default)s)")
+    p.add_argument("--mask", metavar="FILE",
+                   help="the object's coverage (white = object; an RGBA image gives its alpha); "
+                        "default: the map's alpha, else everything but the flat (0.5, 0.5, 1) or "
+                        "black colour connected to the border")
+    p.add_argument("--thickness", default="normal-z", metavar="normal-z|inflate|VALUE|FILE",
+                   help="blue channel: normal-z (the normal's z, small at silhouettes, as in the "
+                        "paper), inflate (a sphere-like profile from the object's outline, as "
+                        "sketch2shapemap does), a constant in [0, 1], or a grey image "
+                        "(default: %(default)s)")
+    p.add_argument("--allow-non-unit", action="store_true",
+                   help="convert a map whose vectors are far from unit length (normally refused: "
+                        "it may not be a normal map) with a warning")
+    p.add_argument("--bits", type=int, choices=(8, 16), default=16,
+                   help="shape-map depth (default: %(default)s)")
+    p.add_argument("--preview", metavar="PNG",
+                   help="also write the shape map composited over the shipped background")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or warnings")
+    return p
+
+
+def _thickness(text):
+    import render
+
+    if text in ("normal-z", "inflate"):
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    if not Path(text).is_file():
+        raise render.ShapemapError(
+            f"--thickness: {text} is not normal-z, inflate, a number or an image file")
+    img = render.read_image(text)
+    return img[:, :, :3].mean(axis=2) if img.shape[2] >= 3 else img[:, :, 0]
+
+
+def read_codes(path):
+    """Read a normal map as stored: (H, W, C) uint8 or uint16 codes."""
+    import numpy as np
+
+    import render
+
+    image = render.read_image(path)
+    bits = render.image_bits(path)
+    top = 255 if bits == 8 else 65535
+    return np.rint(image * top).astype(np.uint8 if bits == 8 else np.uint16)
+
+
+def _handle(args):
+    import render
+    from authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
+    from authoring.photo import preview
+
+    outputs = [o for o in (args.output, args.preview) if o]
+    for out in outputs:
+        render.check_output_path(out, [args.normalmap, args.mask, args.thickness])
+    if args.preview and Path(args.preview).resolve() == Path(args.output).resolve():
+        raise render.ShapemapError("--output and --preview must be different files")
+    codes = read_codes(args.normalmap)
+    if codes.shape[2] < 3:
+        raise render.ShapemapError(f"{args.normalmap}: a normal map must be an RGB or RGBA "
+                                   f"image; this one has {codes.shape[2]} channel(s)")
+    mask = render.read_image(args.mask) if args.mask else None
+    thickness = _thickness(args.thickness)
+    with progress(total=2, desc="normal2shapemap", quiet=args.quiet) as bar:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            sm = normalmap_to_shapemap(codes, convention=args.convention, mask=mask,
+                                       thickness=thickness, allow_non_unit=args.allow_non_unit)
+        bar.update(1)
+        shown = preview(sm) if args.preview else None
+        bar.update(1)
+    for w in caught:
+        if not issubclass(w.category, NormalMapWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        elif not args.quiet:
+            print(f"normal2shapemap: warning: {w.message}", file=sys.stderr)
+    render.write_shapemap(args.output, sm, bits=args.bits)
+    if shown is not None:
+        render.write_image(args.preview, shown)
+    return 0
+
+
+def main(argv=None):
+    """Run normal2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
+    try:
+        return run_cli(build_parser(), _handle, argv)
+    except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
+        return exc.code if isinstance(exc.code, int) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
