@@ -72,7 +72,14 @@ def _read(path):
         raise ShapemapError(f"{path}: unknown mesh format {kind or '(no suffix)'!r}; "
                             f"supported: {', '.join(formats)}")
     try:
-        return trimesh.load(str(path), force="scene")
+        scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:  # parsers raise anything on corrupt input
         first = (str(exc).splitlines() or [type(exc).__name__])[0]
         raise ShapemapError(f"{path}: cannot read the mesh ({first})") from exc
+    # trimesh's processing would silently drop NaN vertices: check before it runs
+    for geom in scene.geometry.values():
+        if isinstance(geom, trimesh.Trimesh):
+            if not np.isfinite(geom.vertices).all():
+                raise ShapemapError(f"{path}: the mesh has NaN or infinite vertices")
+            geom.process()  # merge duplicate vertices so smooth normals are shared
+    return scene

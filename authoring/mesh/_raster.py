@@ -166,8 +166,9 @@ def trace_raster(mesh, rotation, size, window, samples, *, thickness=True, progr
                  max_layers=_MAX_LAYERS):
     """Rasterise the view: first-layer faces per sample and depth-peeled thickness.
 
-    Same signature and result as :func:`_rays.trace_rays`; thickness is
-    averaged over every sample that hit (not just the pixel centre).
+    Same signature, result and sampling as :func:`_rays.trace_rays`: the
+    first layer at N x the resolution gives faces and coverage; thickness
+    is peeled there (silhouette pixels) and once more at 1 x (pixel centres).
     """
     W, H = size
     N = samples
@@ -190,34 +191,58 @@ def trace_raster(mesh, rotation, size, window, samples, *, thickness=True, progr
     plat.init_context()
     try:
         plat.make_current()
-        depths, signs, face = [], [], None
-        for img in _peel(GL, ndc, faces, w, h, max_layers if thickness else 1, progress):
-            written = img[:, :, 3] > 0
-            if face is None:
-                face = np.where(written, np.rint(img[:, :, 2]), -1).astype(np.int64)
-            depths.append(np.where(written, img[:, :, 0], 0).astype(np.float32))
-            signs.append(np.where(written, img[:, :, 1], 0).astype(np.int8))
+        face, fine = _draw(GL, ndc, faces, w, h, max_layers if thickness else 1, progress)
+        centre = None
+        if thickness and N > 1:
+            centre = _draw(GL, ndc, faces, W, H, max_layers, None)[1]
     finally:
         plat.delete_context()
-    if face is None:
-        face = np.full((h, w), -1, np.int64)
-    hit = face >= 0
     thick = np.zeros((H, W))
     repaired = np.zeros((H, W), bool)
-    if not thickness or not depths:
+    if not thickness:
         return RayTrace(face, thick, repaired, w * h, 0, 0)
-    si, sj = np.nonzero(hit)
-    t_stack = np.stack(depths, axis=-1)[si, sj]  # (M, L) window depth
-    s_stack = np.stack(signs, axis=-1)[si, sj]
-    length = np.empty(len(si))
-    bad = np.empty(len(si), bool)
-    for lo in range(0, len(si), _CHUNK):
-        sl = slice(lo, lo + _CHUNK)
-        length[sl], bad[sl] = inside_length(t_stack[sl].astype(np.float64) * (zhi - zlo), s_stack[sl])
-    pix = (si // N) * W + sj // N
+    # as the ray backends do: the centre of a fully covered pixel, every hitting
+    # sample of a pixel on the silhouette
+    hit = face >= 0
+    count = hit.reshape(H, N, W, N).sum(axis=(1, 3))
+    full = count == N * N
+    partial = hit & ~np.repeat(np.repeat(full, N, axis=0), N, axis=1)
+    (si, sj), (fi, fj) = np.nonzero(partial), np.nonzero(full)
+    if centre is None:
+        centre = fine
+    length = np.concatenate([centre[0][fi, fj], fine[0][si, sj]]) * (zhi - zlo)
+    bad = np.concatenate([centre[1][fi, fj], fine[1][si, sj]])
+    pix = np.concatenate([fi * W + fj, (si // N) * W + sj // N])
     n_per = np.bincount(pix, minlength=H * W)
     thick = (np.bincount(pix, weights=length, minlength=H * W) / np.maximum(n_per, 1)).reshape(H, W)
     repaired = (np.bincount(pix, weights=bad, minlength=H * W) > 0).reshape(H, W)
     if progress is not None:
         progress(W * H)
-    return RayTrace(face, thick, repaired, w * h, int(len(si)), int(bad.sum()))
+    return RayTrace(face, thick, repaired, w * h, int(len(pix)), int(bad.sum()))
+
+
+def _draw(GL, ndc, faces, w, h, max_layers, progress):
+    """Peel a (h, w) image: the first layer's faces, and per sample the length
+    inside (in window-depth units) and whether it was repaired."""
+    depths, signs, face = [], [], None
+    for img in _peel(GL, ndc, faces, w, h, max_layers, progress):
+        written = img[:, :, 3] > 0
+        if face is None:
+            face = np.where(written, np.rint(img[:, :, 2]), -1).astype(np.int64)
+        depths.append(np.where(written, img[:, :, 0], 0).astype(np.float32))
+        signs.append(np.where(written, img[:, :, 1], 0).astype(np.int8))
+    if face is None:
+        face = np.full((h, w), -1, np.int64)
+    length = np.zeros((h, w))
+    bad = np.zeros((h, w), bool)
+    si, sj = np.nonzero(face >= 0)
+    if not len(si):
+        return face, (length, bad)
+    t_stack = np.stack(depths, axis=-1)[si, sj]
+    s_stack = np.stack(signs, axis=-1)[si, sj]
+    for lo in range(0, len(si), _CHUNK):
+        sl = slice(lo, lo + _CHUNK)
+        ln, bd = inside_length(t_stack[sl].astype(np.float64), s_stack[sl])
+        length[si[sl], sj[sl]] = ln
+        bad[si[sl], sj[sl]] = bd
+    return face, (length, bad)
