@@ -220,3 +220,17 @@ def test_output_is_untouched_when_a_render_fails(files, capsys):
         run(files, "--w", "0", "-o", out)
     assert out.read_bytes() == b"previous"
     assert_array_equal(sorted(p.name for p in files.iterdir() if p.name.startswith(".")), [])
+
+
+def test_shipped_scene_is_the_layers_composited_in_turn(tmp_path):
+    scene = ROOT / "samples" / "scene.toml"
+    out = tmp_path / "scene.png"
+    assert main(["--scene", str(scene), "-o", str(out)]) == 0
+    s = ROOT / "samples"
+    env = render.default_environment()
+    first = render.composite(render.read_shapemap(s / "impossible" / "shape.png"),
+                             render.read_image(s / "backgrounds" / "astronaut.png"), env,
+                             a=0.8, gloss=1.0, at=(20, 236))
+    want = render.composite(render.read_shapemap(s / "sphere" / "shape.png"), first, env, a=0.5, gloss=1.0,
+                            at=(200, 180), reflection="plane", env_distance=0.3)
+    assert np.abs(render.read_image(out) - want).max() <= 0.5 / 255 + 1e-6
