@@ -232,8 +232,8 @@ class Compositor:
         out[region] = work
         return out
 
-    def _refract_reflect(self, lay, p, bg):
-        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
+    def _lookups(self, lay, p):
+        """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection."""
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
         cols = cv2.scaleAdd(g.dx, -k, g.cols)
@@ -241,19 +241,71 @@ class Compositor:
         sigma = p["translucency"]
         if p["adaptive_blur"] > 0 and k != 0:
             sigma = g.dlen * np.float32(p["adaptive_blur"] * abs(k)) + np.float32(p["translucency"])
-        inside = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
-        if not p["no_reflection"]:
-            env = self._reflection(lay, p)
-            if p["mirror"]:
-                inside = env
-            else:
-                inside = _blend(env, inside, self._fresnel(lay, p))
+        refraction = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+        if p["no_reflection"]:
+            return refraction, None, None
+        reflection = self._reflection(lay, p)
+        f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p)
+        return refraction, reflection, f
+
+    def _refract_reflect(self, lay, p, bg):
+        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
+        g = lay.fields
+        refraction, reflection, f = self._lookups(lay, p)
+        if reflection is None:
+            inside = refraction
+        elif p["mirror"]:
+            inside = reflection
+        else:
+            inside = _blend(reflection, refraction, f)
         if g.fully_covered:
             return inside
         base = bg[lay.box]
         out = _blend(inside, base, g.c)
         np.copyto(out, base, where=g.uncovered)  # exactly the background where c = 0
         return out
+
+    def render_passes(self, **params):
+        """The composite and what it is made of, as full-size images (render passes).
+
+        Returns
+        -------
+        passes : dict of ndarray
+            ``composite`` (H, W, 3), as :meth:`render` gives it; ``background``
+            BI, ``refraction`` BI(T) (BI where c = 0), ``reflection`` EI(R) (0 where
+            c = 0 or without reflection), ``foreground`` FI (0 outside it), all
+            (H, W, 3); ``fresnel`` f, ``coverage`` c and ``alpha`` α = α_G·α_FI,
+            (H, W). With ``linear=True`` every pass but ``composite`` is in linear
+            light. They recombine by SPEC §4::
+
+                CI = α·FI + (1 − α)·(c·(f·EI + (1 − f)·BI(T)) + (1 − c)·BI)
+        """
+        p = resolve_params(params)
+        bg = self._colors("background", p["linear"])
+        H, W = bg.shape[:2]
+        passes = {
+            "composite": self.render(**params),
+            "background": bg.copy(),
+            "refraction": bg.copy(),
+            "reflection": np.zeros((H, W, 3), np.float32),
+            "foreground": np.zeros((H, W, 3), np.float32),
+            "fresnel": np.zeros((H, W), np.float32),
+            "coverage": np.zeros((H, W), np.float32),
+            "alpha": np.zeros((H, W), np.float32),
+        }
+        lay = self._layout(p["at"], p["tile"])
+        if lay.box is not None:
+            refraction, reflection, f = self._lookups(lay, p)
+            passes["refraction"][lay.box] = refraction
+            passes["coverage"][lay.box] = lay.fields.c
+            if reflection is not None:
+                passes["reflection"][lay.box] = reflection
+                passes["fresnel"][lay.box] = f
+        if self.foreground is not None and lay.fg_box is not None:
+            fg, fg_alpha = lay.crop(self._colors("foreground", p["linear"]), lay.fg_box, self.foreground_alpha)
+            passes["foreground"][lay.fg_box] = fg
+            passes["alpha"][lay.fg_box] = fg_alpha * np.float32(p["alpha_g"])
+        return passes
 
     def _fresnel(self, lay, p):
         t_code = self._cached("fresnel-t", (p["at"], p["tile"], p["fresnel_t"], p["w"]),
