@@ -1,0 +1,199 @@
+"""Inputs of the studio, decoded in memory from the bytes a user named or uploaded.
+
+Every input keeps the array *as stored* (``raw``: uint8/uint16 codes, or the
+float array of a .npy file) beside the float32 the renderer uses. A scene
+bundle writes ``raw`` back losslessly (PNG of the same codes, or .npy), so
+``shapecomp --scene`` on the bundle decodes exactly the arrays the studio
+composited with.
+"""
+
+import io
+import warnings
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+import render
+
+#: Upload slots and what they hold.
+SLOTS = ("shape", "background", "environment", "foreground")
+#: Default cap on the pixels of one input (a 40-megapixel image is ~0.5 GB as float32 RGBA).
+MAX_PIXELS = 40_000_000
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+@dataclass
+class Input:
+    """One decoded input.
+
+    Attributes
+    ----------
+    name : str
+        The file name shown on the page (never used to open a file).
+    raw : ndarray
+        The image as stored: (H, W[, C]) uint8/uint16, or float from a .npy file.
+    value : ndarray or render.ShapeMap
+        float32 (H, W, C) image in [0, 1], or the decoded shape map.
+    """
+
+    name: str
+    raw: np.ndarray
+    value: object
+
+    @property
+    def size(self):
+        """(width, height) in pixels."""
+        return int(self.raw.shape[1]), int(self.raw.shape[0])
+
+    @property
+    def bits(self):
+        """8 or 16: the depth of the stored codes (floats count as 16, as in render.image_bits)."""
+        return 8 if self.raw.dtype == np.uint8 else 16
+
+    def bundle_file(self, stem):
+        """(file name, bytes) that ``render.read_image`` / ``read_shapemap`` decode to `value` exactly."""
+        raw = self.raw
+        if raw.dtype in (np.uint8, np.uint16) and (raw.ndim == 2 or raw.shape[2] in (1, 3, 4)):
+            return f"{stem}.png", encode_png(raw)
+        buf = io.BytesIO()
+        np.save(buf, np.asarray(raw, np.float32) if raw.dtype.kind == "f" else render.as_float32(raw),
+                allow_pickle=False)
+        return f"{stem}.npy", buf.getvalue()
+
+
+def encode_png(codes):
+    """PNG bytes of an integer (H, W[, C]) image in RGB(A) order (8 or 16 bit), as render writes them."""
+    codes = np.asarray(codes)
+    if codes.ndim == 3 and codes.shape[2] == 1:
+        codes = codes[:, :, 0]
+    if codes.ndim == 3:
+        codes = codes[:, :, [2, 1, 0, 3][: codes.shape[2]]]
+    ok, data = cv2.imencode(".png", np.ascontiguousarray(codes))
+    if not ok:  # pragma: no cover - OpenCV encodes every uint8/uint16 1/3/4-channel image
+        raise render.ShapemapError("cannot encode PNG")
+    return data.tobytes()
+
+
+def quantize(image, bits):
+    """Float image in [0, 1] to integer codes, exactly as ``render.write_image`` rounds them."""
+    dtype = np.uint8 if bits == 8 else np.uint16
+    return np.rint(np.clip(image, 0, 1) * np.iinfo(dtype).max).astype(dtype)
+
+
+def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS):
+    """Decode image bytes (or a .npy array) to the array as stored, in RGB(A) order.
+
+    Parameters
+    ----------
+    data : bytes
+    name : str
+        For error messages only.
+    max_pixels : int
+        Larger images are refused before they are decoded. Pillow's own
+        decompression-bomb guard stays on (its warning counts as a refusal).
+
+    Returns
+    -------
+    raw : (H, W[, C]) uint8, uint16 or float ndarray
+
+    Examples
+    --------
+    >>> raw = decode_raw(encode_png(np.full((2, 3, 3), 7, np.uint8)))
+    >>> raw.shape, raw.dtype.name, int(raw[0, 0, 0])
+    ((2, 3, 3), 'uint8', 7)
+    """
+    from PIL import Image, UnidentifiedImageError
+
+    if not data:
+        raise render.ShapemapError(f"{name}: the file is empty")
+    if data[:6] == _NPY_MAGIC:
+        return _decode_npy(data, name, max_pixels)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(io.BytesIO(data))
+        with im:
+            width, height = im.size
+            if width * height > max_pixels:
+                raise render.ShapemapError(f"{name}: {width}x{height} is more than the {max_pixels:,} pixels "
+                                           "allowed for one input")
+            palette = im.mode in ("P", "PA", "LA", "1") or im.format in ("GIF", "TGA")
+        if palette:
+            return _pil_array(data, name)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise render.ShapemapError(f"{name}: refused as a possible decompression bomb ({exc})") from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+        raise render.ShapemapError(f"{name}: not an image this studio can read ({exc})") from None
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None:  # OpenCV cannot read it but Pillow identified it: let Pillow decode it
+        return _pil_array(data, name)
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
+    return np.ascontiguousarray(image)
+
+
+def _pil_array(data, name):
+    """Pillow decoding with render's own mode rules (palette, 1-bit, CMYK, 16-bit grey).
+
+    render's reader takes a path; Pillow accepts the in-memory file as well.
+    """
+    from render._format import _read_pil
+
+    try:
+        return _read_pil(io.BytesIO(data))
+    except render.ShapemapError as exc:
+        raise render.ShapemapError(f"{name}: {str(exc).split(': ', 1)[-1]}") from None
+
+
+def _decode_npy(data, name, max_pixels):
+    buf = io.BytesIO(data)
+    try:
+        version = np.lib.format.read_magic(buf)
+        read_header = {(1, 0): np.lib.format.read_array_header_1_0,
+                       (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+        if read_header is None:
+            raise ValueError(f"unsupported .npy version {version}")
+        shape = read_header(buf)[0]
+        if len(shape) < 2 or shape[0] * shape[1] > max_pixels:
+            raise render.ShapemapError(f"{name}: a .npy input must be (H, W[, C]) with at most "
+                                       f"{max_pixels:,} pixels; got shape {shape}")
+        buf.seek(0)
+        array = np.load(buf, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise render.ShapemapError(f"{name}: not a valid .npy file ({exc})") from None
+    if array.dtype.kind != "f":
+        raise render.ShapemapError(f"{name}: a .npy input must hold floats; got {array.dtype}")
+    return array
+
+
+def load_input(data, slot, *, name="upload", max_pixels=MAX_PIXELS):
+    """Decode the bytes of one input for `slot` ('shape', 'background', ...).
+
+    Raises :class:`render.ShapemapError` with a message for the page when the
+    file is not a usable image or shape map.
+    """
+    if slot not in SLOTS:
+        raise render.ShapemapError(f"unknown input slot {slot!r}; expected one of {', '.join(SLOTS)}")
+    raw = decode_raw(data, name=name, max_pixels=max_pixels)
+    try:
+        if slot == "shape":
+            if raw.dtype.kind == "f":
+                value = render.ShapeMap(raw)
+            else:
+                if raw.ndim != 3 or raw.shape[2] not in (3, 4):
+                    raise render.ShapemapError("a shape map must be an RGB or RGBA image; this one has "
+                                               f"{1 if raw.ndim == 2 else raw.shape[2]} channel(s)")
+                value = render.ShapeMap(render.decode_shapemap(raw))
+        else:
+            value = render.check_image(raw, name=slot, channels=(1, 2, 3, 4))
+    except render.ShapemapError as exc:
+        raise render.ShapemapError(f"{name}: {exc}") from None
+    return Input(name=name, raw=raw, value=value)
+
+
+def input_from_array(image, slot, *, name, bits=16):
+    """An :class:`Input` from a float image in [0, 1], stored as `bits`-bit codes (e.g. a baked scene)."""
+    raw = quantize(render.as_float32(image), bits)
+    value = render.ShapeMap(render.decode_shapemap(raw)) if slot == "shape" else render.check_image(raw)
+    return Input(name=name, raw=raw, value=value)

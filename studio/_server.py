@@ -1,0 +1,255 @@
+"""The HTTP side: a standard-library ThreadingHTTPServer and one request handler.
+
+No request path is ever joined to a directory: the page's three static files
+are read from the package once, at start-up, and served from memory; uploads
+are decoded from memory and kept there.
+
+Endpoints (all answers ``Cache-Control: no-store``)::
+
+    GET  /  /app.js  /style.css          the page
+    GET  /api/state                      defaults, parameters, inputs, views (JSON)
+    GET  /api/thumb/<slot>               PNG thumbnail of an input
+    POST /api/render   {id, client, params, view, size}   raw RGBA8 pixels; 409 if superseded
+    POST /api/probe    {params, col, row}                 the map's values at a pixel (JSON)
+    POST /api/upload?slot=S&name=N       body: the file's bytes -> state (JSON)
+    POST /api/clear?slot=foreground
+    POST /api/export   {params, bits, kind: png|bundle}   the file, as an attachment
+"""
+
+import json
+import threading
+import traceback
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from urllib.parse import parse_qs, urlsplit
+
+import numpy as np
+
+import render
+
+from ._inputs import quantize
+from ._session import params_from_json
+
+_STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
+           "/index.html": ("index.html", "text/html; charset=utf-8"),
+           "/app.js": ("app.js", "text/javascript; charset=utf-8"),
+           "/style.css": ("style.css", "text/css; charset=utf-8")}
+_MAX_JSON = 1 << 20
+
+
+def load_static():
+    """The page's files from the package data, as {request path: (bytes, content type)}."""
+    folder = resources.files("studio") / "static"
+    return {path: ((folder / name).read_bytes(), ctype) for path, (name, ctype) in _STATIC.items()}
+
+
+class _Handler(BaseHTTPRequestHandler):
+    protocol_version = "HTTP/1.1"
+    server_version = "shapestudio"
+
+    # -- plumbing ----------------------------------------------------------------
+    def log_message(self, format, *args):  # noqa: A002 - the base class's name
+        if self.server.verbose:
+            super().log_message(format, *args)
+
+    def _send(self, status, body, ctype, headers=None):
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("X-Content-Type-Options", "nosniff")
+        for key, value in (headers or {}).items():
+            self.send_header(key, value)
+        if self.close_connection:
+            self.send_header("Connection", "close")
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
+
+    def _json(self, obj, status=HTTPStatus.OK):
+        self._send(status, json.dumps(obj).encode(), "application/json")
+
+    def _error(self, message, status=HTTPStatus.BAD_REQUEST):
+        self._json({"error": message}, status)
+
+    def _allowed(self):
+        """Refuse other sites' pages (Origin) and DNS-rebinding names (Host)."""
+        host = self.headers.get("Host", "")
+        if self.server.allowed_hosts and host not in self.server.allowed_hosts:
+            self._error(f"unexpected Host {host!r}", HTTPStatus.FORBIDDEN)
+            return False
+        origin = self.headers.get("Origin")
+        if origin is not None and origin not in (f"http://{h}" for h in self.server.allowed_hosts or (host,)):
+            self._error(f"requests from {origin!r} are not allowed", HTTPStatus.FORBIDDEN)
+            return False
+        return True
+
+    def _body(self, limit):
+        try:
+            length = int(self.headers.get("Content-Length", ""))
+        except ValueError:
+            self.close_connection = True
+            self._error("a Content-Length is required", HTTPStatus.LENGTH_REQUIRED)
+            return None
+        if length > limit:
+            self.close_connection = True  # the body is not read: the connection cannot be reused
+            self._error(f"the upload is {length / 2**20:.1f} MB; the limit is {limit / 2**20:.0f} MB",
+                        HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
+            return None
+        return self.rfile.read(length) if length > 0 else b""
+
+    def _json_body(self):
+        data = self._body(_MAX_JSON)
+        if data is None:
+            return None
+        try:
+            obj = json.loads(data or b"{}")
+        except (ValueError, UnicodeDecodeError):
+            self._error("the request body is not JSON")
+            return None
+        if not isinstance(obj, dict):
+            self._error("the request body must be a JSON object")
+            return None
+        return obj
+
+    def _guard(self, work):
+        try:
+            work()
+        except render.ShapemapError as exc:
+            self._error(str(exc))
+        except (BrokenPipeError, ConnectionResetError):
+            pass
+        except Exception as exc:  # a bug: say so on the page, keep the server up
+            traceback.print_exc()
+            self._error(f"internal error: {exc.__class__.__name__}: {exc}", HTTPStatus.INTERNAL_SERVER_ERROR)
+
+    # -- routes ------------------------------------------------------------------
+    def do_GET(self):
+        if not self._allowed():
+            return
+        url = urlsplit(self.path)
+        if url.path in self.server.static:
+            body, ctype = self.server.static[url.path]
+            self._send(HTTPStatus.OK, body, ctype)
+        elif url.path == "/favicon.ico":
+            self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
+        elif url.path == "/api/state":
+            self._guard(lambda: self._json(self.server.studio.state()))
+        elif url.path.startswith("/api/thumb/"):
+            try:
+                png = self.server.studio.thumbnail(url.path.rsplit("/", 1)[-1])
+            except KeyError:
+                self._error("no such input", HTTPStatus.NOT_FOUND)
+                return
+            self._send(HTTPStatus.OK, png, "image/png")
+        else:
+            self._error("not found", HTTPStatus.NOT_FOUND)
+
+    do_HEAD = do_GET
+
+    def do_POST(self):
+        if not self._allowed():
+            return
+        url = urlsplit(self.path)
+        query = {k: v[-1] for k, v in parse_qs(url.query).items()}
+        route = {"/api/render": self._render, "/api/probe": self._probe, "/api/upload": self._upload,
+                 "/api/clear": self._clear, "/api/export": self._export}.get(url.path)
+        if route is None:
+            self._body(_MAX_JSON)
+            self._error("not found", HTTPStatus.NOT_FOUND)
+            return
+        self._guard(lambda: route(query))
+
+    def _render(self, query):
+        req = self._json_body()
+        if req is None:
+            return
+        params = params_from_json(req.get("params", {}))
+        request_id = req.get("id")
+        result = self.server.studio.render(params, view=req.get("view", "composite"), size=req.get("size", "full"),
+                                           client=str(req.get("client", "")),
+                                           request_id=float(request_id) if request_id is not None else None)
+        if result is None:
+            self._json({"superseded": True, "id": request_id}, HTTPStatus.CONFLICT)
+            return
+        image, value_range = result
+        h, w = image.shape[:2]
+        rgba = np.empty((h, w, 4), np.uint8)
+        rgba[:, :, :3] = quantize(image, 8)
+        rgba[:, :, 3] = 255
+        headers = {"X-Request-Id": str(request_id), "X-Width": str(w), "X-Height": str(h),
+                   "X-Size": req.get("size", "full")}
+        if value_range is not None:
+            headers["X-Range"] = f"{value_range[0]!r},{value_range[1]!r}"
+        self._send(HTTPStatus.OK, rgba.tobytes(), "application/octet-stream", headers)
+
+    def _probe(self, query):
+        req = self._json_body()
+        if req is None:
+            return
+        params = params_from_json(req.get("params", {}))
+        try:
+            col, row = int(req["col"]), int(req["row"])
+        except (KeyError, TypeError, ValueError):
+            raise render.ShapemapError("`col` and `row` must be integers") from None
+        self._json(self.server.studio.probe(params, col, row))
+
+    def _upload(self, query):
+        studio = self.server.studio
+        data = self._body(studio.max_upload)
+        if data is None:
+            return
+        name = query.get("name", "upload")[:200]
+        note = studio.set_input(query.get("slot", ""), data, name)
+        state = studio.state()
+        state["note"] = note
+        self._json(state)
+
+    def _clear(self, query):
+        self._body(_MAX_JSON)
+        self.server.studio.clear(query.get("slot", ""))
+        self._json(self.server.studio.state())
+
+    def _export(self, query):
+        req = self._json_body()
+        if req is None:
+            return
+        studio = self.server.studio
+        params = params_from_json(req.get("params", {}))
+        bits = req.get("bits")
+        bits = int(bits) if bits not in (None, "") else None
+        if req.get("kind", "png") == "bundle":
+            body, ctype, name = studio.export_bundle(params, bits), "application/zip", "shapestudio-scene.zip"
+        else:
+            body, ctype, name = studio.export_png(params, bits), "image/png", "shapestudio.png"
+        self._send(HTTPStatus.OK, body, ctype, {"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+class StudioServer(ThreadingHTTPServer):
+    """A ThreadingHTTPServer that knows its :class:`studio.Studio`."""
+
+    daemon_threads = True
+    allow_reuse_address = True
+
+    def __init__(self, studio, host="127.0.0.1", port=0, *, verbose=False):
+        super().__init__((host, port), _Handler)
+        self.studio = studio
+        self.verbose = verbose
+        self.static = load_static()
+        port = self.server_address[1]
+        self.allowed_hosts = None
+        if host in ("127.0.0.1", "localhost", "::1"):
+            self.allowed_hosts = {f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"}
+
+    @property
+    def url(self):
+        host, port = self.server_address[:2]
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{port}/"
+
+
+def serve_in_thread(studio, host="127.0.0.1", port=0):
+    """Start a :class:`StudioServer` in a daemon thread; returns the server (``.url``, ``.shutdown()``)."""
+    server = StudioServer(studio, host, port)
+    threading.Thread(target=server.serve_forever, daemon=True, name="shapestudio").start()
+    return server

@@ -1,0 +1,411 @@
+"""The studio's state: the inputs, render workers with cached compositors, export.
+
+All rendering goes through :class:`render.Compositor`; nothing here evaluates
+the compositing equation. A render worker ("slot") owns its compositors, so two
+requests render in parallel without sharing a cache (NumPy and OpenCV release
+the GIL). A reduced-size preview has its own compositor over downscaled inputs.
+"""
+
+import io
+import math
+import queue
+import threading
+import zipfile
+
+import cv2
+import numpy as np
+
+import render
+
+from ._inputs import SLOTS, Input, encode_png, load_input, quantize
+from ._views import COLORMAPS, VIEWS, false_colour
+
+#: Pixels of the preview rendered while the artist drags (the full size when smaller).
+PREVIEW_PIXELS = 1_000_000
+SIZES = ("preview", "full")
+_THUMB = 256
+
+
+def curve_text(points):
+    """Control points (K, 2) as the 't:f,t:f,...' text render.parse_curve reads back exactly."""
+    return ",".join(f"{float(t)!r}:{float(f)!r}" for t, f in np.asarray(points, np.float64))
+
+
+def to_json(value):
+    """A composite() parameter value as JSON (tuples as lists, curves as text)."""
+    if isinstance(value, tuple):
+        return list(value)
+    if isinstance(value, np.ndarray):
+        return curve_text(value) if value.ndim == 2 and value.shape[1] == 2 else value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def params_from_json(data):
+    """composite() keyword arguments from the page's JSON; keys render does not know are dropped.
+
+    Examples
+    --------
+    >>> params_from_json({"a": 0.2, "at": [3.0, 4.0], "zoom": 2})["at"]
+    (3, 4)
+    """
+    if not isinstance(data, dict):
+        raise render.ShapemapError("`params` must be an object")
+    params = {k: v for k, v in data.items() if k in render.DEFAULTS and k != "ior" and v is not None}
+    try:
+        if "at" in params:
+            params["at"] = tuple(int(round(float(v))) for v in params["at"])
+        if "env_center" in params:
+            params["env_center"] = tuple(float(v) for v in params["env_center"])
+    except (TypeError, ValueError):
+        raise render.ShapemapError("`at` and `env_center` must be pairs of numbers") from None
+    render.resolve_params(params)  # a bad value fails here, naming the parameter
+    return params
+
+
+class _Prepared:
+    """Compositors for one generation of the inputs at one size."""
+
+    def __init__(self, inputs, factor):
+        shape, bg = inputs["shape"].value, inputs["background"].value
+        env = inputs["environment"].value
+        fg = inputs["foreground"].value if inputs.get("foreground") is not None else None
+        self.factor = factor
+        if factor != 1:
+            h, w = shape.shape
+            H, W = bg.shape[:2]
+            lw, lh = max(1, round(w * factor)), max(1, round(h * factor))
+            shape = render.ShapeMap(_resize(shape.data, lw, lh))
+            bg = _resize(bg, max(1, round(W * factor)), max(1, round(H * factor)))
+            fg = None if fg is None else _resize(fg, lw, lh)
+        self.comp = render.Compositor(shape, bg, env, fg)
+        self.shape = self.comp.shape
+        # f as the renderer computes it: over black, with a white environment, the equation leaves c·f
+        self._f_comp = None
+
+    @property
+    def f_comp(self):
+        if self._f_comp is None:
+            bg = np.zeros(self.comp.background.shape, np.float32)
+            self._f_comp = render.Compositor(self.shape, bg, np.ones((8, 8, 3), np.float32))
+        return self._f_comp
+
+    def scaled(self, params):
+        """Parameters in this size's pixels: placement and translucency shrink with the image."""
+        if self.factor == 1:
+            return params
+        p = dict(params)
+        x, y = p.get("at", render.DEFAULTS["at"])
+        p["at"] = (int(round(x * self.factor)), int(round(y * self.factor)))
+        p["translucency"] = float(p.get("translucency", render.DEFAULTS["translucency"])) * self.factor
+        return p
+
+    def render(self, params, view):
+        p = self.scaled(params)
+        if view == "composite":
+            return self.comp.render(**p), None
+        resolved = render.resolve_params(p)
+        f_image = None
+        if view == "f":
+            f_image = self.f_comp.render(**{**p, "linear": False})
+        return false_colour(view, self.shape, self.comp.background, resolved, f_image=f_image, unit=self.factor)
+
+
+def _resize(image, width, height):
+    out = cv2.resize(np.ascontiguousarray(image), (width, height), interpolation=cv2.INTER_AREA)
+    return out[:, :, None] if out.ndim == 2 else out
+
+
+class Studio:
+    """Inputs, parameters and render workers behind the page.
+
+    Parameters
+    ----------
+    inputs : dict
+        slot name ('shape', 'background', 'environment', 'foreground') ->
+        :class:`studio._inputs.Input` (foreground may be missing).
+    params : dict, optional
+        Initial composite() parameters (e.g. from a scene file).
+    preview_pixels : int
+        Size of the preview rendered while dragging.
+    workers : int
+        Renders that may run at once (one compositor cache each).
+    max_pixels : int
+        Largest input accepted, in pixels.
+    """
+
+    def __init__(self, inputs, *, params=None, preview_pixels=PREVIEW_PIXELS, workers=2,
+                 max_pixels=40_000_000, max_upload=64 << 20):
+        self._inputs = {}
+        self.preview_pixels = int(preview_pixels)
+        self.max_pixels = int(max_pixels)
+        self.max_upload = int(max_upload)
+        self.notes = []
+        self._lock = threading.Lock()
+        self._generation = 0
+        self._latest = {}
+        self._thumbs = {}
+        for slot in SLOTS:
+            self._inputs[slot] = inputs.get(slot)
+        for slot in ("shape", "background", "environment"):
+            if self._inputs[slot] is None:
+                raise render.ShapemapError(f"the studio needs a {slot}")
+        self._check_foreground()
+        self.params = render.resolve_params(params_from_json({k: to_json(v) for k, v in (params or {}).items()}))
+        self._slots = queue.Queue()
+        for _ in range(max(1, int(workers))):
+            self._slots.put({})
+
+    # -- inputs ----------------------------------------------------------------
+    def _check_foreground(self):
+        fg, shape = self._inputs["foreground"], self._inputs["shape"]
+        if fg is not None and fg.size != shape.size:
+            self._inputs["foreground"] = None
+            return (f"the foreground ({fg.size[0]}x{fg.size[1]}) does not match the shape map "
+                    f"({shape.size[0]}x{shape.size[1]}) and was removed")
+        return None
+
+    def set_input(self, slot, data, name):
+        """Replace an input with decoded `data` (bytes); returns a note for the page or None."""
+        return self.put_input(slot, load_input(data, slot, name=name, max_pixels=self.max_pixels))
+
+    def put_input(self, slot, new):
+        """Replace an input with a decoded :class:`Input`; returns a note for the page or None."""
+        name = new.name
+        if slot == "foreground" and new.size != self._inputs["shape"].size:
+            raise render.ShapemapError(f"{name}: the foreground is {new.size[0]}x{new.size[1]} but the shape map "
+                                       f"is {self._inputs['shape'].size[0]}x{self._inputs['shape'].size[1]}; "
+                                       "they must match")
+        with self._lock:
+            self._inputs[slot] = new
+            note = self._check_foreground()
+            self._generation += 1
+            self._thumbs.clear()
+        return note
+
+    def clear(self, slot):
+        """Remove the foreground (the only optional input)."""
+        if slot != "foreground":
+            raise render.ShapemapError(f"only the foreground can be removed, not the {slot}")
+        with self._lock:
+            self._inputs["foreground"] = None
+            self._generation += 1
+            self._thumbs.clear()
+
+    def inputs(self):
+        with self._lock:
+            return dict(self._inputs), self._generation
+
+    def preview_factor(self):
+        w, h = self._inputs["background"].size
+        return min(1.0, math.sqrt(self.preview_pixels / (w * h)))
+
+    def state(self):
+        """What the page needs to build itself (JSON-ready)."""
+        inputs, generation = self.inputs()
+        return {
+            "defaults": {k: to_json(v) for k, v in render.DEFAULTS.items()},
+            "params": {k: to_json(v) for k, v in self.params.items()},
+            "choices": {"fresnel_t": list(render._fresnel.FRESNEL_T_CHOICES),
+                        "reflection": list(render._composite.REFLECTION_MODES),
+                        "edge": list(render._sample.EDGE_MODES)},
+            "inputs": {slot: None if i is None else {"name": i.name, "width": i.size[0], "height": i.size[1],
+                                                    "bits": i.bits}
+                       for slot, i in inputs.items()},
+            "generation": generation,
+            "views": {k: {"label": v[0], "colormap": v[1], "unit": v[2]} for k, v in VIEWS.items()},
+            "colormaps": {k: [[p, c] for p, c in v] for k, v in COLORMAPS.items()},
+            "preview_factor": self.preview_factor(),
+            "max_upload": self.max_upload,
+            "notes": list(self.notes),
+        }
+
+    def thumbnail(self, slot):
+        """PNG bytes of an input, at most 256 pixels wide (the shape map's encoding as RGB)."""
+        inputs, generation = self.inputs()
+        item = inputs.get(slot) if slot in SLOTS else None
+        if item is None:
+            raise KeyError(slot)
+        key = (slot, generation)
+        if key not in self._thumbs:
+            image = item.value
+            image = render.encode_shapemap(image, bits=8)[:, :, :3] if slot == "shape" else quantize(image, 8)
+            w, h = item.size
+            if w > _THUMB:
+                image = cv2.resize(image, (_THUMB, max(1, round(h * _THUMB / w))), interpolation=cv2.INTER_AREA)
+            self._thumbs[key] = encode_png(image)
+        return self._thumbs[key]
+
+    # -- rendering ---------------------------------------------------------------
+    def _prepared(self, slot_cache, inputs, generation, size):
+        factor = self.preview_factor() if size == "preview" else 1.0
+        key = (generation, size if factor != 1 else "full")
+        if key not in slot_cache:
+            for old in [k for k in slot_cache if k[0] != generation]:
+                del slot_cache[old]
+            slot_cache[key] = _Prepared(inputs, factor)
+        return slot_cache[key]
+
+    def render(self, params, *, view="composite", size="full", client=None, request_id=None):
+        """Render a view; returns (image (H, W, 3) float32, value range or None), or None when superseded.
+
+        A request whose `request_id` is older than one this `client` already
+        started is skipped: a stale picture must never follow a newer one.
+        """
+        if view not in VIEWS:
+            raise render.ShapemapError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
+        if size not in SIZES:
+            raise render.ShapemapError(f"`size` must be 'preview' or 'full'; got {size!r}")
+        slot_cache = self._slots.get()
+        try:
+            if request_id is not None:
+                with self._lock:
+                    if request_id < self._latest.get(client, -math.inf):
+                        return None
+                    self._latest[client] = request_id
+            inputs, generation = self.inputs()
+            return self._prepared(slot_cache, inputs, generation, size).render(params, view)
+        finally:
+            self._slots.put(slot_cache)
+
+    def probe(self, params, col, row):
+        """The map's values at full-size background pixel (col, row), and f and the offset there."""
+        inputs, _ = self.inputs()
+        sm = inputs["shape"].value
+        p = render.resolve_params(params)
+        x0, y0 = p["at"]
+        h, w = sm.shape
+        i, j = int(row) - y0, int(col) - x0
+        if p["tile"]:
+            i, j = i % h, j % w
+        if not (0 <= i < h and 0 <= j < w):
+            return {"inside": False}
+        x, y, d, c = (float(v) for v in sm.data[i, j])
+        if p["fresnel_t"] == "euclid":
+            t = min(1.0, math.hypot(x, y))
+        elif p["fresnel_t"] == "linf":
+            t = min(1.0, max(abs(x), abs(y)))
+        else:  # 1 − n_z of SPEC §3's normal
+            wx, wy = p["w"] * x, p["w"] * y
+            nz = math.sqrt(max(0.0, 1 - wx * wx - wy * wy))
+            t = 1 - nz / max(1.0, math.hypot(wx, wy, nz))
+        f = float(render.fresnel_weight([t], p["a"], lo=p["fresnel_lo"], hi=p["fresnel_hi"])[0])
+        f = 1.0 if p["mirror"] else 0.0 if p["no_reflection"] else f
+        offset = abs(p["a"]) * p["scale"] * min(h, w) * d * math.hypot(x, y)
+        return {"inside": True, "col": j, "row": i, "x": x, "y": y, "d": d, "c": c, "t": t, "f": f,
+                "offset": offset}
+
+    # -- export ------------------------------------------------------------------
+    def default_bits(self):
+        return self.inputs()[0]["background"].bits
+
+    def export_png(self, params, bits=None):
+        """PNG bytes of the full-size composite, as ``render.write_image`` would write it."""
+        bits = bits or self.default_bits()
+        if bits not in (8, 16):
+            raise render.ShapemapError(f"`bits` must be 8 or 16; got {bits!r}")
+        image, _ = self.render(params, size="full")
+        return encode_png(quantize(image, bits))
+
+    def scene_toml(self, params, bits, files):
+        """The scene file of the current state (see render/_scene.py), as text."""
+        import tomli_w
+
+        resolved = render.resolve_params(params)
+        layer = {"shape": files["shape"]}
+        if "foreground" in files:
+            layer["foreground"] = files["foreground"]
+        for key, value in resolved.items():
+            if key in ("ior",) or value is None:
+                continue
+            layer[key] = to_json(value)
+        doc = {"bits": bits, "background": files["background"], "environment": files["environment"],
+               "layers": [layer]}
+        header = ("# shapestudio scene: `shapecomp --scene scene.toml -o out.png` reproduces the studio's\n"
+                  "# exported PNG exactly (the images are the studio's decoded inputs, stored losslessly).\n")
+        return header + tomli_w.dumps(doc)
+
+    def export_bundle(self, params, bits=None):
+        """Zip bytes: scene.toml and the input images it names."""
+        bits = bits or self.default_bits()
+        inputs, _ = self.inputs()
+        files, blobs = {}, {}
+        for slot in SLOTS:
+            item = inputs.get(slot)
+            if item is None:
+                continue
+            name, data = item.bundle_file(slot)
+            files[slot], blobs[name] = name, data
+        toml = self.scene_toml(params, bits, files)
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+            for name, data in {"scene.toml": toml.encode(), **blobs}.items():
+                info = zipfile.ZipInfo(name, date_time=(2026, 1, 1, 0, 0, 0))
+                info.external_attr = 0o644 << 16
+                info.compress_type = zipfile.ZIP_DEFLATED
+                zf.writestr(info, data)
+        return buf.getvalue()
+
+
+def studio_from_files(shape, background=None, environment=None, foreground=None, *, scene=None, **kwargs):
+    """A :class:`Studio` from files the user named (paths), or the shipped samples.
+
+    With `scene` (a TOML path) the scene's top layer is edited and the layers
+    below it are baked into the background (16-bit), so the bundle the studio
+    exports reproduces what it shows.
+    """
+    from pathlib import Path
+
+    def read(path, slot):
+        path = Path(path)
+        if not path.is_file():
+            raise render.ShapemapError(f"{path}: no such file")
+        return load_input(path.read_bytes(), slot, name=path.name, max_pixels=kwargs.get("max_pixels", 40_000_000))
+
+    params = None
+    if scene is not None:
+        if shape is not None:
+            raise render.ShapemapError("give either SHAPE or --scene, not both")
+        sc = render.load_scene(scene)
+        top = sc.layers[-1]
+        if top.gloss_map is not None:
+            raise render.ShapemapError(f"{scene}: the top layer's gloss map is not supported by shapestudio")
+        shape, foreground = top.shape, top.foreground
+        environment = top.environment or sc.environment
+        params = top.params
+        if len(sc.layers) > 1:
+            from ._inputs import input_from_array
+
+            below = render.render_scene(render.Scene(sc.background, sc.environment, sc.layers[:-1]))
+            bg = input_from_array(below, "background", name=f"{Path(scene).name} (layers below the top)")
+        else:
+            bg = read(sc.background, "background")
+        inputs = {"shape": read(shape, "shape"), "background": bg, "environment": read(environment, "environment")}
+    else:
+        if shape is None:
+            shape, default_fg = _sample_paths()
+            foreground = foreground if foreground is not None else default_fg
+        inputs = {"shape": read(shape, "shape") if not isinstance(shape, Input) else shape,
+                  "background": read(background or render.DEFAULT_BACKGROUND, "background"),
+                  "environment": read(environment or render.DEFAULT_ENVIRONMENT, "environment")}
+    if foreground is not None:
+        inputs["foreground"] = read(foreground, "foreground")
+    return Studio(inputs, params=params, **kwargs)
+
+
+def _sample_paths():
+    """The shipped bottle sample (shape map, foreground) or, without the samples folder, a sphere."""
+    from pathlib import Path
+
+    bottle = Path(__file__).resolve().parents[1] / "samples" / "bottle"
+    if (bottle / "shape.png").is_file():
+        return bottle / "shape.png", bottle / "foreground.png" if (bottle / "foreground.png").is_file() else None
+    n = 256
+    v, u = (np.mgrid[0:n, 0:n].astype(np.float32) + 0.5) / n * 2 - 1
+    r2 = u * u + v * v
+    inside = r2 < 1
+    sm = render.ShapeMap.from_channels(u * inside, -v * inside, np.sqrt(np.maximum(0, 1 - r2)) * inside,
+                                       inside.astype(np.float32))
+    raw = render.encode_shapemap(sm, bits=16)
+    return Input(name="sphere (generated)", raw=raw, value=render.ShapeMap(render.decode_shapemap(raw))), None

@@ -1,0 +1,77 @@
+"""`shapestudio`: start the live compositing page on 127.0.0.1 and open it."""
+
+from render.clitools import make_parser, run_cli
+
+EPILOG = """\
+examples:
+  shapestudio
+  shapestudio samples/sphere/shape.png -b samples/backgrounds/chelsea.png --port 8800 --no-browser
+  shapestudio --scene my_scene.toml
+
+Without arguments the shipped samples open (the bottle over the rocket launch,
+reflecting the coffee). Inputs can be swapped on the page (file pickers, or
+drag and drop onto the canvas). The server listens on 127.0.0.1 only unless
+--host says otherwise; it reads only the files named here and keeps uploads in
+memory. Stop it with Ctrl-C.
+"""
+
+
+def build_parser():
+    p = make_parser("shapestudio", "A local web page that composites a shape map live while you drag its "
+                    "sliders (the renderer of shapecomp, in the browser).", EPILOG)
+    p.add_argument("shape", nargs="?", help="shape map (PNG 8/16-bit, TIFF, .npy); default: the bottle sample")
+    p.add_argument("-b", "--background", help="background image (default: the shipped photograph)")
+    p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
+    p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
+    p.add_argument("--scene", metavar="TOML", help="open a scene file: its top layer is edited, the layers "
+                   "below are baked into the background")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default %(default)s: this machine only)")
+    p.add_argument("--port", type=int, default=8765, help="port (default %(default)s; 0 picks a free one)")
+    p.add_argument("--no-browser", action="store_true", help="print the address instead of opening a browser")
+    p.add_argument("--preview-pixels", type=int, default=1_000_000, metavar="N",
+                   help="size of the preview rendered while dragging, in pixels (default %(default)s)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="renders that may run at once, each with its own caches (default %(default)s)")
+    p.add_argument("--max-upload-mb", type=float, default=64, metavar="MB",
+                   help="largest file accepted by upload (default %(default)s)")
+    p.add_argument("--max-pixels", type=int, default=40_000_000, metavar="N",
+                   help="largest image accepted, in pixels (default %(default)s)")
+    p.add_argument("-v", "--verbose", action="store_true", help="log every request on stderr")
+    return p
+
+
+def _run(args):
+    import sys
+    import webbrowser
+
+    from render import ShapemapError
+
+    from ._server import StudioServer
+    from ._session import studio_from_files
+
+    if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
+        raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")
+    studio = studio_from_files(args.shape, args.background, args.environment, args.foreground, scene=args.scene,
+                               preview_pixels=args.preview_pixels, workers=args.workers,
+                               max_upload=int(args.max_upload_mb * 2**20), max_pixels=args.max_pixels)
+    server = StudioServer(studio, args.host, args.port, verbose=args.verbose)
+    print(f"shapestudio: serving on {server.url} (Ctrl-C stops it)", file=sys.stderr, flush=True)
+    if not args.no_browser:
+        webbrowser.open(server.url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+    return 0
+
+
+def main(argv=None):
+    """Entry point of ``shapestudio``; returns the exit status."""
+    return run_cli(build_parser(), _run, argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

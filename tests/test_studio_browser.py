@@ -1,0 +1,249 @@
+"""shapestudio on the real page: Debian's Chromium driven by Playwright.
+
+One server and one browser serve the whole module. The server previews at
+60 000 pixels (the samples are 273 280), so a drag shows reduced-size pictures
+and the release the full size. Every comparison with the renderer is exact:
+the page draws the server's 8-bit codes, the exports are PNG.
+"""
+
+import base64
+import io
+import zipfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+from playwright.sync_api import sync_playwright
+
+import render
+import studio
+from render.cli import main as shapecomp
+from studio._inputs import quantize
+
+ROOT = Path(__file__).resolve().parents[1]
+BOTTLE = ROOT / "samples" / "bottle"
+CHELSEA = ROOT / "samples" / "backgrounds" / "chelsea.png"
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture(scope="module")
+def server():
+    st = studio.studio_from_files(None, preview_pixels=60_000)
+    srv = studio.serve_in_thread(st)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+@pytest.fixture(scope="module")
+def browser_page(server, tmp_path_factory):
+    with sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=CHROMIUM, headless=True, args=ARGS,
+            viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+        page = ctx.new_page()
+        page.page_errors = []
+        page.on("pageerror", lambda exc: page.page_errors.append(str(exc)))
+        yield page
+        ctx.close()
+
+
+@pytest.fixture()
+def page(browser_page, server):
+    """The page, freshly loaded (parameters back to the start) and rendered."""
+    browser_page.goto(server.url)
+    settle(browser_page)
+    yield browser_page
+    assert browser_page.page_errors == []
+
+
+def settle(page):
+    page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()", timeout=30_000)
+
+
+def canvas_rgb(page):
+    """The canvas's pixels as (H, W, 3) uint8 (PNG from the canvas is lossless)."""
+    url = page.evaluate("document.getElementById('canvas').toDataURL('image/png')")
+    png = np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8)
+    return cv2.imdecode(png, cv2.IMREAD_COLOR)[:, :, ::-1]
+
+
+def page_params(page):
+    return studio.params_from_json(page.evaluate("window.studio.params"))
+
+
+def sample_composite(params, background=None):
+    bg = render.default_background() if background is None else background
+    return render.composite(render.read_shapemap(BOTTLE / "shape.png"), bg, render.default_environment(),
+                            render.read_image(BOTTLE / "foreground.png"), **params)
+
+
+def set_number(page, selector, value):
+    page.fill(selector, str(value))
+    page.press(selector, "Enter")
+    settle(page)
+
+
+def drag(page, start, end, steps=12):
+    page.mouse.move(*start)
+    page.mouse.down()
+    page.mouse.move(*end, steps=steps)
+    page.mouse.up()
+
+
+def test_page_loads_the_samples(page):
+    assert page.evaluate("[canvas.width, canvas.height]") == [640, 427]
+    assert "shape.png" in page.inner_text("#tile-shape")
+    assert "foreground.png" in page.inner_text("#tile-foreground")
+    # what the page shows is render.composite of the samples with the defaults, code for code
+    assert_array_equal(canvas_rgb(page), quantize(sample_composite({}), 8))
+
+
+def test_a_slider_previews_while_dragging_then_renders_full_size(page):
+    before = canvas_rgb(page)
+    box = page.locator("#p-a").bounding_box()
+    y = box["y"] + box["height"] / 2
+    # a = 0.5 sits at 75 % of the track; drag it to about a = -0.4
+    drag(page, (box["x"] + 0.75 * box["width"], y), (box["x"] + 0.3 * box["width"], y), steps=20)
+    settle(page)
+    a = page.evaluate("window.studio.params.a")
+    assert -0.6 < a < -0.2
+    history = page.evaluate("window.studio.history")
+    previews = [h for h in history if h["size"] == "preview"]
+    assert previews and all(h["w"] < 640 for h in previews)  # reduced size while dragging
+    assert history[-1]["size"] == "full" and history[-1]["w"] == 640
+    ids = [h["id"] for h in history]
+    assert ids == sorted(ids)  # never a stale picture after a newer one
+    after = canvas_rgb(page)
+    assert np.mean(np.any(after != before, axis=2)) > 0.05  # the glass changed visibly
+    assert_array_equal(after, quantize(sample_composite(page_params(page)), 8))
+    assert f"{2 ** a:.4f}" in page.inner_text("#refraction")  # the matching ior is shown
+
+
+def test_exported_png_equals_render_composite(page, tmp_path):
+    set_number(page, "#n-gloss", 3)
+    set_number(page, "#n-translucency", 1.5)
+    page.select_option("#p-fresnel_t", "linf")
+    settle(page)
+    env = page.locator("#tile-environment .thumb").bounding_box()
+    drag(page, (env["x"] + 0.5 * env["width"], env["y"] + 0.5 * env["height"]),
+         (env["x"] + 0.7 * env["width"], env["y"] + 0.4 * env["height"]), steps=4)
+    settle(page)
+    cx, cy = page.evaluate("window.studio.params.env_center")
+    assert cx == pytest.approx(0.2, abs=0.01) and cy == pytest.approx(0.1, abs=0.01)  # v grows upwards
+    cv = page.locator("#canvas").bounding_box()
+    drag(page, (cv["x"] + 300, cv["y"] + 200), (cv["x"] + 340, cv["y"] + 180), steps=5)  # CSS px = image px
+    settle(page)
+    params = page_params(page)
+    assert params["at"] == (40, -20)
+    page.select_option("#export-bits", "16")
+    with page.expect_download() as info:
+        page.click("#export-png")
+    path = tmp_path / "export.png"
+    info.value.save_as(path)
+    expected = sample_composite(params)
+    assert render.image_bits(path) == 16
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)[:, :, ::-1]
+    assert_array_equal(raw, quantize(expected, 16))  # pixel for pixel, 16-bit codes
+    assert_array_equal(canvas_rgb(page), quantize(expected, 8))
+
+
+def test_dragging_a_fresnel_point_changes_f_where_expected(page):
+    page.click("#view-f")
+    settle(page)
+    before = canvas_rgb(page)
+    assert page.is_visible("#legend") and "Fresnel" in page.inner_text("#legend")
+    old_hi = page.evaluate("window.studio.params.fresnel_hi")
+    page.locator("#fresnel").scroll_into_view_if_needed()
+    x, y = page.evaluate("window.studio.fresnelPoint('fresnel_hi', 1)")  # (t, f) = (0.5, 0.111)
+    per_f = page.evaluate("(() => { const c = document.getElementById('fresnel'); "
+                          "return (c.height - 36) * c.getBoundingClientRect().height / c.height; })()")
+    drag(page, (x, y), (x, y - 0.489 * per_f), steps=6)
+    settle(page)
+    p = page_params(page)
+    hi = render.parse_curve(p["fresnel_hi"])
+    assert hi[1, 0] == 0.5 and hi[1, 1] == pytest.approx(0.6, abs=0.01)
+    after = canvas_rgb(page)
+    sm = render.read_shapemap(BOTTLE / "shape.png")
+    t = np.minimum(1, np.hypot(sm.x, sm.y))
+    f_old = render.fresnel_weight(t, p["a"], hi=old_hi)
+    f_new = render.fresnel_weight(t, p["a"], hi=p["fresnel_hi"])
+    changed = np.any(after != before, axis=2)
+    covered = sm.c > 0
+    # f moved by more than 0.01 (2.5 colour-map steps) -> the view changed; f unchanged (t >= 0.7) -> same colour
+    assert changed[covered & (np.abs(f_new - f_old) > 0.01)].all()
+    assert not changed[~covered | (f_new == f_old)].any()
+    # the probe reads f at one pixel: the blend of the new curves there
+    rows, cols = np.nonzero(covered & (sm.c == 1) & (t > 0.3) & (t < 0.45))
+    i, j = rows[len(rows) // 2], cols[len(cols) // 2]
+    page.locator("#canvas").scroll_into_view_if_needed()
+    cv = page.locator("#canvas").bounding_box()
+    page.mouse.move(cv["x"] + j + 0.5, cv["y"] + i + 0.5)
+    page.wait_for_function(f"window.studio.probeValues && window.studio.probeValues.row === {i} "
+                           f"&& window.studio.probeValues.col === {j}")
+    probed = page.evaluate("window.studio.probeValues")
+    assert probed["f"] == pytest.approx(float(f_new[i, j]), abs=1e-6)
+    assert f"f={probed['f']:.4f}" in page.inner_text("#probe")
+
+
+def test_exported_scene_round_trips_through_shapecomp(page, tmp_path):
+    set_number(page, "#n-a", -0.35)
+    page.select_option("#p-reflection", "plane")
+    set_number(page, "#n-env_distance", 0.6)
+    cv = page.locator("#canvas").bounding_box()
+    drag(page, (cv["x"] + 100, cv["y"] + 100), (cv["x"] + 75, cv["y"] + 130), steps=4)
+    settle(page)
+    with page.expect_download() as info:
+        page.click("#export-bundle")
+    bundle = tmp_path / "bundle.zip"
+    info.value.save_as(bundle)
+    with page.expect_download() as info:
+        page.click("#export-png")
+    png = tmp_path / "studio.png"
+    info.value.save_as(png)
+    folder = tmp_path / "scene"
+    with zipfile.ZipFile(bundle) as zf:
+        assert sorted(zf.namelist()) == ["background.png", "environment.png", "foreground.png", "scene.toml",
+                                         "shape.png"]
+        zf.extractall(folder)
+    out = tmp_path / "shapecomp.png"
+    assert shapecomp(["--scene", str(folder / "scene.toml"), "-o", str(out)]) == 0
+    assert render.image_bits(out) == render.image_bits(png) == 8
+    assert_array_equal(cv2.imread(str(out), cv2.IMREAD_UNCHANGED), cv2.imread(str(png), cv2.IMREAD_UNCHANGED))
+    assert page_params(page)["at"] == (-25, 30)
+    assert_array_equal(render.read_image(out), render.read_image(png))
+
+
+def test_corrupt_upload_shows_an_error_and_the_page_keeps_working(page, server):
+    original = server.studio.inputs()[0]["background"]
+    try:
+        page.set_input_files("#file-background", files=[{"name": "broken.png", "mimeType": "image/png",
+                                                         "buffer": b"\x89PNG\r\n\x1a\n" + b"not a png" * 50}])
+        page.wait_for_selector("#error:not([hidden])")
+        assert "broken.png" in page.inner_text("#error")
+        assert "background.png" in page.inner_text("#tile-background")  # the input is unchanged
+        set_number(page, "#n-a", 0.2)  # still renders
+        assert_array_equal(canvas_rgb(page), quantize(sample_composite(page_params(page)), 8))
+        # a good file dropped onto the canvas replaces the background
+        data = base64.b64encode(CHELSEA.read_bytes()).decode()
+        cv = page.locator("#canvas").bounding_box()
+        page.evaluate("""([data, x, y]) => {
+            const bytes = Uint8Array.from(atob(data), (c) => c.charCodeAt(0));
+            const dt = new DataTransfer();
+            dt.items.add(new File([bytes], "chelsea.png", { type: "image/png" }));
+            document.getElementById("canvas").dispatchEvent(
+                new DragEvent("drop", { dataTransfer: dt, clientX: x, clientY: y, bubbles: true, cancelable: true }));
+        }""", [data, cv["x"] + 50, cv["y"] + 50])
+        page.click("#drop-menu button[data-slot=background]")
+        page.wait_for_function("window.studio.state.inputs.background.name === 'chelsea.png'")
+        settle(page)
+        assert page.is_hidden("#error")
+        chelsea = render.read_image(CHELSEA)
+        assert page.evaluate("[canvas.width, canvas.height]") == [chelsea.shape[1], chelsea.shape[0]]
+        assert_array_equal(canvas_rgb(page), quantize(sample_composite(page_params(page), chelsea), 8))
+    finally:
+        server.studio.put_input("background", original)
