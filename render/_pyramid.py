@@ -88,33 +88,62 @@ class BlurPyramid:
     #: blurs with a replicated border is not one blur of the replicated image,
     #: so blurred levels are built from the image extended by its edge mode.
     PAD = 64
+    #: The last level: the margin must stay ≥ 1 stored pixel (factor ≤ PAD), σ < 256.
+    TOP = 16
 
     def __init__(self, image, *, edge="clamp"):
         self.edge = edge
         self._border = edge_mode(edge)
-        self._image = image
-        self._levels = None  # levels ≥ 1, of the padded image; built on demand
+        self._image = image if image.ndim == 3 else image[:, :, None]
+        h, w = self._image.shape[:2]
+        sizes = [(h + 2 * self.PAD, w + 2 * self.PAD)]
+        for k in range(1, self.TOP + 1):
+            hh, ww = sizes[-1]
+            sizes.append(sizes[-1] if factor_of_level(k) == factor_of_level(k - 1) else ((hh + 1) // 2, (ww + 1) // 2))
+        self._sizes = sizes
+        self._levels = []  # padded levels 0..n, views into the atlas when there is one
+        self._atlas = None
+
+    def _storage(self):
+        """Allocate the atlas (all levels stacked) once; np.zeros leaves unused levels unbacked."""
+        if self._levels:
+            return
+        heights = [h for h, _ in self._sizes]
+        self._yoff = np.cumsum([0] + heights[:-1])
+        if sum(heights) < 32000:  # remap's fixed-point coordinates stop at 32767
+            self._atlas = np.zeros((sum(heights), self._sizes[0][1], self._image.shape[2]), np.float32)
+        pad = self.PAD
+        padded = cv2.copyMakeBorder(self._image, pad, pad, pad, pad, self._border)
+        self._put(0, padded)
+
+    def _put(self, k, image):
+        image = image.reshape(image.shape[0], image.shape[1], -1)
+        if self._atlas is None:
+            self._levels.append(image)
+            return
+        h, w = self._sizes[k]
+        view = self._atlas[self._yoff[k] : self._yoff[k] + h, :w]
+        view[...] = image
+        self._levels.append(view)
 
     def level(self, k):
         """The image at level k (built on first use, then kept); k ≥ 1 includes the margin."""
         if k == 0:
             return self._image
-        if self._levels is None:
-            pad = self.PAD
-            padded = cv2.copyMakeBorder(self._image, pad, pad, pad, pad, self._border)
-            self._levels = [padded[:, :, None] if padded.ndim == 2 else padded]
+        if k > self.TOP:
+            raise ValueError(f"blur beyond level {self.TOP} (sigma 256) is not supported")
+        self._storage()
         while len(self._levels) <= k:
             n = len(self._levels)
             prev = self._levels[-1]
             f_prev, f = factor_of_level(n - 1), factor_of_level(n)
             grow = _stored_variance(n) - _stored_variance(n - 1)  # level-0 px²
             if f == f_prev:
-                self._levels.append(_blur(prev, math.sqrt(grow) / f, self._border))
+                self._put(n, _blur(prev, math.sqrt(grow) / f, self._border))
             else:  # blur in the previous level's pixels, then a 2×2 area average (+1/4)
                 blurred = _blur(prev, math.sqrt(max(grow / f_prev**2 - 0.25, 0)), self._border)
-                h, w = prev.shape[:2]
-                small = cv2.resize(blurred, ((w + 1) // 2, (h + 1) // 2), interpolation=cv2.INTER_AREA)
-                self._levels.append(small[:, :, None] if small.ndim == 2 else small)
+                h, w = self._sizes[n]
+                self._put(n, cv2.resize(blurred, (w, h), interpolation=cv2.INTER_AREA))
         return self._levels[k]
 
     def _sample_level(self, k, cols, rows):
@@ -125,7 +154,7 @@ class BlurPyramid:
                 cols = np.clip(cols, 0, self._image.shape[1] - 1)
                 rows = np.clip(rows, 0, self._image.shape[0] - 1)
             pad = self.PAD
-            h0, w0 = self._image.shape[0] + 2 * pad, self._image.shape[1] + 2 * pad
+            h0, w0 = self._sizes[0]
             h, w = img.shape[:2]
             cols = (cols + (pad + 0.5)) * np.float32(w / w0) - 0.5
             rows = (rows + (pad + 0.5)) * np.float32(h / h0) - 0.5
@@ -147,8 +176,8 @@ class BlurPyramid:
             With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
         """
         if np.ndim(sigma) == 0:
-            lam = float(level_of_sigma(float(sigma)))
-            k = int(math.floor(lam))
+            lam = min(float(level_of_sigma(float(sigma))), float(self.TOP))
+            k = min(int(math.floor(lam)), self.TOP - 1)
             frac = lam - k
             out = self._sample_level(k, cols, rows)
             if frac > 0:
@@ -158,17 +187,22 @@ class BlurPyramid:
         top = int(math.ceil(float(lam.max())))
         if top == 0:
             return self._sample_level(0, cols, rows)
-        atlas, yoff, sx, sy = self._atlas(top)
-        if atlas is None:
-            return self._sample_by_level(lam, top, cols, rows)
+        top = min(top, self.TOP)
+        self.level(top)
+        if self._atlas is None:
+            return self._sample_by_level(np.minimum(lam, top), top, cols, rows)
         # Trilinear in two lookups: every level sits in one atlas image, so each
-        # pixel's lower and upper level are fetched by one remap each.
+        # pixel's lower and upper level are fetched by one remap each. Positions
+        # are folded into the image first, and each level keeps its share of the
+        # margin (≥ 1 stored pixel), so bilinear never reaches a neighbour level.
+        yoff, sx, sy = self._tables()
         lo = np.minimum(lam.astype(np.int32), top - 1)
-        frac = lam - lo.astype(np.float32)
+        frac = np.minimum(lam - lo.astype(np.float32), np.float32(1))
         cols, rows = self._fold(cols, rows)
         cols += np.float32(self.PAD + 0.5)
         rows += np.float32(self.PAD + 0.5)
         samples = []
+        atlas = self._atlas[:, :, 0] if self._atlas.shape[2] == 1 else self._atlas
         for k in (lo, lo + 1):
             ac = cols * np.take(sx, k) - np.float32(0.5)
             ar = rows * np.take(sy, k) + np.take(yoff, k)
@@ -176,6 +210,14 @@ class BlurPyramid:
         w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
         out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
         return out[:, :, None] if out.ndim == 2 else out
+
+    def _tables(self):
+        """Per level: the atlas row of its pixel centre −0.5, and its scale per axis."""
+        h0, w0 = self._sizes[0]
+        yoff = np.asarray(self._yoff, np.float32) - np.float32(0.5)
+        sx = np.asarray([w / w0 for _, w in self._sizes], np.float32)
+        sy = np.asarray([h / h0 for h, _ in self._sizes], np.float32)
+        return yoff, sx, sy
 
     def _fold(self, cols, rows):
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
@@ -191,39 +233,9 @@ class BlurPyramid:
             out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
         return out
 
-    def _atlas(self, top):
-        """Levels 0..top stacked in one image; (None, …) if too tall for remap.
-
-        Positions are folded into the image first, and every level keeps its
-        share of the margin (PAD / f ≥ 1 stored pixel while f ≤ 64), so a
-        bilinear lookup never reaches into the neighbouring level.
-        """
-        if getattr(self, "_atlas_cache", None) is not None and self._atlas_cache[0] >= top:
-            return self._atlas_cache[1:]
-        self.level(top)
-        levels = self._levels[: top + 1]
-        height = sum(lv.shape[0] for lv in levels)
-        if height >= 32000 or factor_of_level(top) > self.PAD:  # remap's coordinates stop at 32767
-            return None, None, None, None
-        h0, w0, channels = levels[0].shape
-        atlas = np.zeros((height, w0, channels), np.float32)
-        yoff, sx, sy = [], [], []
-        y = 0
-        for lv in levels:
-            hk, wk = lv.shape[:2]
-            atlas[y : y + hk, :wk] = lv
-            yoff.append(y - 0.5)
-            sx.append(wk / w0)
-            sy.append(hk / h0)
-            y += hk
-        atlas = atlas[:, :, 0] if channels == 1 else atlas
-        tables = tuple(np.asarray(t, np.float32) for t in (yoff, sx, sy))
-        self._atlas_cache = (top, atlas, *tables)
-        return (atlas, *tables)
-
     def _sample_by_level(self, lam, top, cols, rows):
         out = np.zeros(cols.shape + (self._image.shape[2],), np.float32)
-        for k in range(top + 1):
+        for k in range(top + 1):  # without an atlas: each level over the box of pixels using it
             weight = np.maximum(0, 1 - np.abs(lam - k))
             hit = weight > 0
             if not hit.any():
