@@ -35,6 +35,9 @@ class DirichletSystem:
     phi : (H, W) float array
         Level field, > 0 on interior pixels and <= 0 outside; the boundary is
         its zero crossing between pixel centres.
+    hard : (H, W) bool array, optional
+        Outside pixels whose boundary is their pixel edge (theta = 0.5), such
+        as the pixels of a crease stroke.
 
     Attributes
     ----------
@@ -42,11 +45,14 @@ class DirichletSystem:
     index : (H, W) int64, the unknown of each pixel or -1.
     rows : (m,) int64, the unknown each boundary crossing belongs to.
     where : (m, 2) float64, (row, col) of each crossing in pixel coordinates.
+    pixel, neighbour : (m, 2) int64, (row, col) of the pixel inside and of its
+        neighbour across the crossing (clipped into the image).
+    foreign : (m,) bool, the neighbour is a pixel of another part.
     theta : (m,) float64, distance from the pixel centre to the crossing.
     direction : (m,) int, index into ``DIRECTIONS``.
     """
 
-    def __init__(self, labels, phi):
+    def __init__(self, labels, phi, *, hard=None):
         labels = np.asarray(labels)
         phi = np.asarray(phi, np.float64)
         h, w = labels.shape
@@ -59,10 +65,11 @@ class DirichletSystem:
         lab_pad = np.pad(labels, 1)
         phi_pad = np.pad(phi, 1, constant_values=-0.5)
         idx_pad = np.pad(index, 1, constant_values=-1)
+        hard_pad = None if hard is None else np.pad(np.asarray(hard, bool), 1)
         rr, cc = np.nonzero(inside)
         diag = np.zeros(n)
         off_r, off_c = [], []
-        b_rows, b_theta, b_dir, b_where = [], [], [], []
+        b_rows, b_theta, b_dir, b_where, b_foreign = [], [], [], [], []
         for k, (dr, dc) in enumerate(DIRECTIONS):
             lab_q = lab_pad[rr + 1 + dr, cc + 1 + dc]
             same = lab_q == labels[rr, cc]
@@ -75,13 +82,19 @@ class DirichletSystem:
             q = phi_pad[rr[bnd] + 1 + dr, cc[bnd] + 1 + dc]
             # A neighbour of another part is outside for this one: its level
             # field, seen from here, is minus its own (the two add to 1).
-            q = np.where(lab_q[bnd] > 0, -np.abs(q), q)
+            foreign = lab_q[bnd] > 0
+            q = np.where(foreign, -np.abs(q), q)
             q = np.minimum(q, -1e-9)
             theta = np.clip(p_in / np.maximum(p_in - q, 1e-12), THETA_MIN, 1.0)
+            if hard_pad is not None:
+                on_hard = hard_pad[rr[bnd] + 1 + dr, cc[bnd] + 1 + dc]
+                theta[on_hard] = 0.5
+                foreign &= ~on_hard
             diag[me[bnd]] += 1.0 / theta
             b_rows.append(me[bnd])
             b_theta.append(theta)
             b_dir.append(np.full(theta.size, k, np.int8))
+            b_foreign.append(foreign)
             b_where.append(np.stack([rr[bnd] + theta * dr, cc[bnd] + theta * dc], axis=1))
         off_r = np.concatenate(off_r)
         off_c = np.concatenate(off_c)
@@ -96,6 +109,10 @@ class DirichletSystem:
         self.theta = np.concatenate(b_theta)
         self.direction = np.concatenate(b_dir)
         self.where = np.concatenate(b_where)
+        self.foreign = np.concatenate(b_foreign)
+        step = np.array(DIRECTIONS, np.int64)[self.direction]
+        self.pixel = np.stack([rr, cc], axis=1)[self.rows]
+        self.neighbour = np.clip(self.pixel + step, 0, [h - 1, w - 1])
         self._solver = None
 
     @property

@@ -1,0 +1,136 @@
+"""`sketch2shapemap`: a shape map from a sketched outline (Lumo-style diffusion)."""
+
+import sys
+
+from render import ShapemapError
+from render.clitools import make_parser, progress, run_cli
+
+EPILOG = """\
+examples:
+  sketch2shapemap samples/sketch/drop.png -o drop_map.png --preview drop_preview.png
+  sketch2shapemap samples/sketch/ring.svg -o ring_map.png --size 512 --margin 16 --gamma 0.7
+  sketch2shapemap samples/sketch/fish_lines.png -o fish.png --close-gaps 4 \\
+      --creases samples/sketch/fish_creases.png --crease-sign -0.6
+
+Inputs: a filled silhouette (alpha, dark on light or light on dark: the border
+decides, and what was found is reported), a line drawing whose closed outlines
+enclose the parts (each enclosed region is one part, grown to the middle of its
+strokes), or an SVG (filled paths and shapes, holes, both fill rules,
+transforms, viewBox). x, y are the outward boundary normal diffused inwards
+(Laplace), d is Poisson inflation, c the antialiased coverage (SPEC §2).
+"""
+
+
+def _thickness(values):
+    if values == ["inflate"]:
+        return "inflate"
+    if len(values) == 2 and values[0] == "flat":
+        try:
+            return float(values[1])
+        except ValueError:
+            pass
+    raise ShapemapError(f"--thickness must be 'inflate' or 'flat K'; got {' '.join(values)!r}")
+
+
+def build_parser():
+    from authoring.sketch._sketch import FILL_RULES, MODES
+
+    p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
+                    "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
+    p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
+    p.add_argument("sketch", help="PNG/TIFF/JPEG silhouette or line drawing, or an .svg file")
+    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
+    g = p.add_argument_group("reading the sketch")
+    g.add_argument("--mode", choices=MODES, default="auto",
+                   help="raster input: a filled silhouette, or lines whose enclosed regions are the "
+                        "parts; auto takes thin ink (mean width <= max(8 px, 4%% of the shorter "
+                        "side)) for lines (default auto)")
+    g.add_argument("--invert", action="store_true",
+                   help="swap shape and background (e.g. a light shape on a light border)")
+    g.add_argument("--close-gaps", type=int, default=0, metavar="N",
+                   help="line drawings: close gaps of up to N px in the strokes (default 0)")
+    g.add_argument("--size", type=int, metavar="PX",
+                   help="SVG: longer side of the output in px (default: the SVG's own size)")
+    g.add_argument("--margin", type=int, metavar="PX", help="SVG: empty border in px (default 0)")
+    g.add_argument("--fill-rule", choices=FILL_RULES,
+                   help="SVG: override every element's fill-rule (default: as the file says)")
+    g = p.add_argument_group("shape")
+    g.add_argument("--edge-strength", type=float, default=1.0, metavar="S",
+                   help="length of (x, y) on the outline, in (0, 1]; smaller flattens the rim (default 1)")
+    g.add_argument("--thickness", nargs="+", default=["inflate"], metavar="MODE",
+                   help="'inflate' (Poisson, default) or 'flat K' for a constant d = K")
+    g.add_argument("--gamma", type=float, default=0.5,
+                   help="inflation profile d = max·(h/max h)^gamma; 0.5 makes a disk a sphere (default 0.5)")
+    g.add_argument("--max-thickness", type=float, default=1.0, metavar="D",
+                   help="d at the thickest point of each part, in [0, 1] (default 1)")
+    g.add_argument("--creases", metavar="FILE",
+                   help="crease strokes (PNG the sketch's size, or SVG on the same canvas): the "
+                        "normal turns across them")
+    g.add_argument("--crease-sign", type=float, default=1.0, metavar="S",
+                   help="+1 ridge (normals point away from the stroke on both sides), -1 valley; "
+                        "|S| < 1 softens the fold (default 1)")
+    g = p.add_argument_group("output")
+    g.add_argument("--bits", type=int, choices=(8, 16), default=16, help="bits per channel (default 16)")
+    g.add_argument("--preview", metavar="PNG",
+                   help="also write the map composited over the shipped background, for a quick look")
+    g.add_argument("--solver", choices=("auto", "amg", "direct"), default="auto",
+                   help="amg: pyamg Ruge-Stueben; direct: scipy spsolve (slow when large); "
+                        "auto: direct below 20000 unknowns (default)")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no report")
+    return p
+
+
+def preview_image(sm):
+    """The map composited at the centre of the shipped background (scaled to hold it)."""
+    import cv2
+    import numpy as np
+
+    import render
+
+    h, w = sm.shape
+    bg = render.default_background()
+    k = max(1.0, w / bg.shape[1], h / bg.shape[0])
+    if k > 1:
+        bg = cv2.resize(bg, (int(np.ceil(bg.shape[1] * k)), int(np.ceil(bg.shape[0] * k))),
+                        interpolation=cv2.INTER_LINEAR)
+    at = ((bg.shape[1] - w) // 2, (bg.shape[0] - h) // 2)
+    return render.composite(sm, bg, render.default_environment(), at=at)
+
+
+def handle(args):
+    import render
+    from authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
+
+    inputs = [args.sketch, args.creases]
+    render.check_output_path(args.output, inputs)
+    if args.preview:
+        render.check_output_path(args.preview, inputs + [args.output])
+    thickness = _thickness(args.thickness)
+    with progress(total=4, desc="sketch2shapemap", quiet=args.quiet) as bar:
+        sketch = read_sketch(args.sketch, mode=args.mode, invert=args.invert, close_gaps=args.close_gaps,
+                             size=args.size, margin=args.margin, fill_rule=args.fill_rule)
+        if not args.quiet:
+            print(f"{args.sketch}: {sketch.description}", file=sys.stderr)
+        creases = None
+        if args.creases:
+            creases = read_creases(args.creases, sketch.shape, svg_transform=sketch.svg_transform)
+        bar.update()
+        sm = sketch_to_shapemap(sketch, edge_strength=args.edge_strength, thickness=thickness,
+                                gamma=args.gamma, max_thickness=args.max_thickness, creases=creases,
+                                crease_sign=args.crease_sign, solver=args.solver,
+                                progress=lambda stage: bar.update())
+        preview = preview_image(sm) if args.preview else None
+    # everything is computed before anything is written
+    render.write_shapemap(args.output, sm, bits=args.bits)
+    if preview is not None:
+        render.write_image(args.preview, preview)
+    return 0
+
+
+def main(argv=None):
+    """Console entry point: ``sketch2shapemap SKETCH -o MAP [options]``."""
+    return run_cli(build_parser(), handle, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
