@@ -22,6 +22,7 @@ from ._format import (
 )
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, fresnel_weight, parse_curve
 from ._io import atomic_path, check_output_path
+from ._preview import cover, preview
 from ._pyramid import BlurPyramid
 from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 from ._sequence import parse_sweep, write_sequence
@@ -42,6 +43,8 @@ __all__ = [
     "render_scene",
     "write_sequence",
     "composite",
+    "cover",
+    "preview",
     "default_background",
     "default_environment",
     "fresnel_weight",
