@@ -81,15 +81,6 @@ class _Prepared:
             fg = None if fg is None else _resize(fg, lw, lh)
         self.comp = render.Compositor(shape, bg, env, fg)
         self.shape = self.comp.shape
-        # f as the renderer computes it: over black, with a white environment, the equation leaves c·f
-        self._f_comp = None
-
-    @property
-    def f_comp(self):
-        if self._f_comp is None:
-            bg = np.zeros(self.comp.background.shape, np.float32)
-            self._f_comp = render.Compositor(self.shape, bg, np.ones((8, 8, 3), np.float32))
-        return self._f_comp
 
     def scaled(self, params):
         """Parameters in this size's pixels: placement and translucency shrink with the image."""
@@ -106,10 +97,8 @@ class _Prepared:
         if view == "composite":
             return self.comp.render(**p), None
         resolved = render.resolve_params(p)
-        f_image = None
-        if view == "f":
-            f_image = self.f_comp.render(**{**p, "linear": False})
-        return false_colour(view, self.shape, self.comp.background, resolved, f_image=f_image, unit=self.factor)
+        fresnel = self.comp.render_passes(**p)["fresnel"] if view == "f" else None
+        return false_colour(view, self.shape, self.comp.background, resolved, fresnel=fresnel, unit=self.factor)
 
 
 def _resize(image, width, height):
@@ -270,7 +259,11 @@ class Studio:
             self._slots.put(slot_cache)
 
     def probe(self, params, col, row):
-        """The map's values at full-size background pixel (col, row), and f and the offset there."""
+        """The map's values at full-size background pixel (col, row), and t, f and the offset there.
+
+        t is the Fresnel parameter of SPEC §4 (shown to place the pixel on the
+        curves); f is the renderer's own (its Fresnel pass).
+        """
         inputs, _ = self.inputs()
         sm = inputs["shape"].value
         p = render.resolve_params(params)
@@ -290,8 +283,11 @@ class Studio:
             wx, wy = p["w"] * x, p["w"] * y
             nz = math.sqrt(max(0.0, 1 - wx * wx - wy * wy))
             t = 1 - nz / max(1.0, math.hypot(wx, wy, nz))
-        f = float(render.fresnel_weight([t], p["a"], lo=p["fresnel_lo"], hi=p["fresnel_hi"])[0])
-        f = 1.0 if p["mirror"] else 0.0 if p["no_reflection"] else f
+        # f as the renderer gives it: its Fresnel pass over this one pixel (f depends on nothing else)
+        pixel = render.Compositor(sm.data[i:i + 1, j:j + 1], np.zeros((1, 1, 3), np.float32),
+                                  np.ones((2, 2, 3), np.float32))
+        one = {k: v for k, v in params.items() if k not in ("at", "tile", "gloss", "translucency")}
+        f = float(pixel.render_passes(**one)["fresnel"][0, 0])
         offset = abs(p["a"]) * p["scale"] * min(h, w) * d * math.hypot(x, y)
         return {"inside": True, "col": j, "row": i, "x": x, "y": y, "d": d, "c": c, "t": t, "f": f,
                 "offset": offset}

@@ -2,9 +2,8 @@
 
 Each view maps one per-pixel quantity through a colour map; pixels the layer
 does not cover (c = 0, or outside the layer) show the background dimmed to grey.
-The Fresnel weight f is not recomputed here: it is read back from the renderer
-itself, compositing over a black background with a white environment (there
-the equation leaves c·f).
+The Fresnel weight f is not recomputed here: it is the renderer's own
+``fresnel`` pass (:meth:`render.Compositor.render_passes`).
 """
 
 import numpy as np
@@ -94,7 +93,7 @@ def offset_length(shape, params, *, unit=1.0):
     return (np.float32(k) * sm.d * np.hypot(sm.x, sm.y)).astype(np.float32)
 
 
-def false_colour(view, shape, background, params, *, f_image=None, unit=1.0):
+def false_colour(view, shape, background, params, *, fresnel=None, unit=1.0):
     """A false-colour view on the background's canvas.
 
     Parameters
@@ -106,8 +105,8 @@ def false_colour(view, shape, background, params, *, f_image=None, unit=1.0):
         Shown dimmed where the layer does not cover.
     params : dict
         Resolved composite() parameters (``at``, ``tile``, ``a``, ``scale``).
-    f_image : (H, W, 3) float32, optional
-        For 'f': the renderer's output over black with a white environment (c·f).
+    fresnel : (H, W) float32, optional
+        For 'f': the renderer's Fresnel pass f.
     unit : float
         Canvas pixels per full-size pixel (for the offset's legend).
 
@@ -122,7 +121,7 @@ def false_colour(view, shape, background, params, *, f_image=None, unit=1.0):
     at, tile = params["at"], params["tile"]
     cov = place(shape.c, hw, at, tile)
     if view == "f":
-        values = f_image[:, :, 0] / np.maximum(cov, np.float32(1e-12))
+        values = fresnel
     elif view == "offset":
         values = place(offset_length(shape, params, unit=unit), hw, at, tile)
     else:

@@ -186,7 +186,10 @@ def test_dragging_a_fresnel_point_changes_f_where_expected(page):
     page.wait_for_function(f"window.studio.probeValues && window.studio.probeValues.row === {i} "
                            f"&& window.studio.probeValues.col === {j}")
     probed = page.evaluate("window.studio.probeValues")
-    assert probed["f"] == pytest.approx(float(f_new[i, j]), abs=1e-6)
+    assert probed["t"] == pytest.approx(float(t[i, j]), abs=1e-6)
+    # the renderer tabulates f at t = k / 65535: compare with the blend at the tabulated t
+    t_lut = np.rint(t[i, j] * 65535) / 65535
+    assert probed["f"] == pytest.approx(float(render.fresnel_weight([t_lut], p["a"], hi=p["fresnel_hi"])[0]), abs=1e-6)
     assert f"f={probed['f']:.4f}" in page.inner_text("#probe")
 
 
