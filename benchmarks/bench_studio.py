@@ -1,0 +1,141 @@
+"""shapestudio: preview updates per second for a 1-megapixel preview, measured at the client.
+
+Starts ``shapestudio`` as its own process on 127.0.0.1 with the bottle sample
+scaled to 1224x817 (1.0 MP), then drives /api/render the way the page does
+while a slider is dragged: every request changes `a`, and the answer (raw
+RGBA, 4 MB) is read in full. Two figures per server setting:
+
+- round trip: one request in flight (latency of one update), median of N;
+- updates/s: the page's scheme, up to two requests in flight, each answer
+  drawn only if it is newer than the last one drawn.
+
+    python benchmarks/bench_studio.py [--count 60]
+"""
+
+import argparse
+import http.client
+import json
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+import render
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def make_inputs(folder, width=1224, height=817):
+    size = (width, height)
+    bg = cv2.resize(render.default_background(), size, interpolation=cv2.INTER_CUBIC)
+    sm = cv2.resize(render.read_shapemap(ROOT / "samples/bottle/shape.png").data, size, interpolation=cv2.INTER_LINEAR)
+    fg = cv2.resize(render.read_image(ROOT / "samples/bottle/foreground.png"), size, interpolation=cv2.INTER_LINEAR)
+    render.write_image(folder / "bg.png", np.clip(bg, 0, 1))
+    render.write_shapemap(folder / "shape.png", sm)
+    render.write_image(folder / "fg.png", np.clip(fg, 0, 1))
+    return folder / "shape.png", folder / "bg.png", folder / "fg.png"
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(files, workers):
+    port = free_port()
+    shape, bg, fg = files
+    proc = subprocess.Popen([sys.executable, "-m", "studio.cli", str(shape), "-b", str(bg), "-f", str(fg),
+                             "--port", str(port), "--no-browser", "--workers", str(workers),
+                             "--preview-pixels", "1000000"], stderr=subprocess.DEVNULL)
+    for _ in range(200):
+        try:
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+            conn.request("GET", "/api/state")
+            conn.getresponse().read()
+            return proc, port
+        except OSError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("the server did not start")
+
+
+def render_request(conn, rid, a, client):
+    body = json.dumps({"id": rid, "client": client, "params": {"a": a}, "view": "composite", "size": "preview"})
+    conn.request("POST", "/api/render", body=body, headers={"Content-Type": "application/json"})
+    resp = conn.getresponse()
+    data = resp.read()
+    return resp.status, resp.getheader("X-Width"), resp.getheader("X-Height"), len(data)
+
+
+def round_trips(port, count, client="seq"):
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    times = []
+    for k, a in enumerate(np.linspace(-0.9, 0.9, count)):
+        t = time.perf_counter()
+        status, w, h, n = render_request(conn, k + 1, float(a), client)
+        times.append(time.perf_counter() - t)
+        assert status == 200 and n == int(w) * int(h) * 4
+    return float(np.median(times)), f"{w}x{h}"
+
+
+def pipelined(port, count, inflight=2):
+    values = iter(enumerate(np.linspace(0.9, -0.9, count)))
+    lock = threading.Lock()
+    shown = {"id": 0, "drawn": 0, "stale": 0, "superseded": 0}
+
+    def worker():
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+        while True:
+            with lock:
+                item = next(values, None)
+            if item is None:
+                return
+            rid, a = item[0] + 1, float(item[1])
+            status = render_request(conn, rid, a, "drag")[0]
+            with lock:
+                if status == 409:
+                    shown["superseded"] += 1
+                elif rid > shown["id"]:
+                    shown["id"], shown["drawn"] = rid, shown["drawn"] + 1
+                else:
+                    shown["stale"] += 1
+
+    threads = [threading.Thread(target=worker) for _ in range(inflight)]
+    t = time.perf_counter()
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    elapsed = time.perf_counter() - t
+    return shown["drawn"] / elapsed, shown
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=60, help="updates per measurement (default %(default)s)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        files = make_inputs(Path(tmp))
+        for workers in (1, 2):
+            proc, port = start_server(files, workers)
+            try:
+                round_trips(port, 4, "warm-up")  # warm up: pyramids and caches
+                median, size = round_trips(port, args.count)
+                rate, shown = pipelined(port, args.count)
+                print(f"workers={workers} preview {size}: round trip median {median * 1e3:.1f} ms "
+                      f"({1 / median:.1f}/s one in flight); page scheme (2 in flight): {rate:.1f} updates/s "
+                      f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
+            finally:
+                proc.terminate()
+                proc.wait()
+
+
+if __name__ == "__main__":
+    main()

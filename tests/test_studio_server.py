@@ -1,0 +1,290 @@
+"""shapestudio without a browser: decoding, limits, the HTTP endpoints, previews, exports, the CLI."""
+
+import doctest
+import http.client
+import io
+import json
+import struct
+import zipfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+import render
+import studio
+from render.cli import main as shapecomp
+from studio import _inputs, _server, _session, _views
+from studio._inputs import encode_png, load_input, quantize
+from studio.cli import main as shapestudio
+
+ROOT = Path(__file__).resolve().parents[1]
+BOTTLE = ROOT / "samples" / "bottle"
+
+
+def small_inputs(rng, *, h=40, w=56, H=72, W=96):
+    v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+    sm = np.zeros((h, w, 4), np.float32)
+    sm[..., 0] = np.sin(u / 6)
+    sm[..., 1] = np.cos(v / 7)
+    sm[..., 2] = 0.7
+    sm[..., 3] = 1
+    sm[:5] = 0
+    fg = np.dstack([rng.random((h, w, 3)), np.full((h, w), 0.4)]).astype(np.float32)
+    return {
+        "shape": load_input(encode_png(render.encode_shapemap(sm, bits=16)), "shape", name="shape.png"),
+        "background": load_input(encode_png(quantize(rng.random((H, W, 3)), 8)), "background", name="bg.png"),
+        "environment": load_input(encode_png(quantize(rng.random((30, 50, 3)), 16)), "environment", name="env.png"),
+        "foreground": load_input(encode_png(quantize(fg, 8)), "foreground", name="fg.png"),
+    }
+
+
+@pytest.fixture()
+def small_studio():
+    return studio.Studio(small_inputs(np.random.default_rng(1)), preview_pixels=1500)
+
+
+@pytest.fixture()
+def served(small_studio):
+    srv = studio.serve_in_thread(small_studio)
+    yield srv
+    srv.shutdown()
+    srv.server_close()
+
+
+def request(srv, method, path, body=None, headers=None):
+    host, port = srv.server_address[:2]
+    conn = http.client.HTTPConnection(host, port, timeout=20)
+    if isinstance(body, dict):
+        body = json.dumps(body).encode()
+    conn.request(method, path, body=body, headers=headers or {})
+    resp = conn.getresponse()
+    data = resp.read()
+    conn.close()
+    return resp, data
+
+
+def png_header(width, height):
+    """A PNG that claims a size: signature, IHDR and IEND (enough for Pillow to open it)."""
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)) + \
+        chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize("module", [_inputs, _server, _session, _views])
+def test_doctests(module):
+    assert doctest.testmod(module).failed == 0
+
+
+def test_decoding_matches_render_readers(tmp_path):
+    rng = np.random.default_rng(2)
+    cases = {"rgb8.png": quantize(rng.random((9, 7, 3)), 8), "rgba16.png": quantize(rng.random((9, 7, 4)), 16),
+             "grey16.png": quantize(rng.random((9, 7)), 16)}
+    for name, codes in cases.items():
+        (tmp_path / name).write_bytes(encode_png(codes))
+    from PIL import Image
+
+    pal = Image.fromarray(quantize(rng.random((9, 7)), 8)).convert("P")
+    pal.save(tmp_path / "palette.png")
+    Image.fromarray(quantize(rng.random((9, 7, 3)), 8)).save(tmp_path / "photo.jpg", quality=80)
+    Image.fromarray(quantize(rng.random((9, 7, 3)), 8)).convert("P").save(tmp_path / "anim.gif")
+    np.save(tmp_path / "float.npy", rng.random((9, 7, 3)))
+    for path in tmp_path.iterdir():
+        got = load_input(path.read_bytes(), "background", name=path.name).value
+        assert_array_equal(got, render.read_image(path))  # the studio decodes what render would read
+    sm = render.ShapeMap(np.dstack([rng.uniform(-1, 1, (9, 7, 2)), rng.random((9, 7, 2))]).astype(np.float32))
+    render.write_shapemap(tmp_path / "sm.png", sm)
+    render.write_shapemap(tmp_path / "sm.npy", sm)
+    for name in ("sm.png", "sm.npy"):
+        got = load_input((tmp_path / name).read_bytes(), "shape", name=name).value
+        assert_array_equal(got.data, render.read_shapemap(tmp_path / name).data)
+
+
+def test_bad_files_are_refused_with_their_name():
+    with pytest.raises(render.ShapemapError, match="junk.png: not an image"):
+        load_input(b"\x89PNG\r\n\x1a\n" + b"junk" * 20, "background", name="junk.png")
+    with pytest.raises(render.ShapemapError, match="empty"):
+        load_input(b"", "shape", name="e.png")
+    with pytest.raises(render.ShapemapError, match="decompression bomb"):  # Pillow's guard: > 2 x 89.5 MP
+        load_input(png_header(20_000, 20_000), "background", name="bomb.png")
+    with pytest.raises(render.ShapemapError, match="more than the 40,000,000 pixels"):  # our own cap
+        load_input(png_header(8000, 6000), "background", name="big.png")
+    with pytest.raises(render.ShapemapError, match="RGB or RGBA"):
+        load_input(encode_png(np.zeros((4, 4), np.uint8)), "shape", name="grey.png")
+    buf = io.BytesIO()
+    np.save(buf, np.zeros((4, 4), np.int32))
+    with pytest.raises(render.ShapemapError, match="floats"):
+        load_input(buf.getvalue(), "background", name="ints.npy")
+
+
+def test_render_is_the_compositor_and_previews_are_reduced(small_studio):
+    inputs = small_inputs(np.random.default_rng(1))
+    params = {"a": -0.4, "gloss": 1.5, "translucency": 2.0, "at": (20, 11), "env_center": (0.1, -0.2)}
+    full, _ = small_studio.render(params, size="full")
+    want = render.composite(inputs["shape"].value, inputs["background"].value, inputs["environment"].value,
+                            inputs["foreground"].value, **params)
+    assert_array_equal(full, want)
+    preview, _ = small_studio.render(params, size="preview")
+    factor = small_studio.preview_factor()
+    assert factor == pytest.approx(np.sqrt(1500 / (72 * 96)))
+    assert preview.shape == (round(72 * factor), round(96 * factor), 3)
+    # the preview is the same picture, smaller: close to the full size averaged down (loose: a preview)
+    import cv2
+
+    down = cv2.resize(full, preview.shape[1::-1], interpolation=cv2.INTER_AREA)
+    assert np.mean(np.abs(down - preview)) < 0.08
+
+
+def test_a_stale_request_is_skipped(small_studio):
+    assert small_studio.render({}, client="c", request_id=5) is not None
+    assert small_studio.render({}, client="c", request_id=3) is None  # older than one already started
+    assert small_studio.render({}, client="other", request_id=3) is not None
+    assert small_studio.render({}, client="c", request_id=6) is not None
+
+
+def test_false_colour_views(small_studio):
+    inputs = small_inputs(np.random.default_rng(1))
+    sm, bg = inputs["shape"].value, inputs["background"].value
+    params = render.resolve_params({"a": 0.7, "at": (10, 20)})
+    lut = _views.colormap_lut("diverging")
+    x_view, rng_x = small_studio.render(params, view="x")
+    assert rng_x == (-1.0, 1.0)
+    i, j = 30, 40  # background pixel -> layer pixel (10, 30), covered
+    k = int(np.rint((sm.x[i - 20, j - 10] + 1) / 2 * 255))
+    assert_allclose(x_view[i, j], lut[k], atol=1e-6)
+    assert_allclose(x_view[0, 0], 0.3 * bg[0, 0].mean(), atol=1e-6)  # outside: the background, dimmed grey
+    off, (lo, hi) = small_studio.render(params, view="offset")
+    want = 0.7 * 0.25 * 40 * sm.d * np.hypot(sm.x, sm.y)  # |a|·s·m·d·|(x, y)| px, m = 40
+    assert lo == 0 and hi == pytest.approx(float(want.max()), rel=1e-6)
+    f_view, _ = small_studio.render(params, view="f")
+    comp = render.Compositor(sm, bg, inputs["environment"].value)
+    f = comp.render_passes(**params)["fresnel"]
+    seq = _views.colormap_lut("sequential")
+    covered = _views.place(sm.c, bg.shape[:2], (10, 20), False) > 0
+    assert_allclose(f_view[covered], seq[np.rint(f[covered] * 255).astype(int)], atol=1e-6)
+
+
+def test_probe_reads_the_map_and_the_renderers_f(small_studio):
+    inputs = small_inputs(np.random.default_rng(1))
+    sm = inputs["shape"].value
+    for mode in ("euclid", "linf", "nz"):
+        params = {"a": 0.3, "at": (5, 7), "fresnel_t": mode, "w": 0.8}
+        v = small_studio.probe(params, 25, 30)
+        x, y = sm.x[23, 20], sm.y[23, 20]
+        assert (v["row"], v["col"], v["x"], v["y"]) == (23, 20, float(x), float(y))
+        comp = render.Compositor(sm, np.zeros((60, 80, 3), np.float32))
+        assert v["f"] == float(comp.render_passes(**params)["fresnel"][30, 25])
+    assert small_studio.probe({"at": (5, 7)}, 2, 2) == {"inside": False}
+
+
+def test_bundle_reproduces_the_export(small_studio, tmp_path):
+    params = {"a": 0.35, "gloss": 2.0, "reflection": "plane", "env_distance": 0.7, "at": (-6, 14),
+              "fresnel_hi": "0:0,0.6:0,0.62:1,1:1", "linear": True}
+    for bits in (8, 16):
+        png = small_studio.export_png(params, bits)
+        folder = tmp_path / f"b{bits}"
+        with zipfile.ZipFile(io.BytesIO(small_studio.export_bundle(params, bits))) as zf:
+            zf.extractall(folder)
+        out = folder / "out.png"
+        assert shapecomp(["--scene", str(folder / "scene.toml"), "-o", str(out)]) == 0
+        exported = folder / "studio.png"
+        exported.write_bytes(png)
+        assert render.image_bits(out) == render.image_bits(exported) == bits
+        assert_array_equal(render.read_image(out), render.read_image(exported))  # pixel for pixel
+
+
+def test_scene_file_opens_with_lower_layers_baked(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(f"""
+[params]
+a = 0.4
+[[layers]]
+shape = "{(ROOT / 'samples' / 'sphere' / 'shape.png').as_posix()}"
+at = [40, 30]
+[[layers]]
+shape = "{(BOTTLE / 'shape.png').as_posix()}"
+foreground = "{(BOTTLE / 'foreground.png').as_posix()}"
+gloss = 1.5
+""")
+    st = studio.studio_from_files(None, scene=scene)
+    assert st.params["gloss"] == 1.5 and st.params["a"] == 0.4
+    got, _ = st.render(st.params)
+    # the two layers below are baked to 16 bits: within a code of render_scene
+    assert_allclose(got, render.render_scene(scene), atol=1.5 / 65535)
+
+
+def test_future_parameters_pass_through(monkeypatch, small_studio):
+    monkeypatch.setitem(render.DEFAULTS, "optics", False)  # a key render/ may gain
+    state = small_studio.state()
+    assert state["defaults"]["optics"] is False
+    assert studio.params_from_json({"optics": True, "no_such": 1})["optics"] is True
+    assert "no_such" not in studio.params_from_json({"no_such": 1})
+
+
+def test_http_endpoints(served, small_studio):
+    resp, data = request(served, "GET", "/")
+    assert resp.status == 200 and b"shapestudio" in data
+    state = json.loads(request(served, "GET", "/api/state")[1])
+    assert state["inputs"]["background"] == {"name": "bg.png", "width": 96, "height": 72, "bits": 8}
+    body = {"id": 1, "client": "t", "params": {"a": 0.1}, "view": "composite", "size": "full"}
+    resp, data = request(served, "POST", "/api/render", body)
+    assert resp.status == 200 and (resp.getheader("X-Width"), resp.getheader("X-Height")) == ("96", "72")
+    rgba = np.frombuffer(data, np.uint8).reshape(72, 96, 4)
+    assert_array_equal(rgba[:, :, :3], quantize(small_studio.render({"a": 0.1})[0], 8))
+    assert (rgba[:, :, 3] == 255).all()
+    resp, _ = request(served, "POST", "/api/render", {**body, "id": 0})
+    assert resp.status == 409  # superseded
+    resp, data = request(served, "POST", "/api/render", {**body, "id": 2, "params": {"a": 7}})
+    assert resp.status == 400 and "`a` must lie in [-1, 1]" in json.loads(data)["error"]
+    resp, data = request(served, "POST", "/api/upload?slot=background&name=x.png", b"nonsense")
+    assert resp.status == 400 and json.loads(data)["error"].startswith("x.png: ")
+    resp, data = request(served, "POST", "/api/upload?slot=shape&name=x.png",
+                         encode_png(np.zeros((4, 4, 3), np.uint8)))
+    assert resp.status == 200 and json.loads(data)["note"].startswith("the foreground (56x40) does not match")
+    assert json.loads(data)["inputs"]["foreground"] is None
+
+
+def test_no_request_path_reaches_the_disk(served):
+    for path in ("/../../etc/passwd", "/static/app.js", "/studio/_server.py", "/%2e%2e/pyproject.toml",
+                 "/api/thumb/../../pyproject.toml", "/api/thumb/nothing", "//etc/passwd"):
+        resp, data = request(served, "GET", path)
+        assert resp.status == 404, path
+    assert request(served, "GET", "/api/thumb/shape")[0].status == 200
+
+
+def test_limits_host_and_origin(small_studio):
+    small_studio.max_upload = 1000
+    srv = studio.serve_in_thread(small_studio)
+    try:
+        resp, data = request(srv, "POST", "/api/upload?slot=background&name=big.png", b"x" * 5000)
+        assert resp.status == 413 and "limit is" in json.loads(data)["error"]
+        host, port = srv.server_address[:2]
+        assert host == "127.0.0.1"
+        resp, _ = request(srv, "GET", "/api/state", headers={"Host": f"evil.example:{port}"})
+        assert resp.status == 403  # DNS rebinding
+        resp, _ = request(srv, "POST", "/api/render", {"params": {}}, headers={"Origin": "http://evil.example"})
+        assert resp.status == 403  # another site's page
+    finally:
+        srv.shutdown()
+        srv.server_close()
+
+
+def test_cli_help_and_errors(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        shapestudio(["--help"])
+    assert exc.value.code == 0
+    help_text = capsys.readouterr().out
+    assert "--host" in help_text and "127.0.0.1" in help_text and "examples:" in help_text
+    assert studio.cli.build_parser().parse_args([]).host == "127.0.0.1"
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not an image")
+    with pytest.raises(SystemExit) as exc:
+        shapestudio([str(bad), "--no-browser"])
+    assert exc.value.code == 2
+    assert "bad.png: not an image" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        shapestudio([str(tmp_path / "missing.png"), "--no-browser"])
+    assert exc.value.code == 2
