@@ -75,6 +75,11 @@ def _size(size):
     return W, H
 
 
+def _to_view(v, R):
+    """(M, 3) world vectors to view space; broadcasting, not a BLAS call with K = 3."""
+    return v[:, 0:1] * R[:, 0] + v[:, 1:2] * R[:, 1] + v[:, 2:3] * R[:, 2]
+
+
 def _shading_mesh(mesh, flat, crease):
     """The mesh whose vertex normals the shading interpolates: split at creases."""
     import trimesh
@@ -202,13 +207,18 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     ri, rj = np.nonzero(hit)
     f = res.face[ri, rj]
     if flat:
-        normals = mesh.face_normals[f] @ R.T
+        normals = _to_view(mesh.face_normals[f], R)
     else:
         bary = barycentric_2d(tri_xy[f], np.stack([xs[rj], ys[ri]], axis=1))
-        vn = mesh.vertex_normals[mesh.faces[f]]  # (M, 3, 3)
-        normals = np.einsum("mk,mkj->mj", bary, vn) @ R.T
-        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-    back = (mesh.face_normals[f] @ R.T)[:, 2] < 0
+        corner = mesh.faces[f]
+        vn = mesh.vertex_normals
+        world = (bary[:, 0:1] * vn[corner[:, 0]] + bary[:, 1:2] * vn[corner[:, 1]]
+                 + bary[:, 2:3] * vn[corner[:, 2]])
+        normals = _to_view(world, R)
+        normals /= np.maximum(np.sqrt((normals * normals).sum(axis=1, keepdims=True)), 1e-12)
+    # the visible side: a face seen from behind (inside of an open cup) shows -n
+    fn = mesh.face_normals[f]
+    back = fn[:, 0] * R[2, 0] + fn[:, 1] * R[2, 1] + fn[:, 2] * R[2, 2] < 0
     normals[back] *= -1
     pix = (ri // N) * W + rj // N
     count = np.bincount(pix, minlength=W * H)

@@ -42,8 +42,9 @@ class EmbreeEngine:
         return res["primID"].astype(np.int64), res["tfar"].astype(np.float64)
 
     def first(self, origins, direction):
-        face, _ = self._run(origins, direction)
-        return face
+        o = (origins - self._origin).astype(np.float32)
+        d = np.ascontiguousarray(np.broadcast_to(direction.astype(np.float32), o.shape))
+        return self._scene.run(o, d).astype(np.int64)  # primID only: the fastest query
 
     def all(self, origins, direction):
         n = len(origins)
@@ -92,11 +93,8 @@ class TriangleEngine:
         return np.asarray(ray, np.int64), t, np.asarray(face, np.int64)
 
     def first(self, origins, direction):
-        ray, t, face = self._hits(origins, direction, True)
-        out = np.full(len(origins), -1, np.int64)
-        order = np.lexsort((-t, ray))  # per ray, the smallest t is written last
-        out[ray[order]] = face[order]
-        return out
+        d = np.broadcast_to(direction, origins.shape)
+        return np.asarray(self._ray.intersects_first(origins, d), np.int64)
 
     def all(self, origins, direction):
         ray, t, face = self._hits(origins, direction, True)
@@ -148,8 +146,8 @@ def trace_rays(mesh, rotation, size, window, samples, *, engine="embree", thickn
     z0 = float((mesh.vertices @ rotation.T)[:, 2].max()) + 1e-3 * float(mesh.scale) + eps
 
     def origins(x, y):
-        pts = np.stack([x, y, np.full(len(x), z0)], axis=1)
-        return pts @ rotation  # view -> world (R is orthogonal)
+        # view -> world: the rows of R are the view axes in world coordinates
+        return x[:, None] * rotation[0] + y[:, None] * rotation[1] + z0 * rotation[2]
 
     xs, ys = sample_grid(size, window, N)
     X = np.broadcast_to(xs[None, :], (N * H, N * W)).ravel()
