@@ -51,9 +51,13 @@ class ShapeMap:
             raise ShapemapError("the shape map contains NaN or infinite values")
         if data.shape[2] == 3:
             data = np.dstack([data, (data[:, :, 2] > 0).astype(np.float32)])
-        out = np.empty(data.shape, np.float32)
-        np.clip(data[:, :, :2], -1, 1, out=out[:, :, :2])
-        np.clip(data[:, :, 2:], 0, 1, out=out[:, :, 2:])
+        if (data.flags.c_contiguous and data[:, :, :2].min() >= -1 and data[:, :, :2].max() <= 1
+                and data[:, :, 2:].min() >= 0 and data[:, :, 2:].max() <= 1):
+            out = data.view()  # in range already: a read-only view, no copy of a large map
+        else:
+            out = np.empty(data.shape, np.float32)
+            np.clip(data[:, :, :2], -1, 1, out=out[:, :, :2])
+            np.clip(data[:, :, 2:], 0, 1, out=out[:, :, 2:])
         out.flags.writeable = False
         self.data = out
 

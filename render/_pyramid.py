@@ -3,7 +3,8 @@
 Level 0 is the image itself (σ = 0); level k ≥ 1 is a Gaussian of
 σ_k = 2^((k − 1)/2) pixels (two levels per octave: 1, 1.41, 2, 2.83, 4, …),
 stored at 1/f_k of the size with f_k the largest power of two that keeps
-σ_k ≥ 2 stored pixels. A lookup with blur σ blends the two levels around it
+σ_k ≥ 2 stored pixels. Blurred levels are stored as 16-bit integers (steps of
+1/65535, far below what a blur leaves visible), which halves their memory. A lookup with blur σ blends the two levels around it
 with the weight that makes the blend's variance σ², so a constant σ that falls
 on a level is that level's Gaussian and one between levels is close to it.
 """
@@ -16,6 +17,9 @@ import numpy as np
 from ._sample import edge_mode, sample
 
 
+_UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
+
+
 def sigma_of_level(k):
     """The blur σ (level-0 pixels) of pyramid level k."""
     return 0.0 if k == 0 else 2.0 ** ((k - 1) / 2)
@@ -23,6 +27,8 @@ def sigma_of_level(k):
 
 def factor_of_level(k):
     """How many level-0 pixels one stored pixel of level k spans (a power of two)."""
+    # σ ≥ 2 stored pixels: then the bilinear tent, which depends on the sub-pixel
+    # phase, stays small beside the blur (σ ≥ √2 measured 3× less accurate)
     return 1 if k == 0 else max(1, 2 ** int(math.floor(math.log2(sigma_of_level(k) / 2) + 1e-9)))
 
 
@@ -80,7 +86,7 @@ class BlurPyramid:
     >>> img = np.zeros((64, 64, 1), np.float32); img[32, 32] = 1
     >>> pyr = BlurPyramid(img)
     >>> f = factor_of_level(7)   # σ = 8, stored at a quarter of the size
-    >>> f, round(float(pyr.level(7).sum() * f * f), 3)   # mass is kept (margin is zero)
+    >>> f, round(float(pyr.level(7).sum() / 65535 * f * f), 2)   # mass is kept (16-bit codes)
     (4, 1.0)
     """
 
@@ -88,8 +94,8 @@ class BlurPyramid:
     #: blurs with a replicated border is not one blur of the replicated image,
     #: so blurred levels are built from the image extended by its edge mode.
     PAD = 64
-    #: The last level: the margin must stay ≥ 1 stored pixel (factor ≤ PAD), σ < 256.
-    TOP = 16
+    #: The last level: the margin must stay ≥ 1 stored pixel (factor ≤ PAD): σ = 128.
+    TOP = 15
 
     def __init__(self, image, *, edge="clamp"):
         self.edge = edge
@@ -111,31 +117,34 @@ class BlurPyramid:
         heights = [h for h, _ in self._sizes]
         self._yoff = np.cumsum([0] + heights[:-1])
         if sum(heights) < 32000:  # remap's fixed-point coordinates stop at 32767
-            self._atlas = np.zeros((sum(heights), self._sizes[0][1], self._image.shape[2]), np.float32)
+            self._atlas = np.zeros((sum(heights), self._sizes[0][1], self._image.shape[2]), np.uint16)
         pad = self.PAD
         padded = cv2.copyMakeBorder(self._image, pad, pad, pad, pad, self._border)
         self._put(0, padded)
 
     def _put(self, k, image):
+        """Store level k (float32 in) as uint16; the float copy is kept only while
+        it is the newest, to build the next level from."""
         image = image.reshape(image.shape[0], image.shape[1], -1)
-        if self._atlas is None:
-            self._levels.append(image)
-            return
         h, w = self._sizes[k]
-        view = self._atlas[self._yoff[k] : self._yoff[k] + h, :w]
-        view[...] = image
+        if self._atlas is None:
+            view = np.empty((h, w, image.shape[2]), np.uint16)
+        else:
+            view = self._atlas[self._yoff[k] : self._yoff[k] + h, :w]
+        view[...] = np.rint(np.clip(image, 0, 1) * np.float32(65535))
         self._levels.append(view)
+        self._newest = image
 
     def level(self, k):
         """The image at level k (built on first use, then kept); k ≥ 1 includes the margin."""
         if k == 0:
             return self._image
         if k > self.TOP:
-            raise ValueError(f"blur beyond level {self.TOP} (sigma 256) is not supported")
+            raise ValueError(f"blur beyond level {self.TOP} (sigma 128) is not supported")
         self._storage()
         while len(self._levels) <= k:
             n = len(self._levels)
-            prev = self._levels[-1]
+            prev = self._newest
             f_prev, f = factor_of_level(n - 1), factor_of_level(n)
             grow = _stored_variance(n) - _stored_variance(n - 1)  # level-0 px²
             if f == f_prev:
@@ -158,6 +167,7 @@ class BlurPyramid:
             h, w = img.shape[:2]
             cols = (cols + (pad + 0.5)) * np.float32(w / w0) - 0.5
             rows = (rows + (pad + 0.5)) * np.float32(h / h0) - 0.5
+            return np.multiply(sample(img, cols, rows, edge=self.edge), _UNIT, dtype=np.float32)
         return sample(img, cols, rows, edge=self.edge)
 
     def sample(self, cols, rows, sigma=0.0):
@@ -206,7 +216,8 @@ class BlurPyramid:
         for k in (lo, lo + 1):
             ac = cols * np.take(sx, k) - np.float32(0.5)
             ar = rows * np.take(sy, k) + np.take(yoff, k)
-            samples.append(cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE))
+            codes = cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            samples.append(np.multiply(codes, _UNIT, dtype=np.float32))
         w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
         out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
         return out[:, :, None] if out.ndim == 2 else out
