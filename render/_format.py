@@ -33,6 +33,12 @@ class ShapeMap:
         x, y in [-1, 1] (values outside are clipped), d in [0, 1], c in [0, 1].
         With three channels the coverage is 1 where d > 0, else 0.
 
+    Notes
+    -----
+    A C-contiguous float32 array already in range is kept as a read-only view,
+    not copied (a 4K map is 133 MB); change the source array afterwards and the
+    shape map changes with it. Anything else is copied and clipped.
+
     Examples
     --------
     >>> sm = ShapeMap(np.zeros((2, 3, 4), np.float32))
