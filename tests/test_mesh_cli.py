@@ -57,9 +57,15 @@ def test_preview_is_a_composite_over_the_shipped_background(sphere_ply, tmp_path
     from authoring.cli.mesh2shapemap import preview_image
 
     assert np.abs(img - preview_image(sm)).max() <= 1 / 255 + 1e-6  # 8-bit PNG of the same
-    # outside the object the preview is the background, resized to cover the map
-    bg = render.composite(np.zeros((64, 64, 4), np.float32), preview_image(sm) * 0 + img)
-    assert np.abs(bg - img).max() < 1e-6
+    # outside the object the preview is the shipped background, scaled to cover the map
+    # (640x427 -> 96x64) and centre-cropped to 64x64
+    import cv2
+
+    bg = cv2.resize(render.default_background(), (96, 64), interpolation=cv2.INTER_AREA)[:, 16:80]
+    out_px = sm.c == 0
+    assert out_px.sum() > 500
+    assert np.abs(img - bg)[out_px].max() <= 1 / 255 + 1e-6
+    assert np.abs(img - bg)[sm.c == 1].mean() > 0.02  # and the ball does refract
 
 
 def _bad(tmp_path, name, content):
@@ -91,7 +97,7 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, make, ex
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("mesh2shapemap: error:") and re.search(needle, err)
     assert not out.exists() and not prev.exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == [src.name] if src.exists() else True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([src.name] if src.exists() else [])
 
 
 def test_refuses_to_overwrite_its_input(sphere_ply, capsys):
@@ -113,3 +119,15 @@ def test_help_lists_every_flag(capsys):
                  "--thickness-scale", "--flat", "--crease", "--backend", "--bits", "--preview", "--quiet"):
         assert flag in text
     assert "mesh2shapemap samples/meshes/wine_bottle.glb" in text
+
+
+def test_shipped_samples_are_reproducible(tmp_path):
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent.parent / "samples" / "meshes"
+    out = tmp_path / "bottle.png"
+    # the generator's settings (make_samples.py): 256x512, 3x3 samples, 16-bit
+    assert main([str(here / "wine_bottle.glb"), "-o", str(out), "--size", "256x512", "--samples", "3",
+                 "-q"]) == 0
+    ours, shipped = render.read_shapemap(out), render.read_shapemap(here / "wine_bottle_shape.png")
+    assert np.abs(ours.data - shipped.data).max() <= 1 / 32767
