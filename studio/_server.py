@@ -24,11 +24,9 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from urllib.parse import parse_qs, urlsplit
 
-import numpy as np
-
 import render
 
-from ._inputs import quantize
+from ._inputs import display_rgba
 from ._session import params_from_json
 
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
@@ -175,9 +173,7 @@ class _Handler(BaseHTTPRequestHandler):
             return
         image, value_range = result
         h, w = image.shape[:2]
-        rgba = np.empty((h, w, 4), np.uint8)
-        rgba[:, :, :3] = quantize(image, 8)
-        rgba[:, :, 3] = 255
+        rgba = display_rgba(image)
         headers = {"X-Request-Id": str(request_id), "X-Width": str(w), "X-Height": str(h),
                    "X-Size": req.get("size", "full")}
         if value_range is not None:

@@ -103,6 +103,16 @@ def test_decoding_matches_render_readers(tmp_path):
         assert_array_equal(got.data, render.read_shapemap(tmp_path / name).data)
 
 
+def test_display_codes_are_the_8bit_export_codes():
+    ties = (np.arange(256, dtype=np.float32) + 0.5) / 255  # exactly half-way codes: half to even, as np.rint
+    rng = np.random.default_rng(3)
+    image = np.concatenate([np.repeat(ties, 3), rng.random(3000, dtype=np.float32), [-0.2, 1.3, 0, 1]])
+    image = image[: len(image) // 3 * 3].reshape(1, -1, 3).astype(np.float32)
+    rgba = _inputs.display_rgba(image)
+    assert_array_equal(rgba[:, :, :3], quantize(image, 8))
+    assert (rgba[:, :, 3] == 255).all()
+
+
 def test_bad_files_are_refused_with_their_name():
     with pytest.raises(render.ShapemapError, match="junk.png: not an image"):
         load_input(b"\x89PNG\r\n\x1a\n" + b"junk" * 20, "background", name="junk.png")

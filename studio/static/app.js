@@ -68,7 +68,15 @@
       if (S.inflight < MAX_INFLIGHT) request("preview"); else S.pending = true;
     } else { S.pending = false; request("full"); }
   }
-  S.settled = () => S.inflight === 0 && !S.pending && S.shownId === S.seq && S.shownSize === "full";
+  // The end of a gesture: one full-size render, however many release events (pointerup, change) arrive.
+  let commitTimer = null;
+  function commit() {
+    S.dragging = false;
+    if (commitTimer === null) commitTimer = setTimeout(() => { commitTimer = null; update(false); }, 20);
+  }
+  window.addEventListener("pointerup", () => { if (S.dragging) commit(); });
+  S.settled = () => S.inflight === 0 && !S.pending && commitTimer === null && S.shownId === S.seq &&
+    S.shownSize === "full";
   function fitCanvas() {
     const bg = S.state && S.state.inputs.background;
     if (bg) $("canvas").style.width = `${bg.width}px`;
@@ -99,7 +107,7 @@
     const set = () => { range.value = S.params[name]; num.value = S.params[name]; if (readout) ro.textContent = readout(); };
     range.addEventListener("pointerdown", () => { S.dragging = true; });
     range.addEventListener("input", () => { S.params[name] = +range.value; num.value = range.value; if (readout) ro.textContent = readout(); update(true); });
-    range.addEventListener("change", () => { S.dragging = false; update(false); });
+    range.addEventListener("change", commit);
     num.addEventListener("change", () => { if (num.value === "" || isNaN(+num.value)) return set(); S.params[name] = +num.value; set(); update(false); });
     const row = el("div", { class: "row", title: title || "" }, el("label", { for: `p-${name}` }, label), range, num);
     box.append(row);
@@ -317,7 +325,7 @@
     if (at[0] === S.params.at[0] && at[1] === S.params.at[1]) return;
     S.params.at = at; setters.at(); update(true);
   });
-  const endDrag = () => { if (!drag) return; drag = null; S.dragging = false; update(false); };
+  const endDrag = () => { if (!drag) return; drag = null; commit(); };
   cv.addEventListener("pointerup", endDrag);
   cv.addEventListener("pointercancel", endDrag);
 
@@ -352,7 +360,7 @@
     };
     thumb.addEventListener("pointerdown", (e) => { on = true; S.dragging = true; thumb.setPointerCapture(e.pointerId); set(e); });
     thumb.addEventListener("pointermove", (e) => { if (on) set(e); });
-    const end = () => { if (!on) return; on = false; S.dragging = false; update(false); };
+    const end = () => { if (!on) return; on = false; commit(); };
     thumb.addEventListener("pointerup", end); thumb.addEventListener("pointercancel", end);
   }
   function drawEnvMarker() {
@@ -439,7 +447,7 @@
     pts[i] = [t, f];
     S.params[fdrag.name] = curveText(pts); update(true);
   });
-  const endF = () => { if (!fdrag) return; fdrag = null; S.dragging = false; update(false); };
+  const endF = () => { if (!fdrag) return; fdrag = null; commit(); };
   fcv.addEventListener("pointerup", endF); fcv.addEventListener("pointercancel", endF);
   function removePoint(hit) {
     const pts = parseCurve(S.params[hit.name]);
