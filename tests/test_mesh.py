@@ -301,3 +301,15 @@ def test_bad_meshes():
     flat = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 0, 1]], [[0, 1, 2]], process=False)
     with pytest.raises(ShapemapError, match="zero area"):
         mesh_to_shapemap(flat)  # a triangle in the y = 0 plane seen edge-on
+
+
+@pytest.mark.parametrize("suffix", ["obj", "ply", "stl", "off", "glb"])
+def test_every_common_format_gives_the_same_map(tmp_path, suffix):
+    mesh = asymmetric_mesh()
+    path = tmp_path / f"m.{suffix}"
+    mesh.export(path)
+    ref = mesh_to_shapemap(mesh, size=40, view="right", extent=2.4, samples=1)
+    sm = mesh_to_shapemap(path, size=40, view="right", extent=2.4, samples=1)
+    assert_array_equal(sm.c, ref.c)
+    # float32 storage in some formats; OBJ/STL/OFF re-merge vertices: same normals to 1e-4
+    assert np.abs(sm.data - ref.data).max() < 1e-4

@@ -165,7 +165,11 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     """
     start = time.perf_counter()
     W, H = _size(size)
-    if int(samples) != samples or samples < 1:
+    try:
+        ok = int(samples) == samples and samples >= 1
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
         raise ShapemapError(f"`samples` must be a whole number >= 1; got {samples!r}")
     samples = int(samples)
     if thickness not in THICKNESS_MODES:
