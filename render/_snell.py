@@ -71,6 +71,8 @@ def _normal(x, y, w):
     """SPEC §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²))))."""
     wx, wy = np.float32(w) * x, np.float32(w) * y
     r2 = wx * wx + wy * wy
+    if r2.max(initial=0) <= 1:  # the usual case: already a unit vector
+        return wx, wy, np.sqrt(1 - r2)
     nz = np.sqrt(np.maximum(0, 1 - r2))
     norm = np.maximum(1, np.sqrt(r2))
     return wx / norm, wy / norm, nz / norm
@@ -177,121 +179,146 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
         m = min(h_, w_)
     if steps is None:
         steps = DEFAULT_STEPS[method]
-    covered = d > 0 if c is None else (np.asarray(c) > 0) & (d > 0)
-    jj = np.arange(w_, dtype=np.float32)[None, :]
-    ii = np.arange(h_, dtype=np.float32)[:, None]
     if cols is None:
-        cols = np.broadcast_to(jj, d.shape)
+        cols = np.broadcast_to(np.arange(w_, dtype=np.float32)[None, :], d.shape)
     if rows is None:
-        rows = np.broadcast_to(ii, d.shape)
+        rows = np.broadcast_to(np.arange(h_, dtype=np.float32)[:, None], d.shape)
+    out_c = np.array(cols, np.float32)
+    out_r = np.array(rows, np.float32)
     if ior == 1 or object_depth == 0:  # no interface (Schlick would still reflect at grazing angles)
-        return (np.array(cols, np.float32), np.array(rows, np.float32),
-                np.ones(d.shape, np.float32), np.zeros(d.shape, bool))
-    # x, y where they stand for a surface; the NaN guard makes any map safe
-    x = np.where(covered, np.nan_to_num(x), np.float32(0))
-    y = np.where(covered, np.nan_to_num(y), np.float32(0))
-    eta = np.float32(ior)
-    half = np.float32(object_depth * m / 2)
-    h0 = np.where(covered, np.clip(d, 0, None), np.float32(0)) * half
+        return out_c, out_r, np.ones(d.shape, np.float32), np.zeros(d.shape, bool)
+    covered = d > 0 if c is None else (np.asarray(c) > 0) & (d > 0)
+    cov = covered.astype(np.float32)
+    xm, ym = x * cov, y * cov  # (x, y) only where they stand for a surface
+    hmap = d * cov * np.float32(object_depth * m / 2)  # half thickness, pixels
+    optics = dict(eta=float(ior), half=float(object_depth * m / 2), plane=float(bg_distance * m), w=float(w),
+                  back=back, method=method, steps=int(steps), hmax=float(hmap.max(initial=0)), hmap=hmap,
+                  xyc=np.dstack([xm, ym, cov]) if back == "mirror" else None)
+    weight = np.ones(d.shape, np.float32)
+    tir = np.zeros(d.shape, bool)
+    # Row bands keep the ~60 temporaries of a pixel's path in the CPU cache (1.5-2x faster
+    # at 1080p), each cut to its covered columns.
+    band = max(1, _BAND_PIXELS // w_)
+    for r0 in range(0, h_, band):
+        r1 = min(h_, r0 + band)
+        span = np.flatnonzero(covered[r0:r1].any(axis=0))
+        if span.size == 0:
+            continue
+        sl = (slice(r0, r1), slice(span[0], span[-1] + 1))
+        dc, dr, weight[sl], tir[sl] = _trace(xm[sl], ym[sl], hmap[sl], cov[sl], r0, span[0], **optics)
+        out_c[sl] += dc
+        out_r[sl] += dr
+    return out_c, out_r, weight, tir
 
+
+_BAND_PIXELS = 32768
+
+
+def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps, hmax, hmap, xyc):
+    """Displacement, weight and TIR flag of one band of rows (see :func:`snell_lookup`)."""
+    nrow, ncol = h0.shape
+    jj = np.arange(c0, c0 + ncol, dtype=np.float32)[None, :]
+    ii = np.arange(r0, r0 + nrow, dtype=np.float32)[:, None]
+    f32 = np.float32
     # 1. Refraction into the object at the front normal: I = (0, 0, −1), r = 1/η.
-    nx, ny, nz = _normal(x, y, w)
-    r = np.float32(1 / ior)
+    nx, ny, nz = _normal(xs, ys, w)
+    r = f32(1 / eta)
     k_in = 1 - r * r * (1 - nz * nz)
-    tir_in = k_in < 0
     cos_t_in = np.sqrt(np.maximum(k_in, 0))
     beta = r * nz - cos_t_in
     tx, ty = beta * nx, beta * ny
-    tz = np.minimum(beta * nz - r, np.float32(-TZ_MIN))
-    inv_tz = np.float32(-1) / tz  # > 0
-    # in array pixels: columns follow +x, rows follow −y
-    vc, vr = tx, -ty
-
-    # 2. The crossing of the back surface.
+    tz = np.minimum(beta * nz - r, f32(-TZ_MIN))
+    # lateral travel (columns, rows) per pixel of depth travelled inside
+    inv_tz = f32(-1) / tz
+    qc, qr = tx * inv_tz, -ty * inv_tz
+    # 2. The crossing of the back surface, in the depth s travelled below the front point.
     if back == "flat":
-        t = 2 * h0 * inv_tz
-        pc, pr = jj + t * vc, ii + t * vr
-        z_exit = np.full(d.shape, -half, np.float32)
-        bx = by = np.zeros_like(d)
-        bz = np.full(d.shape, -1, np.float32)
+        s = 2 * h0
+        pc, pr = jj + s * qc, ii + s * qr
+        z_exit = f32(-half)
+        bx = by = f32(0)
+        bz = f32(-1)
     else:
-        hmap = h0.astype(np.float32)
-        t = _crossing(hmap, h0, vc, vr, inv_tz, jj, ii, method, steps, float(h0.max(initial=0)))
-        pc, pr = jj + t * vc, ii + t * vr
-        z_exit = h0 + t * tz
-        # the normal at the exit point, from the covered neighbours only (normalised convolution)
-        cov = covered.astype(np.float32)
-        xyc = _lookup(np.dstack([x * cov, y * cov, cov]), pc, pr)
-        wsum = np.maximum(xyc[:, :, 2], np.float32(1e-6))
-        bx, by, bz = _normal(xyc[:, :, 0] / wsum, xyc[:, :, 1] / wsum, w)
+        hx = _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax)
+        pc, pr = jj + (h0 + hx) * qc, ii + (h0 + hx) * qr
+        z_exit = -hx
+        # the normal at the exit point from the covered neighbours only (normalised convolution)
+        xyc_e = _lookup(xyc, pc, pr)
+        inv = 1 / np.maximum(xyc_e[:, :, 2], f32(1e-6))
+        bx, by, bz = _normal(xyc_e[:, :, 0] * inv, xyc_e[:, :, 1] * inv, w)
         bz = -bz
-
-    # 3. Refraction out of the back: inward normal N = −n_b faces the ray.
+    # 3. Refraction out of the back: the inward normal N = −n_b faces the ray.
     cos_i = tx * bx + ty * by + tz * bz
-    sign = np.where(cos_i >= 0, np.float32(1), np.float32(-1))  # n_b·T < 0 only where the map disagrees
-    cos_i = np.abs(cos_i)
-    k_out = 1 - eta * eta * (1 - cos_i * cos_i)
-    tir_out = k_out < 0
+    flip = cos_i < 0  # n_b·T < 0 only where the map disagrees with itself: face the ray anyway
+    if flip.any():
+        bx, by, bz = (np.where(flip, -b, b) for b in np.broadcast_arrays(bx, by, bz))
+        cos_i = np.abs(cos_i)
+    k_out = 1 - f32(eta * eta) * (1 - cos_i * cos_i)
+    tir = k_out < 0
+    tir_in = k_in < 0 if eta < 1 else None  # entering a thinner medium can trap, too
+    if tir_in is not None:
+        tir |= tir_in
     cos_t_out = np.sqrt(np.maximum(k_out, 0))
-    gamma = (eta * cos_i - cos_t_out) * sign  # E = ηT − gamma·n_b
-    ex = eta * tx - gamma * bx
-    ey = eta * ty - gamma * by
-    ez = eta * tz - gamma * bz
-    tir = (tir_in | tir_out) & covered
-    # under TIR the ray goes on undeviated (position only; its weight is 0)
-    ex = np.where(tir, tx, ex)
-    ey = np.where(tir, ty, ey)
-    ez = np.minimum(np.where(tir, tz, ez), np.float32(-EZ_MIN))
-
-    # 4. On to the background plane z = −D·m.
-    depth = np.maximum(z_exit + np.float32(bg_distance * m), 0)
-    s = depth / -ez
-    dc = pc + s * ex - jj
-    dr = pr - s * ey - ii
-    moved = covered & ~tir_in
-    out_c = cols + np.where(moved, dc, 0).astype(np.float32)
-    out_r = rows + np.where(moved, dr, 0).astype(np.float32)
-
-    # Fresnel: Schlick on the thinner side (air for η ≥ 1) of each interface.
-    if ior >= 1:
-        f_in, f_out = schlick(nz, ior), schlick(cos_t_out, ior)
+    gamma = f32(eta) * cos_i - cos_t_out  # E = ηT − γ·n_b
+    ex = f32(eta) * tx - gamma * bx
+    ey = f32(eta) * ty - gamma * by
+    ez = f32(eta) * tz - gamma * bz
+    if tir.any():  # under TIR the ray goes on undeviated (its weight is 0)
+        np.copyto(ex, tx, where=tir)
+        np.copyto(ey, ty, where=tir)
+        np.copyto(ez, tz, where=tir)
+    # 4. On to the background plane z = −D·m; grazing exits are clamped at |E_z| = EZ_MIN.
+    s_bg = np.maximum(z_exit + f32(plane), 0) / np.maximum(-ez, f32(EZ_MIN))
+    moved = cov if tir_in is None else cov * ~tir_in
+    dc = (pc - jj + s_bg * ex) * moved
+    dr = (pr - ii - s_bg * ey) * moved
+    # Fresnel: Schlick on the optically thinner side (air for η ≥ 1) of each interface.
+    if eta >= 1:
+        f_in, f_out = schlick(nz, eta), schlick(cos_t_out, eta)
     else:
-        f_in, f_out = schlick(cos_t_in, ior), schlick(cos_i, ior)
-    weight = np.where(covered, (1 - f_in) * (1 - f_out), np.float32(1))
-    weight = np.where(tir, np.float32(0), weight).astype(np.float32)
-    return out_c.astype(np.float32), out_r.astype(np.float32), weight, tir
+        f_in, f_out = schlick(cos_t_in, eta), schlick(cos_i, eta)
+    tir &= cov > 0
+    weight = (1 + cov * ((1 - f_in) * (1 - f_out) - 1)) * ~tir
+    return dc, dr, weight.astype(np.float32), tir
 
 
-def _crossing(hmap, h0, vc, vr, inv_tz, jj, ii, method, steps, hmax):
-    """Ray parameter t of the first crossing of z = −h(p) (see :func:`snell_lookup`)."""
+def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
+    """Half thickness h at the ray's first crossing of z = −h(p) (see :func:`snell_lookup`).
+
+    The ray is p(s) = p₀ + s·q at depth z = h₀ − s; the crossing solves
+    s = h₀ + h(p(s)).
+    """
     if method == "fixed-point":
-        t = 2 * h0 * inv_tz
+        ac, ar = jj + h0 * qc, ii + h0 * qr  # p(h0); p(h0 + h) = a + h·q
+        h = h0  # s₀ = 2h₀: the straight chord
+        pc, pr = np.empty_like(h0), np.empty_like(h0)
         for _ in range(steps):
-            h = _lookup(hmap, jj + t * vc, ii + t * vr)
-            t = (h0 + h) * inv_tz
-        return t
-    # uniform march over t ∈ [0, t_end], t_end: the ray is below the deepest back point
-    t_end = (h0 + np.float32(hmax)) * inv_tz
-    dt = t_end / np.float32(steps)
-    t_lo = np.zeros_like(h0)
-    f_lo = 2 * h0  # f(0) = h0 + h(p0) = 2h0
-    t_hi = t_end.copy()
+            np.multiply(h, qc, out=pc)
+            pc += ac
+            np.multiply(h, qr, out=pr)
+            pr += ar
+            h = _lookup(hmap, pc, pr)
+        return h
+    # uniform march over s ∈ [0, h₀ + h_max]: below that depth the ray is out of the object
+    ds = (h0 + np.float32(hmax)) / np.float32(steps)
+    s_lo = np.zeros_like(h0)
+    f_lo = 2 * h0  # f(s) = h₀ + h(p(s)) − s; f(0) = 2h₀
+    s_hi = ds * np.float32(steps)
     f_hi = np.full_like(h0, -1)
     found = h0 <= 0
-    tz = -1 / inv_tz
     for k in range(1, steps + 1):
-        tk = dt * np.float32(k)
-        f = h0 + tk * tz + _lookup(hmap, jj + tk * vc, ii + tk * vr)
+        sk = ds * np.float32(k)
+        f = h0 + _lookup(hmap, jj + sk * qc, ii + sk * qr) - sk
         hit = ~found & (f <= 0)
-        t_hi = np.where(hit, tk, t_hi)
-        f_hi = np.where(hit, f, f_hi)
+        np.copyto(s_hi, sk, where=hit)
+        np.copyto(f_hi, f, where=hit)
         ahead = ~found & ~hit
-        t_lo = np.where(ahead, tk, t_lo)
-        f_lo = np.where(ahead, f, f_lo)
+        np.copyto(s_lo, sk, where=ahead)
+        np.copyto(f_lo, f, where=ahead)
         found |= hit
-    # secant (linear interpolation of f) inside the bracket, then one more secant step
-    t = t_lo + (t_hi - t_lo) * f_lo / np.maximum(f_lo - f_hi, np.float32(1e-12))
-    return np.where(h0 > 0, t, 0)
+    # linear interpolation of f inside the bracket (one secant step)
+    s = s_lo + (s_hi - s_lo) * f_lo / np.maximum(f_lo - f_hi, np.float32(1e-12))
+    return np.maximum(s - h0, 0) * (h0 > 0)
 
 
 def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.5, back="mirror"):
@@ -346,3 +373,47 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
     if den <= 0:
         return 0.0
     return float((wt * (ax * (cols - jj) + ay * (rows - ii))).sum() / den)
+
+
+def _default_curves(p):
+    from ._fresnel import FRESNEL_HI, FRESNEL_LO, parse_curve
+
+    return (np.array_equal(p["fresnel_lo"], parse_curve(FRESNEL_LO))
+            and np.array_equal(p["fresnel_hi"], parse_curve(FRESNEL_HI)))
+
+
+def snell_lookups(comp, lay, p):
+    """BI(T), EI(R) and f over the coverage box in Snell mode (``Compositor._lookups``).
+
+    The geometry is cached per (placement, η, L, D, w, back). Translucency
+    blurs by σ = T + K·|displacement| as in the artistic mode. f is
+    1 − (1 − F_in)(1 − F_out) unless Fresnel curves other than the defaults
+    are given; under total internal reflection the background term is black,
+    so with the default f = 1 the pixel shows the environment, and with
+    ``no_reflection`` it is dark.
+    """
+    g = lay.fields
+    eta = 2.0 ** min(max(p["a"], -16.0), 16.0)  # so that η² stays finite in float32
+    key = (p["at"], p["tile"], eta, p["object_depth"], p["bg_distance"], p["w"], p["back"])
+    cols, rows, weight, tir = comp._cached(
+        "snell", key, lambda: snell_lookup(g.x, g.y, g.d, g.c, ior=eta, object_depth=p["object_depth"],
+                                           bg_distance=p["bg_distance"], m=lay.m, w=p["w"], back=p["back"],
+                                           cols=g.cols, rows=g.rows))
+    sigma = p["translucency"]
+    if p["adaptive_blur"] > 0:
+        moved = np.hypot(cols - g.cols, rows - g.rows)
+        sigma = np.minimum(moved * np.float32(p["adaptive_blur"]) + np.float32(p["translucency"]),
+                           np.float32(max(comp.background.shape[:2])))  # far-flung rim samples
+    refraction = comp._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+    if tir.any():
+        refraction[tir] = 0
+    if p["no_reflection"]:
+        return refraction, None, None
+    reflection = comp._reflection(lay, p)
+    if p["mirror"]:
+        f = np.ones(g.c.shape, np.float32)
+    elif _default_curves(p):
+        f = 1 - weight
+    else:
+        f = comp._fresnel(lay, p)
+    return refraction, reflection, f
