@@ -61,22 +61,10 @@ def _thickness(text):
     return img[:, :, :3].mean(axis=2) if img.shape[2] >= 3 else img[:, :, 0]
 
 
-def read_codes(path):
-    """Read a normal map as stored: (H, W, C) uint8 or uint16 codes."""
-    import numpy as np
-
-    import render
-
-    image = render.read_image(path)
-    bits = render.image_bits(path)
-    top = 255 if bits == 8 else 65535
-    return np.rint(image * top).astype(np.uint8 if bits == 8 else np.uint16)
-
-
 def _handle(args):
     import render
     from authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
-    from authoring.photo import preview
+    from authoring.photo import preview, read_codes
 
     outputs = [o for o in (args.output, args.preview) if o]
     for out in outputs:

@@ -52,7 +52,7 @@ def build_parser():
                    help="the same shot without the object: the mask is where they differ")
     g.add_argument("--auto-mask", choices=("auto", "grabcut", "chroma"), default="auto",
                    help="without --mask/--clean-plate: GrabCut seeded from the image border "
-                        "(on a copy of at most 1 MP, refined at full size), or a chroma key on "
+                        "(on a small copy, refined at full size), or a chroma key on "
                         "a flat backdrop; auto keys when the border is one flat colour "
                         "(default: %(default)s)")
     g.add_argument("--key-color", type=_colour, metavar="R,G,B",
@@ -60,6 +60,9 @@ def build_parser():
     g.add_argument("--threshold", type=float, metavar="T",
                    help="clean-plate difference or chroma-key distance threshold in [0, 1] "
                         "(default: automatic)")
+    g.add_argument("--grabcut-megapixels", type=float, default=0.5, metavar="MP",
+                   help="size of the copy GrabCut works on, at most 1 (default: %(default)s; "
+                        "its mask is refined at full size)")
     g.add_argument("--no-blue-hint", action="store_true",
                    help="GrabCut: do not start bluish pixels as probable background (use when "
                         "blue ambient light reaches the object)")
@@ -128,7 +131,7 @@ def _thickness(args, shape):
 
 def _handle(args):
     import render
-    from authoring.photo import photo_to_shapemap, preview
+    from authoring.photo import photo_to_shapemap, preview, read_codes
 
     outputs = [o for o in (args.output, args.save_mask, args.preview) if o]
     inputs = [args.photo, args.mask, args.clean_plate, args.thickness]
@@ -136,7 +139,9 @@ def _handle(args):
         render.check_output_path(out, inputs)
     if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
         raise render.ShapemapError("--output, --save-mask and --preview must be different files")
-    photo = render.read_image(args.photo)
+    if not 0.01 <= args.grabcut_megapixels <= 1:
+        raise render.ShapemapError(f"--grabcut-megapixels must be in [0.01, 1]; got {args.grabcut_megapixels}")
+    photo = read_codes(args.photo)
     mask = render.read_image(args.mask) if args.mask else None
     plate = render.read_image(args.clean_plate) if args.clean_plate else None
     thickness = _thickness(args, photo.shape[:2])
@@ -148,6 +153,7 @@ def _handle(args):
             denoise=args.denoise, denoise_radius=args.denoise_radius,
             denoise_eps=args.denoise_eps, thickness=thickness, feather=args.feather,
             outside=args.outside, blue_hint=not args.no_blue_hint,
+            max_grabcut_pixels=int(args.grabcut_megapixels * 1e6),
             on_step=lambda label: bar.update(1))
         shown = preview(sm) if args.preview else None
     render.write_shapemap(args.output, sm, bits=args.bits)

@@ -50,9 +50,13 @@ def decode_normals(image, *, convention="opengl"):
     rgb = image[:, :, :3]
     if rgb.dtype in _ZERO:
         zero, unit = _ZERO[rgb.dtype]
-        n = (rgb.astype(np.float32) - np.float32(zero)) / np.float32(unit)
+        n = rgb.astype(np.float32)
+        n -= np.float32(zero)
+        n /= np.float32(unit)
     elif rgb.dtype.kind == "f":
-        n = rgb.astype(np.float32) * 2 - 1
+        n = rgb.astype(np.float32)
+        n *= 2
+        n -= 1
     else:
         raise ShapemapError(f"unsupported normal-map dtype {rgb.dtype}; use 8- or 16-bit images")
     if not np.isfinite(n).all():
@@ -84,10 +88,10 @@ def background_mask(normals, *, tolerance=None, bits=8):
     """
     if tolerance is None:
         tolerance = 3.0 / (127 if bits == 8 else 32767) + 1e-6
-    flat = (np.abs(normals[:, :, 0]) <= tolerance) & (np.abs(normals[:, :, 1]) <= tolerance) & (
-        normals[:, :, 2] >= 1 - tolerance)
-    black = (normals <= -1 + tolerance + 1.0 / 127).all(axis=2)
-    candidate = (flat | black).astype(np.uint8)
+    t = float(tolerance)
+    flat = cv2.inRange(normals, (-t, -t, 1 - t), (t, t, 2.0))
+    black = cv2.inRange(normals, (-2.0, -2.0, -2.0), (-1 + t + 1.0 / 127,) * 3)
+    candidate = cv2.bitwise_or(flat, black)
     n, labels = cv2.connectedComponents(candidate, connectivity=4)
     border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     touching = np.zeros(n, bool)
@@ -106,6 +110,11 @@ def _convention_votes(normals, mask):
     """
     if mask.all() or not mask.any():
         return None
+    scale = min(1.0, (1e6 / mask.size) ** 0.5)  # the outline's direction needs no more than 1 MP
+    if scale < 1:
+        size = (max(8, round(mask.shape[1] * scale)), max(8, round(mask.shape[0] * scale)))
+        normals = cv2.resize(normals, size, interpolation=cv2.INTER_AREA)
+        mask = cv2.resize(mask.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)
     m8 = mask.astype(np.uint8)
     ring = mask & ~cv2.erode(m8, np.ones((7, 7), np.uint8)).astype(bool)
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 2.0)
@@ -131,7 +140,8 @@ def check_unit_length(normals, mask, *, allow_non_unit=False, warn_at=0.05, fail
     -------
     median_length : float
     """
-    lengths = np.linalg.norm(normals[mask], axis=1)
+    s = max(1, int(np.ceil(np.sqrt(mask.size / 1e6))))  # a regular 1-in-s² sample is enough
+    lengths = np.linalg.norm(normals[::s, ::s][mask[::s, ::s]], axis=1)
     if lengths.size == 0:
         return 1.0
     median = float(np.median(lengths))
@@ -206,15 +216,20 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
     elif image.shape[2] >= 4 and not np.all(as_float32(image[:, :, 3]) >= 1):
         coverage = as_float32(image[:, :, 3]).copy()
     else:
-        coverage = (~background_mask(normals, bits=bits)).astype(np.float32)
+        coverage = (~background_mask(normals, bits=bits)).view(np.uint8).astype(np.float32)
     coverage = np.clip(coverage, 0, 1).astype(np.float32)
     inside = coverage > 0.5
     if not inside.any():
         raise ShapemapError("no object found in the normal map (everything is background); "
                             "pass --mask")
     check_unit_length(normals, inside, allow_non_unit=allow_non_unit)
-    length = np.linalg.norm(normals, axis=2, keepdims=True)
-    unit = np.where(length > 1e-6, normals / np.maximum(length, 1e-6), np.float32([0, 0, 1]))
+    length2 = normals[:, :, 0] ** 2
+    length2 += normals[:, :, 1] ** 2
+    length2 += normals[:, :, 2] ** 2
+    zero = length2 < 1e-12
+    inv = 1 / np.sqrt(np.maximum(length2, 1e-12, out=length2), out=length2)
+    unit = normals * inv[:, :, None]
+    unit[zero] = (0, 0, 1)  # no direction at all: facing the viewer
     if check_convention:
         votes = _convention_votes(unit, inside)
         if votes is not None and votes[0] > 0.1 and votes[1] < -0.1:
@@ -239,12 +254,12 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
         d = np.full(shape, t, np.float32)
     else:
         d = np.clip(_as_plane(thickness, shape, "thickness"), 0, 1)
-    out = np.zeros(shape + (4,), np.float32)
-    out[:, :, 0] = unit[:, :, 0]
-    out[:, :, 1] = unit[:, :, 1]
-    out[:, :, 2] = d
+    out = np.empty(shape + (4,), np.float32)
+    keep = coverage > 0
+    np.multiply(unit[:, :, 0], keep, out=out[:, :, 0])
+    np.multiply(unit[:, :, 1], keep, out=out[:, :, 1])
+    np.multiply(d, keep, out=out[:, :, 2])
     out[:, :, 3] = coverage
-    out[coverage <= 0, :3] = 0
     return ShapeMap(out)
 
 

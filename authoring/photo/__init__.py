@@ -20,6 +20,7 @@ from ._photo import (
     photo_to_shapemap,
     srgb_to_linear,
 )
+from ._io import read_codes
 from ._preview import preview
 
 __all__ = [
@@ -35,5 +36,6 @@ __all__ = [
     "object_mask",
     "photo_to_shapemap",
     "preview",
+    "read_codes",
     "srgb_to_linear",
 ]

@@ -151,12 +151,12 @@ def chroma_key_mask(photo, *, key_color=None, threshold=None):
     return _clean(mask, radius=_radius_for(mask.shape))
 
 
-def grabcut_mask(photo, *, max_pixels=1_000_000, iterations=5, refine=True, blue_hint=True):
+def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_hint=True):
     """Object mask by OpenCV's GrabCut, seeded from the image border.
 
     The border band (2 % of the shorter side) is certain background, the
     rest probable foreground. GrabCut runs on a copy of at most `max_pixels`
-    (it costs about 2 s per megapixel); its mask is brought back to full size
+    (it costs about 1 s per megapixel and iteration on 2 busy cores); its mask is brought back to full size
     by a guided filter (cv2.ximgproc) with the full-size photo as guide, so
     the edge follows the photo's edges rather than the small copy's pixels.
 
@@ -166,6 +166,7 @@ def grabcut_mask(photo, *, max_pixels=1_000_000, iterations=5, refine=True, blue
         As stored (sRGB-encoded).
     max_pixels : int
     iterations : int
+        GrabCut's; 3 gives the same masks as 5 or 8 on the test scenes.
     refine : bool
         False: upsample the small mask only (nearest), no guided refinement.
     blue_hint : bool
@@ -203,11 +204,10 @@ def grabcut_mask(photo, *, max_pixels=1_000_000, iterations=5, refine=True, blue
         return cv2.resize(fg, (w, h), interpolation=cv2.INTER_NEAREST) > 0.5
     up = cv2.resize(fg, (w, h), interpolation=cv2.INTER_LINEAR)
     radius = max(2, int(round(2 / scale)))
-    soft = cv2.ximgproc.guidedFilter(guide=photo, src=up, radius=radius, eps=1e-3)
-    return soft > 0.5
+    return refine_edge(up, photo, radius=radius) > 0.5
 
 
-def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=1_000_000,
+def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=500_000,
                 blue_hint=True):
     """Automatic object mask: a chroma key on a flat backdrop, else GrabCut.
 
@@ -254,23 +254,82 @@ def feather_coverage(mask, *, feather=1.0):
     return c
 
 
-def nearest_fill(values, trusted):
-    """Copy into every pixel outside `trusted` the values of its nearest trusted pixel.
+def nearest_source(trusted, *, max_distance=None):
+    """For pixels outside `trusted`, the flat index of the nearest trusted pixel.
 
     Parameters
     ----------
-    values : (H, W, C) float32
     trusted : (H, W) bool, with at least one True
+    max_distance : float, optional
+        Only pixels at most this far (px) from `trusted` are reported.
 
     Returns
     -------
-    out : (H, W, C) float32
+    where : (H, W) bool
+        The pixels reported (outside `trusted`, within `max_distance`).
+    source : (where.sum(),) int64
+        Flat (row-major) index of the nearest trusted pixel of each.
     """
-    _, labels = cv2.distanceTransformWithLabels((~trusted).astype(np.uint8), cv2.DIST_L2, 5,
-                                                labelType=cv2.DIST_LABEL_PIXEL)
-    rows, cols = np.nonzero(trusted)  # labels number the zero pixels in raster order, from 1
-    idx = labels - 1
-    return values[rows[idx], cols[idx]]
+    dist, labels = cv2.distanceTransformWithLabels((~trusted).astype(np.uint8), cv2.DIST_L2, 5,
+                                                   labelType=cv2.DIST_LABEL_PIXEL)
+    where = ~trusted if max_distance is None else (~trusted) & (dist <= max_distance)
+    flat = np.flatnonzero(trusted)  # labels number the zero pixels in raster order, from 1
+    return where, flat[labels[where] - 1]
+
+
+def nearest_fill(values, trusted, *, max_distance=None):
+    """Copy into pixels outside `trusted` the values of their nearest trusted pixel.
+
+    Parameters
+    ----------
+    values : (H, W, C) array
+    trusted : (H, W) bool, with at least one True
+    max_distance : float, optional
+        Fill only this far (px) from `trusted`; farther pixels keep `values`.
+
+    Returns
+    -------
+    out : (H, W, C) array, a new array
+
+    Examples
+    --------
+    >>> v = np.arange(5, dtype=np.float32).reshape(1, 5, 1)
+    >>> nearest_fill(v, np.array([[False, True, False, False, True]]))[0, :, 0]
+    array([1., 1., 1., 4., 4.], dtype=float32)
+    """
+    where, source = nearest_source(trusted, max_distance=max_distance)
+    out = values.copy()
+    out[where] = values.reshape(-1, values.shape[2])[source]
+    return out
+
+
+def refine_edge(mask, guide, *, radius, eps=1e-3, tile=256):
+    """Guided-filter a soft mask, only in the tiles where it is neither 0 nor 1.
+
+    Equivalent to ``cv2.ximgproc.guidedFilter(guide, mask, radius, eps)``
+    wherever the result matters (the filter of a constant window is that
+    constant), at the cost of the edge's tiles and their neighbours only
+    (`tile` must exceed 2 `radius`).
+    """
+    h, w = mask.shape
+    tile = max(tile, 2 * radius + 2)
+    out = mask.copy()
+    edge = (mask > 0) & (mask < 1)
+    th, tw = -(-h // tile), -(-w // tile)
+    padded = np.zeros((th * tile, tw * tile), bool)
+    padded[:h, :w] = edge
+    busy = padded.reshape(th, tile, tw, tile).any(axis=(1, 3)).astype(np.uint8)
+    busy = cv2.dilate(busy, np.ones((3, 3), np.uint8)).astype(bool)  # windows reach 2 r across tiles
+    pad = 2 * radius + 2
+    for ti, tj in zip(*np.nonzero(busy)):
+        r0, c0 = ti * tile, tj * tile
+        r1, c1 = min(h, r0 + tile), min(w, c0 + tile)
+        a0, b0, a1, b1 = max(0, r0 - pad), max(0, c0 - pad), min(h, r1 + pad), min(w, c1 + pad)
+        res = cv2.ximgproc.guidedFilter(guide=np.ascontiguousarray(guide[a0:a1, b0:b1]),
+                                        src=np.ascontiguousarray(mask[a0:a1, b0:b1]),
+                                        radius=radius, eps=eps)
+        out[r0:r1, c0:c1] = res[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
+    return out
 
 
 def components(mask):

@@ -7,18 +7,19 @@ the photo's linear red and green are the vector field up to the object's
 albedo, the exposure and an offset, which per-object levels remove.
 """
 
+import functools
+
 import cv2
 import numpy as np
 
 from render import ShapeMap, ShapemapError, as_float32
 
 from ._mask import (
-    chroma_key_mask,
     clean_plate_mask,
     components,
     feather_coverage,
-    grabcut_mask,
     nearest_fill,
+    nearest_source,
     object_mask,
 )
 
@@ -39,6 +40,15 @@ def srgb_to_linear(image):
     return np.where(image <= 0.04045, image / np.float32(12.92),
                     ((image + np.float32(0.055)) / np.float32(1.055)) ** np.float32(2.4)
                     ).astype(np.float32)
+
+
+@functools.lru_cache(maxsize=2)
+def _srgb_table(dtype):
+    """sRGB-to-linear look-up table for every code of an integer dtype."""
+    top = np.iinfo(dtype).max
+    table = srgb_to_linear(np.arange(top + 1, dtype=np.float32) / np.float32(top))
+    table.flags.writeable = False
+    return table
 
 
 def check_colour_photo(photo, *, name="photo"):
@@ -104,7 +114,7 @@ def _silhouette_levels(values, outward, percentiles):
     return lo, hi
 
 
-def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02):
+def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, parts=None):
     """Map each channel's range over the object onto [0, 1].
 
     Parameters
@@ -124,6 +134,12 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02):
         smaller than `min_part` of the object use the whole object's.
         Numbers: (lo, hi) for both channels or
         (red lo, red hi, green lo, green hi), in linear units.
+    percentiles : (float, float), optional
+    min_part : float
+    parts : (H, W) int array, optional
+        For every pixel, the connected part of `mask` (numbered as
+        ``cv2.connectedComponents`` numbers them, 8-connected) whose levels
+        it takes, 0 for the whole object's; default: the nearest part.
 
     Returns
     -------
@@ -141,24 +157,26 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02):
             def estimate(sel):
                 r = sel & ring
                 return _silhouette_levels(rg[r], outward[r], percentiles)
-        else:
+        if parts is None:
+            labels, _ = components(mask)
+            parts = nearest_fill(labels[:, :, None], mask)[:, :, 0]
+        # Percentiles of a regular 1-in-s² sample (about 2 MP at most) are as good.
+        s = max(1, int(np.ceil(np.sqrt(mask.size / 2e6)))) if levels != "silhouette" else 1
+        sample_rg, sample_mask = rg[::s, ::s], mask[::s, ::s]
+        inside_parts = np.where(sample_mask, parts[::s, ::s], 0)
+        if levels != "silhouette":
             def estimate(sel):
-                return _levels_of(rg[sel], percentiles)
-        lo_map = np.empty_like(rg)
-        hi_map = np.empty_like(rg)
-        lo, hi = estimate(mask)
-        lo_map[:], hi_map[:] = lo, hi
-        labels, n = components(mask)
+                return _levels_of(sample_rg[sel], percentiles)
+        n = int(parts.max())
+        lo_tab = np.empty((n + 1, 2), np.float32)
+        hi_tab = np.empty((n + 1, 2), np.float32)
+        lo_tab[:], hi_tab[:] = estimate(sample_mask)
         if levels != "global" and n > 1:
-            # Each pixel of the image takes the levels of its nearest part.
-            fill_labels = nearest_fill(labels[:, :, None].astype(np.float32), mask)[:, :, 0]
-            counts = np.bincount(labels.ravel(), minlength=n + 1)
-            for k in range(1, n + 1):
-                if counts[k] < min_part * mask.sum():
-                    continue
-                part_lo, part_hi = estimate(labels == k)
-                sel = fill_labels == k
-                lo_map[sel], hi_map[sel] = part_lo, part_hi
+            counts = np.bincount(inside_parts.ravel(), minlength=n + 1)
+            for k in np.nonzero(counts[1:] >= max(16, min_part * sample_mask.sum()))[0] + 1:
+                lo_tab[k], hi_tab[k] = estimate(inside_parts == k)
+        lo_map = lo_tab[parts]
+        hi_map = hi_tab[parts]
     else:
         vals = [float(v) for v in levels]
         if len(vals) == 2:
@@ -233,7 +251,7 @@ def _as_mask(mask, shape, name):
 def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", key_color=None,
                       threshold=None, red_from="right", green_from="top", linear=False,
                       levels="auto", denoise="none", denoise_radius=4, denoise_eps=1e-3,
-                      thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=1_000_000,
+                      thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=500_000,
                       blue_hint=True, on_step=None):
     """Make a shape map from one photo lit by a red and a green half-space light.
 
@@ -276,6 +294,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         What (x, y, d) hold where the coverage is 0: (1, 1, 0) as in the
         paper, or (0, 0, 0).
     max_grabcut_pixels : int
+        Size of GrabCut's working copy (default 0.5 MP).
     blue_hint : bool
         See :func:`grabcut_mask`.
     on_step : callable, optional
@@ -307,6 +326,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     array([1., 1., 0., 0.], dtype=float32)
     """
     step = on_step or (lambda label: None)
+    raw = photo
     photo = check_colour_photo(photo)
     shape = photo.shape[:2]
     if red_from not in ("right", "left"):
@@ -341,17 +361,31 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
                             "or --clean-plate")
     coverage = soft if soft is not None else feather_coverage(hard, feather=feather)
 
-    lin = photo if linear else srgb_to_linear(photo)
+    raw = np.asarray(raw)
+    if linear:
+        lin = photo
+    elif raw.dtype in (np.uint8, np.uint16) and raw.ndim == 3:
+        lin = _srgb_table(raw.dtype)[raw[:, :, :3]]  # exact and fast for integer codes
+    else:
+        lin = srgb_to_linear(photo)
     trusted = cv2.erode(hard.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     if trusted.sum() < 16:
         trusted = hard
-    rg = nearest_fill(np.ascontiguousarray(lin[:, :, :2]), trusted)
+    labels, _ = components(trusted)
+    # Values reach out from the trusted pixels as far as coverage and denoising look.
+    reach = 4 * feather + 3 + (2 * denoise_radius if denoise != "none" else 0)
+    where, source = nearest_source(trusted, max_distance=reach)
+    rg = np.ascontiguousarray(lin[:, :, :2])
+    rg[where] = rg.reshape(-1, 2)[source]
+    parts = labels
+    parts[where] = labels.ravel()[source]
     step("linear")
     if denoise != "none":
-        guide = nearest_fill(lin, trusted)
+        guide = lin.copy()
+        guide[where] = lin.reshape(-1, 3)[source]
         rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
         step("denoise")
-    rg = apply_levels(rg, trusted, levels=levels)
+    rg = apply_levels(rg, trusted, levels=levels, parts=parts)
     xy = rg * 2 - 1
     if red_from == "left":
         xy[:, :, 0] *= -1

@@ -1,0 +1,88 @@
+"""Timings of photo2shapemap and normal2shapemap on big inputs (prints, no asserts).
+
+    python benchmarks/bench_photo.py [--repeat N]
+
+1. A 12-megapixel (4000x3000) photo rendered by pyrender (tests/_photo_scenes.py,
+   16 lights per source to keep the setup short), automatic mask (GrabCut on a
+   1 MP copy, guided-filter refinement at full size): the library call, then the
+   CLI end to end (read the PNG, write the 16-bit shape map). Target <= 10 s.
+2. A 4096x4096 16-bit normal map of a sphere, --thickness normal-z: the library
+   call, then the CLI end to end. Target <= 2 s.
+
+Medians of N runs (default 3), time.perf_counter; setup is outside the timed region.
+"""
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+def timed(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times)
+
+
+def sphere_codes(n):
+    c = ((np.arange(n, dtype=np.float32) + 0.5) / n * 2 - 1) / 0.9
+    u, v = np.meshgrid(c, -c)
+    nz = np.sqrt(np.clip(1 - u * u - v * v, 0, 1))
+    inside = nz > 0
+    n3 = np.where(inside[..., None], np.dstack([u, v, nz]), np.float32([0, 0, 1]))
+    return np.clip(np.rint(32768 + 32767 * n3), 0, 65535).astype(np.uint16)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+
+    import _photo_scenes as scenes
+    import render
+    from authoring.cli.normal2shapemap import main as normal_cli
+    from authoring.cli.photo2shapemap import main as photo_cli
+    from authoring.normalmap import normalmap_to_shapemap
+    from authoring.photo import grabcut_mask, photo_to_shapemap
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_photo_"))
+    t0 = time.perf_counter()
+    photo = scenes.render_scene(scenes.default_objects(), shape=(3000, 4000),
+                                background="astronaut", n_lights=16)
+    print(f"setup: rendered a {photo.shape[1]}x{photo.shape[0]} photo in "
+          f"{time.perf_counter() - t0:.1f} s")
+    render.write_image(tmp / "photo.png", photo / np.float32(255))
+    as_float = photo / np.float32(255)
+
+    med, best = timed(lambda: grabcut_mask(as_float), args.repeat)
+    print(f"12 MP photo, GrabCut mask only (1 MP copy + guided refinement): "
+          f"median {med:.2f} s, best {best:.2f} s")
+    med, best = timed(lambda: photo_to_shapemap(photo), args.repeat)
+    print(f"12 MP photo, photo_to_shapemap (automatic mask): median {med:.2f} s, best {best:.2f} s")
+    med, best = timed(lambda: photo_cli([str(tmp / "photo.png"), "-o", str(tmp / "shape.png"),
+                                         "--quiet"]), args.repeat)
+    print(f"12 MP photo, photo2shapemap CLI end to end (PNG in, 16-bit PNG out): "
+          f"median {med:.2f} s, best {best:.2f} s  (target <= 10 s)")
+
+    codes = sphere_codes(4096)
+    render.write_image(tmp / "normal.png", codes / np.float32(65535), bits=16)
+    med, best = timed(lambda: normalmap_to_shapemap(codes, thickness="normal-z"), args.repeat)
+    print(f"4096^2 normal map, normalmap_to_shapemap (normal-z): median {med:.2f} s, "
+          f"best {best:.2f} s")
+    med, best = timed(lambda: normal_cli([str(tmp / "normal.png"), "-o", str(tmp / "nshape.png"),
+                                          "--quiet"]), args.repeat)
+    print(f"4096^2 normal map, normal2shapemap CLI end to end (16-bit PNG in and out): "
+          f"median {med:.2f} s, best {best:.2f} s  (target <= 2 s)")
+
+
+if __name__ == "__main__":
+    main()
