@@ -11,6 +11,8 @@ from ._io import check_output_path
 from ._sample import EDGE_MODES
 from ._scene import gloss_from_map, load_scene, render_scene
 from ._sequence import parse_sweep, write_sequence
+from .batch import add_batch_args, run_batch
+from .paintfiles import is_paintfile, shapecomp_painting, write_passes
 from .clitools import make_parser, pair, progress, run_cli
 
 EPILOG = """\
@@ -19,6 +21,8 @@ examples:
   shapecomp samples/sphere/shape.png -b photo.jpg -e sky.png --ior 1.5 --gloss 3 --at 120,40 -o out.png
   shapecomp samples/sphere/shape.png --sweep a=-1:1:24 --fps 12 -o sweep.gif
   shapecomp --scene samples/scene.toml -o scene.png
+  shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
+  shapecomp painting.ora -o result.ora --passes passes/
 
 Without -b and -e the shipped background (a rocket launch photograph) and
 environment (a tileable coffee photograph) are used. Units follow SPEC.md:
@@ -35,12 +39,17 @@ _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive
 def build_parser():
     p = make_parser("shapecomp", "Composite a shape map's refraction and reflection over a background "
                     "(the equation of SPEC.md §4).", EPILOG)
-    p.add_argument("shape", nargs="?", help="shape map (PNG 8/16-bit, TIFF, .npy/.npz)")
-    p.add_argument("-b", "--background", help="background image (default: the shipped photograph)")
+    p.add_argument("shape", nargs="*",
+                   help="shape map (PNG 8/16-bit, TIFF, .npy/.npz), or an .ora/.psd painting whose layers are "
+                        "named shape, background, environment, foreground (parameters in a same-name .toml); "
+                        "several, a folder, a glob or a sequence frame_%%04d.png make a batch")
+    p.add_argument("-b", "--background", help="background image, or a numbered sequence plate_%%04d.png "
+                   "taken frame by frame (default: the shipped photograph)")
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("-o", "--output", required=True,
-                   help="output image (.png, .tif, .jpg); with --sweep a .gif, .mp4 or a folder")
+                   help="output image (.png, .tif, .jpg; .ora: the composite and its passes as layers); "
+                        "with --sweep a .gif, .mp4 or a folder; for a batch, a folder")
     g = p.add_argument_group("refraction")
     a = g.add_mutually_exclusive_group()
     a.add_argument("--a", type=float, default=DEFAULTS["a"], metavar="A",
@@ -86,12 +95,15 @@ def build_parser():
     g.add_argument("--tile", action="store_true", help="repeat the shape map over the whole background")
     g.add_argument("--linear", action="store_true", help="composite in linear light (inputs are sRGB)")
     g.add_argument("--bits", type=int, choices=(8, 16), help="output depth (default: the background's)")
+    g.add_argument("--passes", metavar="DIR", help="also write the render passes (composite, background, "
+                   "refraction, reflection, foreground, fresnel, coverage, alpha) as PNGs in DIR, at the output's depth")
     g = p.add_argument_group("scenes and sweeps")
     g.add_argument("--scene", metavar="TOML", help="render a multi-layer scene file instead of SHAPE")
     g.add_argument("--sweep", metavar="NAME=START:STOP:COUNT",
                    help="render COUNT frames with NAME from START to STOP (e.g. a=-1:1:24)")
     g.add_argument("--fps", type=float, default=24, help="frames per second of a swept GIF/MP4 (default %(default)s)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_batch_args(p)
     return p
 
 
@@ -103,6 +115,8 @@ def _params(args):
 
 
 def _run(args):
+    if args.passes and (args.scene or args.sweep):
+        raise ShapemapError("--passes writes the passes of one layer and one frame; not with --scene or --sweep")
     if args.scene:
         if args.shape:
             raise ShapemapError("give either SHAPE or --scene, not both")
@@ -113,6 +127,9 @@ def _run(args):
         return 0
     if not args.shape:
         raise ShapemapError("a shape map (SHAPE) or --scene is required")
+    if is_paintfile(args.shape):
+        comp, params, bits = shapecomp_painting(args, _params(args))
+        return _output(args, comp, params, bits, [args.shape])
     background = args.background or DEFAULT_BACKGROUND
     environment = args.environment or DEFAULT_ENVIRONMENT
     inputs = [args.shape, background, environment, args.foreground, args.gloss_map]
@@ -125,6 +142,11 @@ def _run(args):
     if args.gloss_map:
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
     bits = args.bits or image_bits(background)
+    return _output(args, comp, params, bits, inputs)
+
+
+def _output(args, comp, params, bits, inputs):
+    """Write the sweep, the composite, or the composite with its passes (.ora or --passes)."""
     if args.sweep:
         name, values = parse_sweep(args.sweep)
         if name == "a":
@@ -134,6 +156,8 @@ def _run(args):
         bar = progress(frames, total=len(values), desc="frames", quiet=args.quiet)
         write_sequence(bar, args.output, fps=args.fps, bits=bits)
         return 0
+    if args.passes or Path(args.output).suffix.lower() == ".ora":
+        return write_passes(comp, params, args.output, bits=bits, passes=args.passes, inputs=inputs)
     _write(args.output, comp.render(**params), bits)
     return 0
 
@@ -148,7 +172,12 @@ def _write(path, image, bits):
 
 def main(argv=None):
     """Entry point of ``shapecomp``; returns the exit status."""
-    return run_cli(build_parser(), _run, argv)
+    return run_cli(build_parser(), _batch, argv)
+
+
+def _batch(args):
+    """One composite, or a batch of them (render.batch): NAME.png -> NAME_comp.png."""
+    return run_batch(args, _run, "_comp", input="shape", paired=("background",), also={"passes": ""})
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,207 @@
+"""Batches (render.batch) through shapecomp: inputs, names, failures, --jobs, Dask, sequences."""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import render
+from render import batch
+from render.cli import main
+
+H, W = 48, 64
+
+
+def shape_map(k):
+    """A small shape map that differs from frame to frame (a lens whose centre moves)."""
+    v, u = np.mgrid[0:H, 0:W].astype(np.float32)
+    cx, cy = 20 + 6 * k, 24
+    r = np.hypot(u - cx, v - cy) / 16
+    inside = r < 1
+    return render.ShapeMap.from_channels(np.where(inside, (u - cx) / 16, 0), np.where(inside, (cy - v) / 16, 0),
+                                         np.sqrt(np.clip(1 - r**2, 0, 1)), np.clip((1 - r) * 8, 0, 1))
+
+
+@pytest.fixture()
+def scene(tmp_path):
+    rng = np.random.default_rng(3)
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    for k in range(4):
+        render.write_shapemap(shots / f"bottle{k}.png", shape_map(k))
+    (shots / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n this is no image")
+    render.write_image(shots / "grey.png", np.full((H, W), 0.5, np.float32))  # 1 channel: not a shape map
+    render.write_image(tmp_path / "bg.png", rng.random((H + 8, W + 8, 3)).astype(np.float32))
+    render.write_image(tmp_path / "env.png", rng.random((32, 32, 3)).astype(np.float32))
+    return tmp_path
+
+
+def comp_args(scene, *inputs, out, extra=()):
+    return [*map(str, inputs), "-b", str(scene / "bg.png"), "-e", str(scene / "env.png"), "-o", str(out),
+            "-q", "--gloss", "1", *extra]
+
+
+def single(scene, shape, out):
+    assert main(comp_args(scene, shape, out=out)) == 0
+    return out.read_bytes()
+
+
+def test_expand_inputs_folder_glob_sequence_in_natural_order(tmp_path):
+    for name in ("f2.png", "f10.png", "f1.png", ".hidden.png", "notes.txt", "s_0009.png", "s_0010.png",
+                 "s_010.png"):
+        (tmp_path / name).write_bytes(b"")
+    names = [p.name for p in batch.expand_inputs([tmp_path], extensions=[".png"])]
+    assert names == ["f1.png", "f2.png", "f10.png", "s_0009.png", "s_0010.png", "s_010.png"]
+    assert [p.name for p in batch.expand_inputs([tmp_path / "f*.png"])] == ["f1.png", "f2.png", "f10.png"]
+    # %04d takes exactly the names printf gives: s_010.png is not frame 10 of s_%04d
+    assert [p.name for p in batch.expand_inputs([tmp_path / "s_%04d.png"])] == ["s_0009.png", "s_0010.png"]
+    assert list(batch.expand_sequence(tmp_path / "s_####.png")) == [9, 10]
+    assert batch.expand_sequence(tmp_path / "s_%d.png") == {}  # %d prints 10 as s_10.png, not s_010.png
+    with pytest.raises(render.ShapemapError, match="no input files"):
+        batch.expand_inputs([tmp_path / "*.tif"])
+    with pytest.raises(render.ShapemapError, match="no such file"):
+        batch.expand_inputs([tmp_path / "missing.png"])
+
+
+def test_mixed_batch_writes_every_good_one_and_names_every_bad_one(scene, capsys):
+    out = scene / "out"
+    status = main(comp_args(scene, scene / "shots", out=out))
+    assert status == 1
+    err = capsys.readouterr().err
+    assert "broken.png" in err and "grey.png" in err
+    assert "2 of 6 inputs failed" in err
+    written = sorted(p.name for p in out.iterdir())
+    assert written == [f"bottle{k}_comp.png" for k in range(4)]  # nothing for the bad ones
+    for k in range(4):  # each equals the single-input run, byte for byte
+        assert (out / f"bottle{k}_comp.png").read_bytes() == single(
+            scene, scene / "shots" / f"bottle{k}.png", scene / f"one{k}.png")
+
+
+def test_all_good_is_status_0_and_keeps_names_with_the_suffix(scene):
+    out = scene / "o"
+    shots = [scene / "shots" / f"bottle{k}.png" for k in (0, 1)]
+    assert main(comp_args(scene, *shots, out=out, extra=["--suffix", "_v2", "--out-ext", "tif"])) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["bottle0_v2.tif", "bottle1_v2.tif"]
+
+
+@pytest.mark.parametrize("inputs, message", [
+    (["nothing/*.png"], "no input files"),
+    (["shots/missing.png", "shots/bottle0.png"], "no such file"),
+    (["shots/bottle0.png", "other/bottle0.png"], "would both write"),
+    (["shots/bottle0.png", "shots/bottle0_comp.png"], "also an input"),
+])
+def test_unusable_arguments_are_status_2_and_write_nothing(scene, capsys, inputs, message):
+    (scene / "other").mkdir()
+    (scene / "other" / "bottle0.png").write_bytes((scene / "shots" / "bottle0.png").read_bytes())
+    (scene / "shots" / "bottle0_comp.png").write_bytes(b"")
+    with pytest.raises(SystemExit) as exc:
+        main(comp_args(scene, *[scene / i for i in inputs], out=scene / "shots"))
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert (scene / "shots" / "bottle0_comp.png").read_bytes() == b""
+
+
+def test_jobs_2_gives_the_same_bytes_as_jobs_1(scene):
+    outs = {}
+    for jobs in (1, 2):
+        out = scene / f"jobs{jobs}"
+        assert main(comp_args(scene, scene / "shots" / "bottle*.png", out=out, extra=["--jobs", str(jobs)])) == 0
+        outs[jobs] = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert len(outs[1]) == 4 and outs[1] == outs[2]
+
+
+def test_dask_local_cluster_gives_the_same_bytes(scene, capsys):
+    from distributed import LocalCluster
+
+    assert main(comp_args(scene, scene / "shots", out=scene / "local")) == 1
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=40) as cluster:
+        status = main(comp_args(scene, scene / "shots", out=scene / "dask", extra=["--dask", cluster.scheduler_address]))
+    assert status == 1  # the same two bad inputs fail there too
+    assert "broken.png" in capsys.readouterr().err
+    local = {p.name: p.read_bytes() for p in (scene / "local").iterdir()}
+    remote = {p.name: p.read_bytes() for p in (scene / "dask").iterdir()}
+    assert len(local) == 4 and local == remote
+
+
+def test_unreachable_dask_scheduler_is_status_2(scene, capsys):
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(SystemExit) as exc:
+        main(comp_args(scene, scene / "shots", out=scene / "x", extra=["--dask", "tcp://127.0.0.1:1"]))
+    assert exc.value.code == 2
+    assert "--dask" in capsys.readouterr().err
+
+
+def test_numbered_sequences_of_shape_maps_and_backgrounds(scene):
+    rng = np.random.default_rng(5)
+    seq = scene / "seq"
+    seq.mkdir()
+    for k in (1, 2, 3):
+        render.write_shapemap(seq / f"shape_{k:04d}.png", shape_map(k))
+        render.write_image(seq / f"plate_{k:04d}.png", rng.random((H, W, 3)).astype(np.float32))
+    env = render.read_image(scene / "env.png")
+    out = scene / "frames"
+    assert main([str(seq / "shape_%04d.png"), "-b", str(seq / "plate_%04d.png"), "-e", str(scene / "env.png"),
+                 "-o", str(out), "-q"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [f"shape_{k:04d}_comp.png" for k in (1, 2, 3)]
+    for k in (1, 2, 3):  # frame k of the shapes goes with frame k of the plates
+        want = render.composite(render.read_shapemap(seq / f"shape_{k:04d}.png"),
+                                render.read_image(seq / f"plate_{k:04d}.png"), env)
+        got = render.read_image(out / f"shape_{k:04d}_comp.png")
+        assert np.abs(got - want).max() <= 0.5 / 255 + 1e-6  # 8-bit rounding of the written frame
+    # one shape over a sequence of plates: the frames are named after the plates
+    out2 = scene / "frames2"
+    assert main([str(seq / "shape_0002.png"), "-b", str(seq / "plate_####.png"), "-o", str(out2), "-q"]) == 0
+    assert sorted(p.name for p in out2.iterdir()) == [f"plate_{k:04d}_comp.png" for k in (1, 2, 3)]
+    # sequences with different frames are unusable
+    (seq / "plate_0004.png").write_bytes((seq / "plate_0003.png").read_bytes())
+    with pytest.raises(SystemExit) as exc:
+        main([str(seq / "shape_%04d.png"), "-b", str(seq / "plate_%04d.png"), "-o", str(scene / "f3"), "-q"])
+    assert exc.value.code == 2 and not (scene / "f3").exists()
+
+
+def test_passes_in_a_batch_go_to_one_folder_per_input(scene):
+    shots = [scene / "shots" / f"bottle{k}.png" for k in (0, 1)]
+    assert main(comp_args(scene, *shots, out=scene / "o", extra=["--passes", str(scene / "passes")])) == 0
+    for k in (0, 1):
+        names = sorted(p.name for p in (scene / "passes" / f"bottle{k}").iterdir())
+        assert names == sorted(f"{n}.png" for n in render.paintfiles.PASS_ORDER)
+        assert (scene / "passes" / f"bottle{k}" / "composite.png").read_bytes() == (
+            scene / "o" / f"bottle{k}_comp.png").read_bytes()
+
+
+# -- the machinery without shapecomp: any importable handler -----------------------
+def copy_upper(args):
+    """A toy tool: writes its input's text upper-cased; 'bug' in the text is a bug, 'bad' bad input."""
+    text = Path(args.input).read_text()
+    if "bug" in text:
+        raise ZeroDivisionError("a bug")
+    if "bad" in text:
+        raise render.ShapemapError(f"{args.input}: bad input")
+    Path(args.output).write_text(text.upper())
+    return 0
+
+
+def test_run_batch_reports_bugs_with_their_traceback_and_goes_on(tmp_path, capsys):
+    import argparse
+
+    for name, text in (("a.txt", "one"), ("b.txt", "bug"), ("c.txt", "bad"), ("d.txt", "four")):
+        (tmp_path / name).write_text(text)
+    parser = argparse.ArgumentParser(prog="toy")
+    parser.add_argument("input", nargs="+")
+    parser.add_argument("-o", "--output")
+    parser.add_argument("-q", "--quiet", action="store_true")
+    batch.add_batch_args(parser)
+    for jobs in ("1", "2"):
+        out = tmp_path / f"out{jobs}"
+        args = parser.parse_args([str(tmp_path / "*.txt"), "-o", str(out), "--jobs", jobs, "-q", "--out-ext", ".txt"])
+        assert batch.run_batch(args, copy_upper, "_up") == 1
+        err = capsys.readouterr().err
+        assert "toy: error: " in err and "b.txt: ZeroDivisionError: a bug" in err and "Traceback" in err
+        assert "c.txt: " in err and "bad input" in err and "2 of 4 inputs failed" in err
+        assert sorted(os.listdir(out)) == ["a_up.txt", "d_up.txt"]
+        assert (out / "a_up.txt").read_text() == "ONE"
+    single = parser.parse_args([str(tmp_path / "a.txt"), "-o", str(tmp_path / "single.txt")])
+    assert batch.run_batch(single, copy_upper, "_up") == 0 and (tmp_path / "single.txt").read_text() == "ONE"
