@@ -41,6 +41,7 @@ import numpy as np
 
 from ._errors import ShapemapError
 
+OPTICS_MODES = ("artistic", "snell")
 BACK_MODES = ("mirror", "flat")
 MARCH_METHODS = ("fixed-point", "march")
 #: Floor of |E_z| for the ray that leaves the object (grazing exits).
@@ -144,21 +145,24 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
 
     Notes
     -----
-    The crossing of the back surface z = −h(p), h = d·L·m/2, solves
-    f(t) = h₀ + t·T_z + h(p₀ + t·T_xy) = 0 for the ray p₀ + t·T.
+    With h = d·L·m/2 and the refracted ray p(s) = p₀ + s·q at depth
+    z = h₀ − s (s: depth travelled below the front point, q: lateral pixels
+    per pixel of depth), the back surface z = −h(p) is crossed where
+    s = h₀ + h(p(s)).
 
-    - ``'fixed-point'`` iterates t ← (h₀ + h(p(t)))/(−T_z) from the straight
-      chord t₀ = 2h₀/(−T_z). Each iteration is one bilinear lookup of h. It
-      contracts where |∇h·T_xy| < |T_z|, everywhere but a thin ring at the
-      rim of a ball where the ray meets the far side at a steep angle.
-    - ``'march'`` steps uniformly from t = 0 to where the ray passes below
-      the deepest back point, keeps the first sign change of f and refines it
-      by one secant step (linear interpolation of f).
+    - ``'fixed-point'`` iterates s ← h₀ + h(p(s)) from the straight chord
+      s₀ = 2h₀, one bilinear lookup of h per iteration. It contracts where
+      |∇h·q| < 1: everywhere but where the ray meets the far side of the
+      object steeply (the rim of a ball), where it oscillates inwards.
+    - ``'march'`` takes `steps` equal steps of s from 0 to h₀ + max h (below
+      which the ray is out of the object), keeps the first sign change of
+      f(s) = h₀ + h(p(s)) − s and refines it by one secant step.
 
-    Measured on the exact glass ball (256², η = 1.5, D = 3; docs/snell.md):
-    fixed-point with 8 lookups reaches 0.02 px median error of the
-    background coordinate, the uniform march needs about 48 lookups to come
-    near it, so fixed-point is the default.
+    Measured on the exact glass ball (256², η = 1.5, D = 3; docs/snell.md),
+    median / 90th-percentile error of the background coordinate:
+    fixed-point 0.003 / 0.067 px with 8 lookups (0.005 / 0.71 with 4); the
+    march 0.062 / 1.7 px with 8, 0.005 / 0.20 px with 64. Fixed-point with
+    8 iterations is the default.
 
     Examples
     --------

@@ -265,3 +265,19 @@ def test_bad_parameters_name_themselves():
         snell_lookup(z, z, z, ior=1.5, bg_distance=-1)
     with pytest.raises(ShapemapError, match="method"):
         snell_lookup(z, z, z, ior=1.5, method="bisection")
+
+
+def test_suggest_a_is_the_weighted_least_squares_fit():
+    """Against numpy's lstsq on the same residuals (displacement per unit a vs Snell's)."""
+    x, y, d, inside, *_ = ball_map(96)
+    sm = np.dstack([x, y, d, inside]).astype(np.float32)
+    kw = dict(ior=1.5, object_depth=1.0, bg_distance=1.0, w=1.0)
+    dc, dr, weight, tir = snell_offsets(x, y, d, inside, **kw)
+    s_m = 0.25 * 96
+    sw = np.sqrt(weight * inside * ~tir).ravel()
+    A = np.concatenate([-s_m * (d * x).ravel() * sw, s_m * (d * y).ravel() * sw])[:, None]
+    b = np.concatenate([dc.ravel() * sw, dr.ravel() * sw])
+    expected = np.linalg.lstsq(A, b, rcond=None)[0][0]
+    assert suggest_a(sm, scale=0.25, **kw) == pytest.approx(expected, rel=1e-5)  # float32 fields
+    # only a·s is fitted
+    assert suggest_a(sm, scale=1.0, **kw) == pytest.approx(expected / 4, rel=1e-5)
