@@ -7,7 +7,9 @@ RGBA, 4 MB) is read in full. Two figures per server setting:
 
 - round trip: one request in flight (latency of one update), median of N;
 - updates/s: the page's scheme, up to two requests in flight, each answer
-  drawn only if it is newer than the last one drawn.
+  drawn only if it is newer than the last one drawn;
+- server CPU per update (user + system time of the server process over the
+  round-trip run): less sensitive to other users' load than wall time.
 
     python benchmarks/bench_studio.py [--count 60]
 """
@@ -15,6 +17,7 @@ RGBA, 4 MB) is read in full. Two figures per server setting:
 import argparse
 import http.client
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -74,6 +77,12 @@ def render_request(conn, rid, a, client):
     return resp.status, resp.getheader("X-Width"), resp.getheader("X-Height"), len(data)
 
 
+def cpu_seconds(pid):
+    """User + system CPU time of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def round_trips(port, count, client="seq"):
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
     times = []
@@ -121,16 +130,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=60, help="updates per measurement (default %(default)s)")
     args = parser.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.1f} (2 cores, shared with other developers)")
     with tempfile.TemporaryDirectory() as tmp:
         files = make_inputs(Path(tmp))
         for workers in (1, 2):
             proc, port = start_server(files, workers)
             try:
                 round_trips(port, 4, "warm-up")  # warm up: pyramids and caches
+                cpu0 = cpu_seconds(proc.pid)
                 median, size = round_trips(port, args.count)
+                cpu = (cpu_seconds(proc.pid) - cpu0) / args.count
                 rate, shown = pipelined(port, args.count)
                 print(f"workers={workers} preview {size}: round trip median {median * 1e3:.1f} ms "
-                      f"({1 / median:.1f}/s one in flight); page scheme (2 in flight): {rate:.1f} updates/s "
+                      f"({1 / median:.1f}/s one in flight), server CPU {cpu * 1e3:.0f} ms/update; "
+                      f"page scheme (2 in flight): {rate:.1f} updates/s "
                       f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
             finally:
                 proc.terminate()
