@@ -108,3 +108,21 @@ def test_raster_normals_match_pyrenders_own_render():
     assert np.median(err) < 0.008  # measured 0.0056 (max of two 8-bit roundings)
     assert np.percentile(err, 99) < 0.02
     assert inner.sum() > 7000
+
+
+def test_raster_backend_leaves_other_egl_contexts_working():
+    import pyrender
+
+    scene = pyrender.Scene(bg_color=[0, 0, 0, 0], ambient_light=[1, 1, 1])
+    scene.add(pyrender.Mesh.from_trimesh(trimesh.creation.box()))
+    scene.add(pyrender.OrthographicCamera(xmag=1, ymag=1, znear=0.1, zfar=10),
+              pose=np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 3], [0, 0, 0, 1.0]]))
+    renderer = pyrender.OffscreenRenderer(16, 16)
+    try:
+        first, _ = renderer.render(scene, flags=pyrender.RenderFlags.FLAT)
+        sm = mesh_to_shapemap(trimesh.creation.box(), size=16, backend="raster")
+        again, _ = renderer.render(scene, flags=pyrender.RenderFlags.FLAT)
+    finally:
+        renderer.delete()
+    assert (first == again).all() and first.any()
+    assert sm.c.sum() > 0

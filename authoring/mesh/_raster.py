@@ -64,10 +64,24 @@ def raster_available():
         plat = EGLPlatform(1, 1)
         plat.init_context()
         plat.make_current()
-        plat.delete_context()
+        _release(plat)
         return True
     except Exception:
         return False
+
+
+def _release(plat):
+    """Destroy our EGL context but leave the display initialised: pyrender's own
+    ``delete_context`` calls eglTerminate, which would break any other EGL
+    context of this process on the same device (another OffscreenRenderer);
+    the platform's ``__del__`` calls it too, so it is disarmed here."""
+    from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglDestroyContext, eglMakeCurrent
+
+    if plat._egl_context is not None:
+        eglMakeCurrent(plat._egl_display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT)
+        eglDestroyContext(plat._egl_display, plat._egl_context)
+    plat._egl_context = None
+    plat._egl_display = None
 
 
 def _program(GL):
@@ -196,7 +210,7 @@ def trace_raster(mesh, rotation, size, window, samples, *, thickness=True, progr
         if thickness and N > 1:
             centre = _draw(GL, ndc, faces, W, H, max_layers, None)[1]
     finally:
-        plat.delete_context()
+        _release(plat)
     thick = np.zeros((H, W))
     repaired = np.zeros((H, W), bool)
     if not thickness:
