@@ -4,7 +4,8 @@
 
 1. A 12-megapixel (4000x3000) photo rendered by pyrender (tests/_photo_scenes.py,
    16 lights per source to keep the setup short), automatic mask (GrabCut on a
-   1 MP copy, guided-filter refinement at full size): the library call, then the
+   0.5 MP copy, guided-filter refinement at full size; also 1 MP, with the IoU
+   against the ray-cast silhouette): the library call, then the
    CLI end to end (read the PNG, write the 16-bit shape map). Target <= 10 s.
 2. A 4096x4096 16-bit normal map of a sphere, --thickness normal-z: the library
    call, then the CLI end to end. Target <= 2 s.
@@ -63,9 +64,17 @@ def main():
     render.write_image(tmp / "photo.png", photo / np.float32(255))
     as_float = photo / np.float32(255)
 
-    med, best = timed(lambda: grabcut_mask(as_float), args.repeat)
-    print(f"12 MP photo, GrabCut mask only (1 MP copy + guided refinement): "
-          f"median {med:.2f} s, best {best:.2f} s")
+    t0 = time.perf_counter()
+    true_mask, _ = scenes.truth(scenes.default_objects(), shape=photo.shape[:2])
+    print(f"setup: true silhouette by ray casting in {time.perf_counter() - t0:.1f} s")
+    for mp in (0.5, 1.0):
+        masks = []
+        med, best = timed(lambda: masks.append(grabcut_mask(as_float, max_pixels=int(mp * 1e6))),
+                          args.repeat)
+        m = masks[-1]
+        iou = (m & true_mask).sum() / (m | true_mask).sum()
+        print(f"12 MP photo, GrabCut mask only ({mp} MP copy + guided refinement): "
+              f"median {med:.2f} s, best {best:.2f} s, IoU {iou:.4f}")
     med, best = timed(lambda: photo_to_shapemap(photo), args.repeat)
     print(f"12 MP photo, photo_to_shapemap (automatic mask): median {med:.2f} s, best {best:.2f} s")
     med, best = timed(lambda: photo_cli([str(tmp / "photo.png"), "-o", str(tmp / "shape.png"),

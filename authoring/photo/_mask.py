@@ -172,8 +172,11 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
     blue_hint : bool
         The object is lit by the red and green lights only, so its blue is
         near zero: pixels whose linear blue exceeds 0.05 max(red, green) + 0.004
-        start as probable background instead of probable foreground. Turn
-        it off for photos with blue ambient light on the object.
+        start as probable background instead of probable foreground; and
+        every visible normal sees one light at least, so do pixels whose
+        linear max(red, green) is under 0.05 of the photo's 99th percentile.
+        Turn it off for photos with blue ambient light on the object or a
+        very dark object in a bright scene.
 
     Returns
     -------
@@ -189,7 +192,12 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
         from ._photo import srgb_to_linear
 
         lin = srgb_to_linear(small)
-        seed[lin[:, :, 2] > 0.05 * lin[:, :, :2].max(axis=2) + 0.004] = cv2.GC_PR_BGD
+        rg = lin[:, :, :2].max(axis=2)
+        seed[lin[:, :, 2] > 0.05 * rg + 0.004] = cv2.GC_PR_BGD
+        # Every normal facing the camera sees part of one light or both: its
+        # brighter channel is at least (1 - 1/sqrt(2)) / 2 = 0.15 of the object's
+        # top, so near-black pixels are background too (0.05 of the photo's top).
+        seed[rg < 0.05 * np.percentile(rg, 99)] = cv2.GC_PR_BGD
     b = _border_width(seed.shape)
     seed[:b] = seed[-b:] = cv2.GC_BGD
     seed[:, :b] = seed[:, -b:] = cv2.GC_BGD
