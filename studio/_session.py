@@ -3,7 +3,9 @@
 All rendering goes through :class:`render.Compositor`; nothing here evaluates
 the compositing equation. A render worker ("slot") owns its compositors, so two
 requests render in parallel without sharing a cache (NumPy and OpenCV release
-the GIL). A reduced-size preview has its own compositor over downscaled inputs.
+the GIL). A reduced-size preview has its own compositor over downscaled inputs;
+when the image is larger than the preview, the full-size compositor is shared
+by the workers (one full-size cache in memory, renders of it take turns).
 """
 
 import io
@@ -142,6 +144,8 @@ class Studio:
                 raise render.ShapemapError(f"the studio needs a {slot}")
         self._check_foreground()
         self.params = render.resolve_params(params_from_json({k: to_json(v) for k, v in (params or {}).items()}))
+        self._full_lock = threading.Lock()
+        self._full_cache = {}
         self._slots = queue.Queue()
         for _ in range(max(1, int(workers))):
             self._slots.put({})
@@ -227,14 +231,14 @@ class Studio:
         return self._thumbs[key]
 
     # -- rendering ---------------------------------------------------------------
-    def _prepared(self, slot_cache, inputs, generation, size):
-        factor = self.preview_factor() if size == "preview" else 1.0
-        key = (generation, size if factor != 1 else "full")
-        if key not in slot_cache:
-            for old in [k for k in slot_cache if k[0] != generation]:
-                del slot_cache[old]
-            slot_cache[key] = _Prepared(inputs, factor)
-        return slot_cache[key]
+    @staticmethod
+    def _prepared(cache, inputs, generation, factor):
+        key = (generation, factor)
+        if key not in cache:
+            for old in [k for k in cache if k[0] != generation]:
+                del cache[old]
+            cache[key] = _Prepared(inputs, factor)
+        return cache[key]
 
     def render(self, params, *, view="composite", size="full", client=None, request_id=None):
         """Render a view; returns (image (H, W, 3) float32, value range or None), or None when superseded.
@@ -254,7 +258,14 @@ class Studio:
                         return None
                     self._latest[client] = request_id
             inputs, generation = self.inputs()
-            return self._prepared(slot_cache, inputs, generation, size).render(params, view)
+            preview = self.preview_factor()
+            if size == "full" and preview < 1:
+                # a large image: one full-size compositor shared by the workers, so memory stays
+                # one full-size cache plus a small preview cache per worker
+                with self._full_lock:
+                    return self._prepared(self._full_cache, inputs, generation, 1.0).render(params, view)
+            return self._prepared(slot_cache, inputs, generation, preview if size == "preview" else 1.0).render(
+                params, view)
         finally:
             self._slots.put(slot_cache)
 

@@ -250,3 +250,15 @@ def test_corrupt_upload_shows_an_error_and_the_page_keeps_working(page, server):
         assert_array_equal(canvas_rgb(page), quantize(sample_composite(page_params(page), chelsea), 8))
     finally:
         server.studio.put_input("background", original)
+
+
+def test_a_parameter_render_gains_later_gets_a_generic_control(browser_page, server, monkeypatch):
+    monkeypatch.setitem(render.DEFAULTS, "optics", False)  # e.g. the physical refraction mode, not yet in render/
+    browser_page.goto(server.url)
+    settle(browser_page)
+    assert browser_page.is_visible("#other-box")
+    browser_page.click("#other-box summary")
+    browser_page.check("#p-optics")
+    settle(browser_page)  # the page sends it, the server passes it on, the render still succeeds
+    assert browser_page.evaluate("window.studio.params.optics") is True
+    assert browser_page.is_hidden("#error") and browser_page.page_errors == []
