@@ -277,6 +277,7 @@ def test_torus_knot_sample_is_watertight_and_self_occludes():
     ({"size": 0}, "size"),
     ({"size": (10, -1)}, "size"),
     ({"samples": 0}, "samples"),
+    ({"size": 20000, "samples": 1}, "lower"),
     ({"thickness": "mean"}, "thickness"),
     ({"thickness": "normal-z", "thickness_scale": 1.0}, "thickness_scale"),
     ({"thickness_scale": -1.0}, "thickness_scale"),

@@ -16,6 +16,7 @@ THICKNESS_MODES = ("max", "normal-z")
 # On a watertight mesh a few odd rays are numerical (a ray grazing a silhouette
 # edge): counted in the report, warned about only above this share of pixels.
 _GLITCH_SHARE = 0.01
+_MAX_SAMPLES = 1 << 28  # 16384² at 1 sample or 8192² at 2x2: about 10 GB of work arrays
 
 
 class MeshRepairWarning(UserWarning):
@@ -172,6 +173,9 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     if not ok:
         raise ShapemapError(f"`samples` must be a whole number >= 1; got {samples!r}")
     samples = int(samples)
+    if W * H * samples * samples > _MAX_SAMPLES:
+        raise ShapemapError(f"{W}x{H} pixels with {samples}x{samples} samples is more than "
+                            f"{_MAX_SAMPLES:,} rays; lower `size` or `samples`")
     if thickness not in THICKNESS_MODES:
         raise ShapemapError(f"`thickness` must be one of {', '.join(THICKNESS_MODES)}; got {thickness!r}")
     if thickness_scale is not None:
