@@ -310,6 +310,9 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     hard mask shrunk by one pixel, away from edge pixels mixed with the
     background) and copied outwards from the nearest such pixel, so the
     feathered edge carries the object's vectors, not the background's.
+    Levels leave out pixels with blue (linear blue > 0.05 max(red, green)
+    + 0.004), which the two lights cannot produce, unless that is most of
+    the object.
 
     Examples
     --------
@@ -371,7 +374,16 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     trusted = cv2.erode(hard.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     if trusted.sum() < 16:
         trusted = hard
-    labels, _ = components(trusted)
+    # Parts for the levels: the trusted area shrunk by 1 % of the shorter side, so
+    # a thin bridge of mistaken background does not join two objects.
+    k = 2 * max(2, int(0.01 * min(shape))) + 1
+    core = cv2.erode(trusted.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    labels, n_parts = components(core.astype(bool))
+    if n_parts == 0:
+        labels, _ = components(trusted)
+    else:
+        inside, source = nearest_source(core.astype(bool))
+        labels[inside & trusted] = labels.ravel()[source[trusted[inside]]]
     # Values reach out from the trusted pixels as far as coverage and denoising look.
     reach = 4 * feather + 3 + (2 * denoise_radius if denoise != "none" else 0)
     where, source = nearest_source(trusted, max_distance=reach)
@@ -385,7 +397,13 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         guide[where] = lin.reshape(-1, 3)[source]
         rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
         step("denoise")
-    rg = apply_levels(rg, trusted, levels=levels, parts=parts)
+    # Pixels with blue cannot be lit by the red and green lights alone: a mask
+    # that took in some background leaves them out of the levels (unless most
+    # of the object is bluish: blue ambient light, then all are used).
+    stats = trusted & ~(lin[:, :, 2] > 0.05 * lin[:, :, :2].max(axis=2) + 0.004)
+    if stats.sum() < 0.5 * trusted.sum():
+        stats = trusted
+    rg = apply_levels(rg, stats, levels=levels, parts=parts)
     xy = rg * 2 - 1
     if red_from == "left":
         xy[:, :, 0] *= -1
