@@ -230,6 +230,7 @@ def test_corrupt_upload_shows_an_error_and_the_page_keeps_working(page, server):
         assert "broken.png" in page.inner_text("#error")
         assert "background.png" in page.inner_text("#tile-background")  # the input is unchanged
         set_number(page, "#n-a", 0.2)  # still renders
+        assert page.is_visible("#error")  # a bad file's message stays until dismissed or replaced
         assert_array_equal(canvas_rgb(page), quantize(sample_composite(page_params(page)), 8))
         # a good file dropped onto the canvas replaces the background
         data = base64.b64encode(CHELSEA.read_bytes()).decode()
@@ -250,6 +251,16 @@ def test_corrupt_upload_shows_an_error_and_the_page_keeps_working(page, server):
         assert_array_equal(canvas_rgb(page), quantize(sample_composite(page_params(page), chelsea), 8))
     finally:
         server.studio.put_input("background", original)
+
+
+def test_a_bad_value_shows_the_renderers_message_until_a_good_render(page):
+    page.fill("#n-ior", "4")  # a = 2: outside [-1, 1]
+    page.press("#n-ior", "Enter")
+    page.wait_for_selector("#error:not([hidden])")
+    assert "`a` must lie in [-1, 1]" in page.inner_text("#error")
+    set_number(page, "#n-ior", 1.5)
+    assert page.is_hidden("#error")
+    assert page.evaluate("window.studio.params.a") == pytest.approx(np.log2(1.5), abs=1e-12)
 
 
 def test_a_parameter_render_gains_later_gets_a_generic_control(browser_page, server, monkeypatch):

@@ -23,12 +23,14 @@
     for (const k of kids) e.append(k);
     return e;
   }
-  function showError(msg) {
-    S.errors += 1; S.lastError = msg;
+  // kind "render": cleared by the next picture drawn; "input" (a bad file): stays until dismissed or replaced
+  let errorKind = null;
+  function showError(msg, kind = "render") {
+    S.errors += 1; S.lastError = msg; errorKind = kind;
     $("error-text").textContent = msg; $("error").hidden = false;
   }
-  function clearError() { $("error").hidden = true; }
-  $("error-close").onclick = clearError;
+  function clearError(kind) { if (!kind || kind === errorKind) { $("error").hidden = true; errorKind = null; } }
+  $("error-close").onclick = () => clearError();
   function showNote(msg) { const n = $("note"); n.textContent = msg || ""; n.hidden = !msg; }
   async function postJSON(url, body) {
     return fetch(url, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
@@ -53,6 +55,7 @@
       cv.getContext("2d").putImageData(new ImageData(new Uint8ClampedArray(buf), w, h), 0, 0);
       S.shownId = id; S.shownSize = size; S.renders += 1;
       S.history.push({ id, size, w, h });
+      clearError("render");
       legend(view, resp.headers.get("X-Range"));
       $("status").textContent = `${size} ${w}×${h} · ${Math.round(performance.now() - t0)} ms`;
     }).catch((e) => showError(`the server did not answer (${e.message})`)).finally(() => {
@@ -262,7 +265,7 @@
   }
   async function upload(slot, file) {
     if (file.size > S.state.max_upload) {
-      showError(`${file.name}: ${(file.size / 2 ** 20).toFixed(1)} MB is more than the ${(S.state.max_upload / 2 ** 20).toFixed(0)} MB allowed`);
+      showError(`${file.name}: ${(file.size / 2 ** 20).toFixed(1)} MB is more than the ${(S.state.max_upload / 2 ** 20).toFixed(0)} MB allowed`, "input");
       return;
     }
     $("status").textContent = `reading ${file.name}…`;
@@ -270,9 +273,9 @@
     try {
       resp = await fetch(`/api/upload?slot=${encodeURIComponent(slot)}&name=${encodeURIComponent(file.name)}`,
         { method: "POST", headers: { "Content-Type": "application/octet-stream" }, body: file });
-    } catch (e) { showError(`${file.name}: the upload failed (${e.message})`); return; }
-    if (!resp.ok) { showError(await errorOf(resp)); $("status").textContent = "input unchanged"; return; }
-    clearError();
+    } catch (e) { showError(`${file.name}: the upload failed (${e.message})`, "input"); return; }
+    if (!resp.ok) { showError(await errorOf(resp), "input"); $("status").textContent = "input unchanged"; return; }
+    clearError("input");
     const state = await resp.json();
     showNote(state.note);
     applyState(state);
