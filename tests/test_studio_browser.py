@@ -193,6 +193,30 @@ def test_dragging_a_fresnel_point_changes_f_where_expected(page):
     assert f"f={probed['f']:.4f}" in page.inner_text("#probe")
 
 
+def test_fresnel_points_are_added_and_deleted(page):
+    page.locator("#fresnel").scroll_into_view_if_needed()
+    box = page.locator("#fresnel").bounding_box()
+    size = page.evaluate("[document.getElementById('fresnel').width, document.getElementById('fresnel').height]")
+    sx, sy = box["width"] / size[0], box["height"] / size[1]
+
+    def at(t, f):  # the editor's mapping: 18 px margins, t rightwards, f upwards
+        return box["x"] + (18 + t * (size[0] - 36)) * sx, box["y"] + (size[1] - 18 - f * (size[1] - 36)) * sy
+
+    page.select_option("#fresnel-curve", "fresnel_lo")
+    page.mouse.dblclick(*at(0.2, 0.5))
+    settle(page)
+    lo = render.parse_curve(page.evaluate("window.studio.params.fresnel_lo"))
+    # within about one editor pixel (1/384 in t, 1/184 in f: mouse positions are whole pixels)
+    assert len(lo) == 8 and lo[1, 0] == pytest.approx(0.2, abs=0.006) and lo[1, 1] == pytest.approx(0.5, abs=0.01)
+    page.mouse.click(*at(lo[1, 0], lo[1, 1]), button="right")  # delete it again
+    settle(page)
+    assert_array_equal(render.parse_curve(page.evaluate("window.studio.params.fresnel_lo")),
+                       render.parse_curve(render.FRESNEL_LO))
+    page.mouse.dblclick(*at(1.0, 1.0))  # the end points stay
+    settle(page)
+    assert len(render.parse_curve(page.evaluate("window.studio.params.fresnel_hi"))) == 8
+
+
 def test_exported_scene_round_trips_through_shapecomp(page, tmp_path):
     set_number(page, "#n-a", -0.35)
     page.select_option("#p-reflection", "plane")
