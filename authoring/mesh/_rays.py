@@ -29,7 +29,10 @@ class EmbreeEngine:
             raise ImportError("ray backend 'embree' needs `pip install embreex`") from exc
         # embree works in float32: move the mesh to its own centre first
         self._origin = mesh.bounds.mean(axis=0)
-        self._scene = rtcore_scene.EmbreeScene(robust=True)
+        try:
+            self._scene = rtcore_scene.EmbreeScene(robust=True)  # watertight edges
+        except TypeError:  # older embreex: no robust flag
+            self._scene = rtcore_scene.EmbreeScene()
         TriangleMesh(scene=self._scene, vertices=(mesh.vertices - self._origin).astype(np.float32),
                      indices=np.asarray(mesh.faces, dtype=np.int32))
         self._normals = np.asarray(mesh.face_normals)
