@@ -106,6 +106,16 @@ def test_levels_are_per_object(truth, photos):
     assert shared > per_object + 2
 
 
+def test_a_thin_bridge_does_not_join_the_objects_levels(truth, photos):
+    # A 3-px strip of background joining the two objects in the mask (a typical
+    # GrabCut slip) must not make them share one range: same bound as without.
+    mask, normals = truth
+    bridged = mask.copy()
+    bridged[110:113, 80:200] = True
+    sm = photo_to_shapemap(photos["rocket"][0], mask=bridged)
+    assert mean_angle(sm, mask, normals) <= 4.0
+
+
 @pytest.mark.parametrize("red_from, green_from", [("left", "top"), ("right", "bottom")])
 def test_lights_from_the_other_sides(objects, truth, red_from, green_from):
     mask, normals = truth
