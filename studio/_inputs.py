@@ -17,7 +17,9 @@ import numpy as np
 import render
 
 #: Upload slots and what they hold.
-SLOTS = ("shape", "background", "environment", "foreground")
+SLOTS = ("shape", "background", "environment", "foreground", "gloss_map")
+#: Optional inputs with one value per layer pixel: they must match the shape map's size.
+LAYER_SLOTS = ("foreground", "gloss_map")
 #: Default cap on the pixels of one input (a 40-megapixel image is ~0.5 GB as float32 RGBA).
 MAX_PIXELS = 40_000_000
 _NPY_MAGIC = b"\x93NUMPY"

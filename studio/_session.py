@@ -19,7 +19,7 @@ import numpy as np
 
 import render
 
-from ._inputs import SLOTS, Input, encode_png, load_input, quantize
+from ._inputs import LAYER_SLOTS, SLOTS, Input, encode_png, load_input, quantize
 from ._views import COLORMAPS, VIEWS, false_colour
 
 #: Pixels of the preview rendered while the artist drags (the full size when smaller).
@@ -73,6 +73,7 @@ class _Prepared:
         shape, bg = inputs["shape"].value, inputs["background"].value
         env = inputs["environment"].value
         fg = inputs["foreground"].value if inputs.get("foreground") is not None else None
+        gloss_map = inputs["gloss_map"].value if inputs.get("gloss_map") is not None else None
         self.factor = factor
         if factor != 1:
             h, w = shape.shape
@@ -81,14 +82,21 @@ class _Prepared:
             shape = render.ShapeMap(_resize(shape.data, lw, lh))
             bg = _resize(bg, max(1, round(W * factor)), max(1, round(H * factor)))
             fg = None if fg is None else _resize(fg, lw, lh)
+            gloss_map = None if gloss_map is None else _resize(gloss_map, lw, lh)
+        self.gloss_map = gloss_map
         self.comp = render.Compositor(shape, bg, env, fg)
         self.shape = self.comp.shape
 
     def scaled(self, params):
-        """Parameters in this size's pixels: placement and translucency shrink with the image."""
-        if self.factor == 1:
-            return params
+        """Parameters in this size's pixels: placement and translucency shrink with the image.
+
+        With a gloss map, gloss becomes render's per-pixel σ (``render.gloss_from_map``, as in scenes).
+        """
         p = dict(params)
+        if self.gloss_map is not None:
+            p["gloss"] = render.gloss_from_map(self.gloss_map, p.get("gloss", render.DEFAULTS["gloss"]))
+        if self.factor == 1:
+            return p
         x, y = p.get("at", render.DEFAULTS["at"])
         p["at"] = (int(round(x * self.factor)), int(round(y * self.factor)))
         p["translucency"] = float(p.get("translucency", render.DEFAULTS["translucency"])) * self.factor
@@ -114,8 +122,8 @@ class Studio:
     Parameters
     ----------
     inputs : dict
-        slot name ('shape', 'background', 'environment', 'foreground') ->
-        :class:`studio._inputs.Input` (foreground may be missing).
+        slot name ('shape', 'background', 'environment', 'foreground', 'gloss_map')
+        -> :class:`studio._inputs.Input` (foreground and gloss map may be missing).
     params : dict, optional
         Initial composite() parameters (e.g. from a scene file).
     preview_pixels : int
@@ -142,7 +150,7 @@ class Studio:
         for slot in ("shape", "background", "environment"):
             if self._inputs[slot] is None:
                 raise render.ShapemapError(f"the studio needs a {slot}")
-        self._check_foreground()
+        self._check_layer_inputs()
         self.params = render.resolve_params(params_from_json({k: to_json(v) for k, v in (params or {}).items()}))
         self._full_lock = threading.Lock()
         self._full_cache = {}
@@ -151,13 +159,16 @@ class Studio:
             self._slots.put({})
 
     # -- inputs ----------------------------------------------------------------
-    def _check_foreground(self):
-        fg, shape = self._inputs["foreground"], self._inputs["shape"]
-        if fg is not None and fg.size != shape.size:
-            self._inputs["foreground"] = None
-            return (f"the foreground ({fg.size[0]}x{fg.size[1]}) does not match the shape map "
-                    f"({shape.size[0]}x{shape.size[1]}) and was removed")
-        return None
+    def _check_layer_inputs(self):
+        """Drop a foreground or gloss map that no longer matches the shape map; returns a note or None."""
+        shape, notes = self._inputs["shape"], []
+        for slot in LAYER_SLOTS:
+            item = self._inputs[slot]
+            if item is not None and item.size != shape.size:
+                self._inputs[slot] = None
+                notes.append(f"the {slot.replace('_', ' ')} ({item.size[0]}x{item.size[1]}) does not match the "
+                             f"shape map ({shape.size[0]}x{shape.size[1]}) and was removed")
+        return "; ".join(notes) or None
 
     def set_input(self, slot, data, name):
         """Replace an input with decoded `data` (bytes); returns a note for the page or None."""
@@ -165,24 +176,23 @@ class Studio:
 
     def put_input(self, slot, new):
         """Replace an input with a decoded :class:`Input`; returns a note for the page or None."""
-        name = new.name
-        if slot == "foreground" and new.size != self._inputs["shape"].size:
-            raise render.ShapemapError(f"{name}: the foreground is {new.size[0]}x{new.size[1]} but the shape map "
-                                       f"is {self._inputs['shape'].size[0]}x{self._inputs['shape'].size[1]}; "
-                                       "they must match")
+        shape = self._inputs["shape"]
+        if slot in LAYER_SLOTS and new.size != shape.size:
+            raise render.ShapemapError(f"{new.name}: the {slot.replace('_', ' ')} is {new.size[0]}x{new.size[1]} "
+                                       f"but the shape map is {shape.size[0]}x{shape.size[1]}; they must match")
         with self._lock:
             self._inputs[slot] = new
-            note = self._check_foreground()
+            note = self._check_layer_inputs()
             self._generation += 1
             self._thumbs.clear()
         return note
 
     def clear(self, slot):
-        """Remove the foreground (the only optional input)."""
-        if slot != "foreground":
-            raise render.ShapemapError(f"only the foreground can be removed, not the {slot}")
+        """Remove the foreground or the gloss map (the optional inputs)."""
+        if slot not in LAYER_SLOTS:
+            raise render.ShapemapError(f"only the foreground or the gloss map can be removed, not {slot!r}")
         with self._lock:
-            self._inputs["foreground"] = None
+            self._inputs[slot] = None
             self._generation += 1
             self._thumbs.clear()
 
@@ -321,8 +331,9 @@ class Studio:
 
         resolved = render.resolve_params(params)
         layer = {"shape": files["shape"]}
-        if "foreground" in files:
-            layer["foreground"] = files["foreground"]
+        for slot in LAYER_SLOTS:
+            if slot in files:
+                layer[slot] = files[slot]
         for key, value in resolved.items():
             if key in ("ior",) or value is None:
                 continue
@@ -355,10 +366,12 @@ class Studio:
         return buf.getvalue()
 
 
-def studio_from_files(shape, background=None, environment=None, foreground=None, *, scene=None, **kwargs):
+def studio_from_files(shape, background=None, environment=None, foreground=None, *, gloss_map=None, scene=None,
+                      **kwargs):
     """A :class:`Studio` from files the user named (paths), or the shipped samples.
 
-    With `scene` (a TOML path) the scene's top layer is edited and the layers
+    With `scene` (a TOML path) the scene's top layer (with its foreground and
+    gloss map) is edited and the layers
     below it are baked into the background (16-bit), so the bundle the studio
     exports reproduces what it shows.
     """
@@ -376,9 +389,7 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
             raise render.ShapemapError("give either SHAPE or --scene, not both")
         sc = render.load_scene(scene)
         top = sc.layers[-1]
-        if top.gloss_map is not None:
-            raise render.ShapemapError(f"{scene}: the top layer's gloss map is not supported by shapestudio")
-        shape, foreground = top.shape, top.foreground
+        shape, foreground, gloss_map = top.shape, top.foreground, top.gloss_map
         environment = top.environment or sc.environment
         params = top.params
         if len(sc.layers) > 1:
@@ -398,6 +409,8 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
                   "environment": read(environment or render.DEFAULT_ENVIRONMENT, "environment")}
     if foreground is not None:
         inputs["foreground"] = read(foreground, "foreground")
+    if gloss_map is not None:
+        inputs["gloss_map"] = read(gloss_map, "gloss_map")
     return Studio(inputs, params=params, **kwargs)
 
 

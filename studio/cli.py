@@ -23,6 +23,8 @@ def build_parser():
     p.add_argument("-b", "--background", help="background image (default: the shipped photograph)")
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
+    p.add_argument("--gloss-map", metavar="FILE", help="grey image, shape-map size: per-pixel gloss = value x the "
+                   "gloss slider (x 8 while the slider is 0), as in shapecomp")
     p.add_argument("--scene", metavar="TOML", help="open a scene file: its top layer is edited, the layers "
                    "below are baked into the background")
     p.add_argument("--host", default="127.0.0.1",
@@ -52,7 +54,8 @@ def _run(args):
 
     if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
         raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")
-    studio = studio_from_files(args.shape, args.background, args.environment, args.foreground, scene=args.scene,
+    studio = studio_from_files(args.shape, args.background, args.environment, args.foreground,
+                               gloss_map=args.gloss_map, scene=args.scene,
                                preview_pixels=args.preview_pixels, workers=args.workers,
                                max_upload=int(args.max_upload_mb * 2**20), max_pixels=args.max_pixels)
     server = StudioServer(studio, args.host, args.port, verbose=args.verbose)

@@ -217,7 +217,20 @@ def test_fresnel_points_are_added_and_deleted(page):
     assert len(render.parse_curve(page.evaluate("window.studio.params.fresnel_hi"))) == 8
 
 
-def test_exported_scene_round_trips_through_shapecomp(page, tmp_path):
+def test_exported_scene_round_trips_through_shapecomp(page, server, tmp_path):
+    grey = quantize(np.tile(np.linspace(0, 1, 640, dtype=np.float32), (427, 1)), 8)  # gloss grows to the right
+    page.set_input_files("#file-gloss_map", files=[{"name": "gloss.png", "mimeType": "image/png",
+                                                   "buffer": studio._inputs.encode_png(grey)}])
+    page.wait_for_function("window.studio.state.inputs.gloss_map !== null")
+    try:
+        round_trip(page, tmp_path)
+    finally:
+        server.studio.clear("gloss_map")
+
+
+def round_trip(page, tmp_path):
+    settle(page)
+    set_number(page, "#n-gloss", 2)
     set_number(page, "#n-a", -0.35)
     page.select_option("#p-reflection", "plane")
     set_number(page, "#n-env_distance", 0.6)
@@ -234,8 +247,8 @@ def test_exported_scene_round_trips_through_shapecomp(page, tmp_path):
     info.value.save_as(png)
     folder = tmp_path / "scene"
     with zipfile.ZipFile(bundle) as zf:
-        assert sorted(zf.namelist()) == ["background.png", "environment.png", "foreground.png", "scene.toml",
-                                         "shape.png"]
+        assert sorted(zf.namelist()) == ["background.png", "environment.png", "foreground.png", "gloss_map.png",
+                                         "scene.toml", "shape.png"]
         zf.extractall(folder)
     out = tmp_path / "shapecomp.png"
     assert shapecomp(["--scene", str(folder / "scene.toml"), "-o", str(out)]) == 0

@@ -206,6 +206,34 @@ def test_bundle_reproduces_the_export(small_studio, tmp_path):
         assert_array_equal(render.read_image(out), render.read_image(exported))  # pixel for pixel
 
 
+def test_gloss_map_is_renders_and_survives_the_bundle(tmp_path):
+    rng = np.random.default_rng(4)
+    inputs = small_inputs(rng)
+    grey = quantize(np.tile(np.linspace(0, 1, 56, dtype=np.float32), (40, 1)), 8)
+    inputs["gloss_map"] = load_input(encode_png(grey), "gloss_map", name="gloss.png")
+    st = studio.Studio(inputs, preview_pixels=1500)
+    for gloss in (0.0, 3.0):  # 0: the map times 8, as in shapecomp
+        params = {"gloss": gloss, "at": (4, 9)}
+        got, _ = st.render(params)
+        want = render.composite(inputs["shape"].value, inputs["background"].value, inputs["environment"].value,
+                                inputs["foreground"].value,
+                                **{**params, "gloss": render.gloss_from_map(inputs["gloss_map"].value, gloss)})
+        assert_array_equal(got, want)
+        assert st.render(params, size="preview") is not None
+        folder = tmp_path / f"g{gloss}"
+        with zipfile.ZipFile(io.BytesIO(st.export_bundle(params, 16))) as zf:
+            assert "gloss_map.png" in zf.namelist()
+            zf.extractall(folder)
+        out = folder / "out.png"
+        assert shapecomp(["--scene", str(folder / "scene.toml"), "-o", str(out)]) == 0
+        (folder / "studio.png").write_bytes(st.export_png(params, 16))
+        assert_array_equal(render.read_image(out), render.read_image(folder / "studio.png"))
+    with pytest.raises(render.ShapemapError, match="the gloss map is 3x2 but the shape map is 56x40"):
+        st.set_input("gloss_map", encode_png(np.zeros((2, 3), np.uint8)), "small.png")
+    st.clear("gloss_map")
+    assert st.state()["inputs"]["gloss_map"] is None
+
+
 def test_scene_file_opens_with_lower_layers_baked(tmp_path):
     scene = tmp_path / "scene.toml"
     scene.write_text(f"""
@@ -255,6 +283,8 @@ def test_http_endpoints(served, small_studio):
                          encode_png(np.zeros((4, 4, 3), np.uint8)))
     assert resp.status == 200 and json.loads(data)["note"].startswith("the foreground (56x40) does not match")
     assert json.loads(data)["inputs"]["foreground"] is None
+    resp, data = request(served, "POST", "/api/clear?slot=shape", b"")
+    assert resp.status == 400 and "can be removed" in json.loads(data)["error"]
 
 
 def test_no_request_path_reaches_the_disk(served):

@@ -237,7 +237,8 @@
   }
 
   // ---------- inputs: pickers, drag and drop ----------
-  const SLOT_TITLES = { shape: "shape map", background: "background", environment: "environment", foreground: "foreground" };
+  const SLOT_TITLES = { shape: "shape map", background: "background", environment: "environment",
+    foreground: "foreground", gloss_map: "gloss map" };
   function buildInputs() {
     const box = $("inputs");
     box.textContent = "";
@@ -248,7 +249,9 @@
       const thumb = el("div", { class: "thumb" + (slot === "environment" ? " env" : "") });
       if (info) thumb.append(el("img", { src: `/api/thumb/${slot}?g=${S.state.generation}`, alt: SLOT_TITLES[slot], draggable: "false" }));
       const actions = el("div", { class: "actions" }, el("label", { class: "btn", for: `file-${slot}` }, "replace…"));
-      if (slot === "foreground" && info) actions.append(el("button", { onclick: clearForeground }, "remove"));
+      if ((slot === "foreground" || slot === "gloss_map") && info) {
+        actions.append(el("button", { id: `clear-${slot}`, onclick: () => clearSlot(slot) }, "remove"));
+      }
       const tile = el("div", { class: "tile", id: `tile-${slot}` }, el("div", { class: "title" }, SLOT_TITLES[slot]), thumb,
         el("div", { class: "name", title: info ? info.name : "" }, info ? `${info.name} · ${info.width}×${info.height} · ${info.bits} bit` : "none"),
         actions, file);
@@ -281,8 +284,8 @@
     applyState(state);
     update(false);
   }
-  async function clearForeground() {
-    const resp = await fetch("/api/clear?slot=foreground", { method: "POST", body: "" });
+  async function clearSlot(slot) {
+    const resp = await fetch(`/api/clear?slot=${slot}`, { method: "POST", body: "" });
     if (!resp.ok) { showError(await errorOf(resp)); return; }
     applyState(await resp.json()); update(false);
   }
