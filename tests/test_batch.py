@@ -115,7 +115,7 @@ def test_dask_local_cluster_gives_the_same_bytes(scene, capsys):
     from distributed import LocalCluster
 
     assert main(comp_args(scene, scene / "shots", out=scene / "local")) == 1
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=40) as cluster:
         status = main(comp_args(scene, scene / "shots", out=scene / "dask", extra=["--dask", cluster.scheduler_address]))
     assert status == 1  # the same two bad inputs fail there too
