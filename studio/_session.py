@@ -234,6 +234,8 @@ class Studio:
         if key not in self._thumbs:
             image = item.value
             image = render.encode_shapemap(image, bits=8)[:, :, :3] if slot == "shape" else quantize(image, 8)
+            if image.ndim == 3 and image.shape[2] == 2:  # grey + alpha: the grey
+                image = image[:, :, 0]
             w, h = item.size
             if w > _THUMB:
                 image = cv2.resize(image, (_THUMB, max(1, round(h * _THUMB / w))), interpolation=cv2.INTER_AREA)

@@ -7,7 +7,6 @@ the page draws the server's 8-bit codes, the exports are PNG.
 """
 
 import base64
-import io
 import zipfile
 from pathlib import Path
 

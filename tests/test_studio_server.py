@@ -295,6 +295,23 @@ def test_no_request_path_reaches_the_disk(served):
     assert request(served, "GET", "/api/thumb/shape")[0].status == 200
 
 
+def test_grey_alpha_input_thumbnail_and_bundle(small_studio, tmp_path):
+    from PIL import Image
+
+    buf = io.BytesIO()
+    grey_alpha = np.dstack([np.full((72, 96), 90, np.uint8), np.full((72, 96), 200, np.uint8)])
+    Image.fromarray(grey_alpha, "LA").save(buf, "PNG")
+    small_studio.set_input("background", buf.getvalue(), "la.png")
+    assert small_studio.thumbnail("background").startswith(b"\x89PNG")
+    with zipfile.ZipFile(io.BytesIO(small_studio.export_bundle({}, 8))) as zf:
+        assert "background.npy" in zf.namelist()  # PNG via OpenCV cannot hold 2 channels: floats, exact
+        zf.extractall(tmp_path)
+    out = tmp_path / "out.png"
+    assert shapecomp(["--scene", str(tmp_path / "scene.toml"), "-o", str(out)]) == 0
+    (tmp_path / "studio.png").write_bytes(small_studio.export_png({}, 8))
+    assert_array_equal(render.read_image(out), render.read_image(tmp_path / "studio.png"))
+
+
 def test_limits_host_and_origin(small_studio):
     small_studio.max_upload = 1000
     srv = studio.serve_in_thread(small_studio)
