@@ -82,7 +82,7 @@ def test_formats(tmp_path, suffix, bits, tol):
     codes = encode(normals, bits)
     path = tmp_path / f"n{suffix}"
     if suffix in (".tga", ".jpg"):
-        Image.fromarray(codes).save(path, quality=95) if suffix == ".jpg" else Image.fromarray(codes).save(path)
+        Image.fromarray(codes).save(path, **({"quality": 95} if suffix == ".jpg" else {}))
     else:
         render.write_image(path, codes / np.float32(2**bits - 1), bits=bits)
     out = tmp_path / "s.png"
@@ -91,6 +91,11 @@ def test_formats(tmp_path, suffix, bits, tol):
     core = inside & (normals[..., 2] > 0.3)  # JPEG rings at the outline
     assert np.abs(sm.x - normals[..., 0])[core].max() <= tol
     assert np.abs(sm.y - normals[..., 1])[core].max() <= tol
+    if suffix == ".jpg":
+        # Chroma bleeds into the flat border: measured 95.8 % of pixels agree (10-code test).
+        assert ((sm.c > 0.5) == inside).mean() >= 0.95
+    else:
+        np.testing.assert_array_equal(sm.c > 0.5, inside)
 
 
 def test_alpha_and_mask_give_the_object():

@@ -31,7 +31,7 @@ def truth(objects):
 def photos(objects):
     """name -> (photo, clean plate) uint8 sRGB."""
     out = {}
-    for bg in ("astronaut", "rocket"):
+    for bg in scenes.BACKGROUNDS:
         out[bg] = (scenes.render_scene(objects, shape=SHAPE, background=bg),
                    scenes.render_scene(objects, shape=SHAPE, background=bg, with_objects=False,
                                        seed=1))
@@ -71,20 +71,22 @@ def test_the_renderer_is_lambertian_under_half_space_lights(objects, truth, phot
     assert np.abs(lin[sphere, 2]).max() < 0.002  # no blue light reaches the object
 
 
-# Measured (256x192, 2 cores): IoU 1 / 0.986 / 0.994 / 0.994 / 0.994 and mean
-# angle 2.96 / 2.61 / 2.99 / 3.11 / 3.03 degrees for mask file / clean plate /
-# GrabCut on astronaut / GrabCut on rocket / chroma key. Bounds: IoU >= 0.98
-# (1 for a given mask), mean angle <= 4 degrees.
-@pytest.mark.parametrize("mode, background", [
-    ("mask", "astronaut"), ("clean-plate", "astronaut"), ("clean-plate", "rocket"),
-    ("grabcut", "astronaut"), ("grabcut", "rocket"), ("chroma", "bluescreen")])
-def test_mask_modes_recover_silhouette_and_normals(mode, background, truth, photos):
+# Measured (256x192): IoU / mean angle for mask file 1 / 2.96 deg; clean plate
+# 0.986 / 2.61 (each background); GrabCut astronaut 0.994 / 3.13, rocket 0.994 /
+# 3.12, chelsea 0.974 / 2.77, coffee 0.953 / 2.52 (warm backgrounds with the
+# object's own colours touch it); chroma key 0.994 / 3.03. Bounds: IoU as listed
+# (1 for a given mask), mean angle <= 4 degrees everywhere.
+@pytest.mark.parametrize("mode, background, min_iou", [
+    ("mask", "astronaut", 1.0), ("clean-plate", "astronaut", 0.98), ("clean-plate", "rocket", 0.98),
+    ("clean-plate", "coffee", 0.98), ("grabcut", "astronaut", 0.98), ("grabcut", "rocket", 0.98),
+    ("grabcut", "chelsea", 0.96), ("grabcut", "coffee", 0.94), ("chroma", "bluescreen", 0.98)])
+def test_mask_modes_recover_silhouette_and_normals(mode, background, min_iou, truth, photos):
     mask, normals = truth
     photo, plate = photos[background]
     kwargs = {"mask": {"mask": mask}, "clean-plate": {"clean_plate": plate},
               "grabcut": {"auto_mask": "grabcut"}, "chroma": {"auto_mask": "auto"}}[mode]
     sm = photo_to_shapemap(photo, **kwargs)
-    assert iou(sm, mask) >= (1.0 if mode == "mask" else 0.98)
+    assert iou(sm, mask) >= min_iou
     assert mean_angle(sm, mask, normals) <= 4.0
 
 
@@ -153,7 +155,8 @@ def test_dome_thickness_is_the_sphere_profile():
 def test_outside_is_painted(truth, photos, outside, paint):
     mask, _ = truth
     sm = photo_to_shapemap(photos["rocket"][0], mask=mask, outside=outside, thickness=0.5)
-    np.testing.assert_array_equal(sm.data[sm.c == 0][:, :3], np.broadcast_to(paint, (np.sum(sm.c == 0), 3)))
+    outside_px = sm.data[sm.c == 0][:, :3]
+    np.testing.assert_array_equal(outside_px, np.broadcast_to(paint, outside_px.shape))
     assert np.all(sm.d[sm.c > 0] == 0.5)
 
 

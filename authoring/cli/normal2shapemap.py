@@ -80,8 +80,12 @@ def _handle(args):
     with progress(total=2, desc="normal2shapemap", quiet=args.quiet) as bar:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
+            # JPEG's chroma subsampling bleeds the object's colour into the flat
+            # border: 10 codes instead of 3 (docs/normal2shapemap.md).
+            jpeg = Path(args.normalmap).suffix.lower() in (".jpg", ".jpeg")
             sm = normalmap_to_shapemap(codes, convention=args.convention, mask=mask,
-                                       thickness=thickness, allow_non_unit=args.allow_non_unit)
+                                       thickness=thickness, allow_non_unit=args.allow_non_unit,
+                                       tolerance=10 / 127 if jpeg else None)
         bar.update(1)
         shown = preview(sm) if args.preview else None
         bar.update(1)

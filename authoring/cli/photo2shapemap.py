@@ -64,8 +64,9 @@ def build_parser():
                    help="size of the copy GrabCut works on, at most 1 (default: %(default)s; "
                         "its mask is refined at full size)")
     g.add_argument("--no-blue-hint", action="store_true",
-                   help="GrabCut: do not start bluish pixels as probable background (use when "
-                        "blue ambient light reaches the object)")
+                   help="GrabCut: do not start bluish or near-black pixels as probable "
+                        "background (the two lights make neither on the object; use this when "
+                        "blue ambient light reaches it, or for a very dark object)")
     g.add_argument("--feather", type=float, default=1.0, metavar="PX",
                    help="Gaussian sigma in pixels that softens the mask's edge into coverage "
                         "(default: %(default)s; 0 = hard edge)")
@@ -77,7 +78,8 @@ def build_parser():
     g.add_argument("--green-from", choices=("top", "bottom"), default="top",
                    help="side of the green light (default: %(default)s)")
     g.add_argument("--input-linear", action="store_true",
-                   help="the photo is already linear (e.g. an EXR render): do not undo sRGB")
+                   help="the photo is already linear (e.g. a float .npy render or a linear "
+                        "16-bit TIFF): do not undo sRGB")
     g.add_argument("--levels", type=_levels, default="auto", metavar="MODE",
                    help="map each channel's range over the object onto [0, 1]: auto (robust "
                         "0.1/99.9 percentiles per separate object), global (one range for all "
@@ -140,7 +142,8 @@ def _handle(args):
     if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
         raise render.ShapemapError("--output, --save-mask and --preview must be different files")
     if not 0.01 <= args.grabcut_megapixels <= 1:
-        raise render.ShapemapError(f"--grabcut-megapixels must be in [0.01, 1]; got {args.grabcut_megapixels}")
+        raise render.ShapemapError(
+            f"--grabcut-megapixels must be in [0.01, 1]; got {args.grabcut_megapixels}")
     photo = read_codes(args.photo)
     mask = render.read_image(args.mask) if args.mask else None
     plate = render.read_image(args.clean_plate) if args.clean_plate else None

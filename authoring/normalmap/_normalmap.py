@@ -157,7 +157,8 @@ def check_unit_length(normals, mask, *, allow_non_unit=False, warn_at=0.05, fail
 
 
 def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
-                          thickness="normal-z", allow_non_unit=False, check_convention=True):
+                          thickness="normal-z", allow_non_unit=False, check_convention=True,
+                          tolerance=None):
     """Make a shape map from a tangent-space normal map.
 
     Parameters
@@ -182,6 +183,8 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
     check_convention : bool
         Warn (:class:`NormalMapWarning`) when the map looks like the other
         convention: its y points into the object along the outline.
+    tolerance : float, optional
+        Of the border test, in units of x (see :func:`background_mask`).
 
     Returns
     -------
@@ -216,7 +219,8 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
     elif image.shape[2] >= 4 and not np.all(as_float32(image[:, :, 3]) >= 1):
         coverage = as_float32(image[:, :, 3]).copy()
     else:
-        coverage = (~background_mask(normals, bits=bits)).view(np.uint8).astype(np.float32)
+        background = background_mask(normals, bits=bits, tolerance=tolerance)
+        coverage = (~background).view(np.uint8).astype(np.float32)
     coverage = np.clip(coverage, 0, 1).astype(np.float32)
     inside = coverage > 0.5
     if not inside.any():

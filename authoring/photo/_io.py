@@ -1,8 +1,22 @@
 """Reading images as their stored integer codes."""
 
+from pathlib import Path
+
 import numpy as np
 
 import render
+
+
+def _png_bit_depth(path):
+    """Bit depth from a PNG's IHDR chunk, or None if `path` is no PNG."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(25)
+    except OSError:
+        return None
+    if len(head) == 25 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        return head[24]
+    return None
 
 
 def read_codes(path):
@@ -13,8 +27,9 @@ def read_codes(path):
     with SPEC §2's zero code.
     """
     image = render.read_image(path)
-    if str(path).lower().endswith(".npy"):
+    if Path(path).suffix.lower() == ".npy":
         return image
-    bits = render.image_bits(path)
+    depth = _png_bit_depth(path)  # saves decoding a PNG twice
+    bits = (16 if depth == 16 else 8) if depth is not None else render.image_bits(path)
     top = 255 if bits == 8 else 65535
     return np.rint(image * np.float32(top)).astype(np.uint8 if bits == 8 else np.uint16)

@@ -156,7 +156,8 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
 
     The border band (2 % of the shorter side) is certain background, the
     rest probable foreground. GrabCut runs on a copy of at most `max_pixels`
-    (it costs about 1 s per megapixel and iteration on 2 busy cores); its mask is brought back to full size
+    (it costs about 1 s per megapixel and iteration on 2 busy cores); its mask
+    is brought back to full size
     by a guided filter (cv2.ximgproc) with the full-size photo as guide, so
     the edge follows the photo's edges rather than the small copy's pixels.
 
@@ -171,7 +172,7 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
         False: upsample the small mask only (nearest), no guided refinement.
     blue_hint : bool
         The object is lit by the red and green lights only, so its blue is
-        near zero: pixels whose linear blue exceeds 0.05 max(red, green) + 0.004
+        near zero: pixels whose linear blue exceeds 0.02 max(red, green) + 0.004
         start as probable background instead of probable foreground; and
         every visible normal sees one light at least, so do pixels whose
         linear max(red, green) is under 0.05 of the photo's 99th percentile.
@@ -193,7 +194,7 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
 
         lin = srgb_to_linear(small)
         rg = lin[:, :, :2].max(axis=2)
-        seed[lin[:, :, 2] > 0.05 * rg + 0.004] = cv2.GC_PR_BGD
+        seed[lin[:, :, 2] > 0.02 * rg + 0.004] = cv2.GC_PR_BGD
         # Every normal facing the camera sees part of one light or both: its
         # brighter channel is at least (1 - 1/sqrt(2)) / 2 = 0.15 of the object's
         # top, so near-black pixels are background too (0.05 of the photo's top).

@@ -149,7 +149,8 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
         percentiles = LEVELS_PERCENTILES
     if isinstance(levels, str):
         if levels not in LEVELS:
-            raise ShapemapError(f"`levels` must be one of {', '.join(LEVELS)} or numbers; got {levels!r}")
+            raise ShapemapError(f"`levels` must be one of {', '.join(LEVELS)} or numbers; "
+                                f"got {levels!r}")
         if levels == "silhouette":
             outward = _outward_normals(mask)
             ring = mask & ~cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
@@ -182,7 +183,8 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
         if len(vals) == 2:
             vals = vals * 2
         if len(vals) != 4 or vals[1] <= vals[0] or vals[3] <= vals[2]:
-            raise ShapemapError("`levels` must be 'auto', 'global', 'silhouette', 'LO,HI' or 'RLO,RHI,GLO,GHI' "
+            raise ShapemapError("`levels` must be 'auto', 'global', 'silhouette', 'LO,HI' or "
+                                "'RLO,RHI,GLO,GHI' "
                                 f"with each HI > LO; got {levels!r}")
         lo_map = np.array([vals[0], vals[2]], np.float32)
         hi_map = np.array([vals[1], vals[3]], np.float32)
@@ -277,7 +279,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         Side of the red light; 'right' gives SPEC §1's +x directly.
     green_from : {'top', 'bottom'}
     linear : bool
-        The photo is already linear (e.g. an EXR render): no tone curve to undo.
+        The photo is already linear (e.g. a float render): no tone curve to undo.
     levels : 'auto', 'global', 'silhouette' or sequence of floats
         See :func:`apply_levels`.
     denoise : {'none', 'guided', 'bilateral'}
@@ -296,7 +298,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     max_grabcut_pixels : int
         Size of GrabCut's working copy (default 0.5 MP).
     blue_hint : bool
-        See :func:`grabcut_mask`.
+        GrabCut's colour hint, see :func:`grabcut_mask`.
     on_step : callable, optional
         Called with a short label after each stage (for progress bars).
 
@@ -323,8 +325,10 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     >>> ball = u**2 + v**2 < 0.8
     >>> photo = np.dstack([0.35 * (1 + u), 0.35 * (1 + v), 0.3 + 0 * u]).astype(np.float32)
     >>> sm = photo_to_shapemap(photo, mask=ball, linear=True, levels=(0, 0.7))
-    >>> sm.x[32, 8:57:8].round(3), u[32, 8:57:8]
-    (array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75], dtype=float32), array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75]))
+    >>> u[32, 8:57:8]
+    array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75])
+    >>> sm.x[32, 8:57:8].round(3)
+    array([-0.75, -0.5 , -0.25,  0.  ,  0.25,  0.5 ,  0.75], dtype=float32)
     >>> sm.data[0, 0]  # outside: coverage 0, painted yellow
     array([1., 1., 0., 0.], dtype=float32)
     """
