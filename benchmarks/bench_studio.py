@@ -5,13 +5,18 @@ scaled to 1224x817 (1.0 MP), then drives /api/render the way the page does
 while a slider is dragged: every request changes `a`, and the answer (raw
 RGBA, 4 MB) is read in full. Two figures per server setting:
 
-- round trip: one request in flight (latency of one update), median of N;
-- updates/s: the page's scheme, up to two requests in flight, each answer
-  drawn only if it is newer than the last one drawn;
+- round trip: one request in flight (the page's default; latency of one
+  update), median of N;
+- pipelined: two requests in flight (the page with ``?inflight=2``), each
+  answer drawn only if it is newer than the last one drawn;
 - server CPU per update (user + system time of the server process over the
   round-trip run): less sensitive to other users' load than wall time.
 
-    python benchmarks/bench_studio.py [--count 60]
+With ``--browser`` it also drags the page's `a` slider in Debian's Chromium for
+about three seconds and counts the previews the page drew (end to end: request,
+render, transfer, putImageData).
+
+    python benchmarks/bench_studio.py [--count 60] [--browser]
 """
 
 import argparse
@@ -126,9 +131,41 @@ def pipelined(port, count, inflight=2):
     return shown["drawn"] / elapsed, shown
 
 
+def browser_drag(port, seconds=3.0, steps=90, inflight=2):
+    """Drag the `a` slider in Chromium; returns (previews drawn per second, median ms per preview, size)."""
+    from playwright.sync_api import sync_playwright
+
+    args = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+    with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
+                                                   args=args, viewport={"width": 1700, "height": 1100})
+        page = ctx.new_page()
+        page.goto(f"http://127.0.0.1:{port}/?inflight={inflight}")
+        page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()", timeout=60_000)
+        box = page.locator("#p-a").bounding_box()
+        y = box["y"] + box["height"] / 2
+        page.mouse.move(box["x"] + 0.75 * box["width"], y)
+        page.mouse.down()
+        start = page.evaluate("performance.now()")
+        for k in range(1, steps + 1):
+            page.mouse.move(box["x"] + (0.75 - 0.5 * k / steps) * box["width"], y)
+            page.wait_for_timeout(seconds * 1000 / steps)
+        end = page.evaluate("performance.now()")
+        page.mouse.up()
+        page.wait_for_function("window.studio.settled()", timeout=60_000)
+        drawn = [h for h in page.evaluate("window.studio.history") if h["size"] == "preview" and start <= h["t"] <= end]
+        ctx.close()
+    if not drawn:
+        return 0.0, float("nan"), "-"
+    return (len(drawn) / ((end - start) / 1000), float(np.median([h["ms"] for h in drawn])),
+            f"{drawn[0]['w']}x{drawn[0]['h']}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=60, help="updates per measurement (default %(default)s)")
+    parser.add_argument("--browser", action="store_true", help="also drag the slider in Chromium (end to end)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.1f} (2 cores, shared with other developers)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,8 +180,12 @@ def main():
                 rate, shown = pipelined(port, args.count)
                 print(f"workers={workers} preview {size}: round trip median {median * 1e3:.1f} ms "
                       f"({1 / median:.1f}/s one in flight), server CPU {cpu * 1e3:.0f} ms/update; "
-                      f"page scheme (2 in flight): {rate:.1f} updates/s "
+                      f"pipelined (2 in flight): {rate:.1f} updates/s "
                       f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
+                for inflight in (1, 2) if args.browser else ():
+                    rate, ms, size = browser_drag(port, inflight=inflight)
+                    print(f"workers={workers} Chromium ({inflight} in flight), dragging `a` for 3 s: {rate:.1f} "
+                          f"previews drawn/s at {size}, median {ms:.0f} ms from request to picture")
             finally:
                 proc.terminate()
                 proc.wait()

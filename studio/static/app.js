@@ -3,7 +3,9 @@
 "use strict";
 (() => {
   const $ = (id) => document.getElementById(id);
-  const MAX_INFLIGHT = 2;           // previews in flight while dragging (the server renders two at once)
+  // Previews in flight while dragging. One gives the lowest latency on a 2-core machine (the browser
+  // needs the CPU too; see docs/shapestudio.md); ?inflight=2 lets a bigger machine pipeline.
+  const MAX_INFLIGHT = Math.max(1, +new URLSearchParams(location.search).get("inflight") || 1);
   const client = Math.random().toString(36).slice(2);
   const S = {                       // the page's state, exposed as window.studio for tests
     params: {}, defaults: {}, state: null, view: "composite",
@@ -54,7 +56,7 @@
       if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
       cv.getContext("2d").putImageData(new ImageData(new Uint8ClampedArray(buf), w, h), 0, 0);
       S.shownId = id; S.shownSize = size; S.renders += 1;
-      S.history.push({ id, size, w, h });
+      S.history.push({ id, size, w, h, t: performance.now(), ms: performance.now() - t0 });
       clearError("render");
       legend(view, resp.headers.get("X-Range"));
       $("status").textContent = `${size} ${w}×${h} · ${Math.round(performance.now() - t0)} ms`;
