@@ -38,6 +38,9 @@ from pathlib import Path
 from ._errors import ShapemapError
 from .clitools import progress
 
+#: Files a folder or a glob contributes unless a tool says otherwise: images, arrays, paintings.
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".npy", ".npz",
+                  ".ora", ".psd")
 #: Output extensions an input keeps; any other input writes ``.png``.
 KEPT_SUFFIXES = (".png", ".tif", ".tiff")
 _GLOB_CHARS = re.compile(r"[*?[]")
@@ -142,7 +145,7 @@ def _natural(path):
     return key, str(path)
 
 
-def expand_inputs(specs, *, extensions=None):
+def expand_inputs(specs, *, extensions=IMAGE_SUFFIXES):
     """Turn command-line inputs into a list of files, in order.
 
     Parameters
@@ -150,9 +153,11 @@ def expand_inputs(specs, *, extensions=None):
     specs : list of str or Path
         Files, folders (their files, not recursive), globs or numbered
         sequences (see :func:`expand_sequence`).
-    extensions : sequence of str, optional
-        Suffixes (``".png"``) that a folder's or a glob's files must have;
-        default: any file not starting with a dot.
+    extensions : sequence of str or None
+        Suffixes (``".png"``) that a folder's or a glob's files must have
+        (default :data:`IMAGE_SUFFIXES`, so that TOML sidecars and notes
+        beside the images are left out); None: any file. Files named one by
+        one are always taken; names starting with a dot never from a folder.
 
     Returns
     -------
@@ -231,7 +236,8 @@ def _is_sequence(value):
         _PRINTF.search(Path(value).name) or _HASHES.search(Path(value).name))
 
 
-def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=None, extensions=None):
+def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=None,
+               extensions=IMAGE_SUFFIXES):
     """The runs of a batch: a list of (name, namespace) pairs, one per input.
 
     Parameters
@@ -387,7 +393,7 @@ def _dask(handler, runs, address):
 
 
 def run_batch(args, handler, suffix, *, input="input", output="output", paired=(), also=None,
-              extensions=None, prog=None):
+              extensions=IMAGE_SUFFIXES, prog=None):
     """Run `handler` once, or once per input of a batch; returns the exit status.
 
     Parameters

@@ -51,7 +51,9 @@ def test_expand_inputs_folder_glob_sequence_in_natural_order(tmp_path):
     for name in ("f2.png", "f10.png", "f1.png", ".hidden.png", "notes.txt", "s_0009.png", "s_0010.png",
                  "s_010.png"):
         (tmp_path / name).write_bytes(b"")
-    names = [p.name for p in batch.expand_inputs([tmp_path], extensions=[".png"])]
+    assert [p.name for p in batch.expand_inputs([tmp_path], extensions=None)] == [
+        "f1.png", "f2.png", "f10.png", "notes.txt", "s_0009.png", "s_0010.png", "s_010.png"]
+    names = [p.name for p in batch.expand_inputs([tmp_path])]  # images only by default
     assert names == ["f1.png", "f2.png", "f10.png", "s_0009.png", "s_0010.png", "s_010.png"]
     assert [p.name for p in batch.expand_inputs([tmp_path / "f*.png"])] == ["f1.png", "f2.png", "f10.png"]
     # %04d takes exactly the names printf gives: s_010.png is not frame 10 of s_%04d
@@ -197,7 +199,7 @@ def test_run_batch_reports_bugs_with_their_traceback_and_goes_on(tmp_path, capsy
     for jobs in ("1", "2"):
         out = tmp_path / f"out{jobs}"
         args = parser.parse_args([str(tmp_path / "*.txt"), "-o", str(out), "--jobs", jobs, "-q", "--out-ext", ".txt"])
-        assert batch.run_batch(args, copy_upper, "_up") == 1
+        assert batch.run_batch(args, copy_upper, "_up", extensions=[".txt"]) == 1
         err = capsys.readouterr().err
         assert "toy: error: " in err and "b.txt: ZeroDivisionError: a bug" in err and "Traceback" in err
         assert "c.txt: " in err and "bad input" in err and "2 of 4 inputs failed" in err

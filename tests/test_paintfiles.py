@@ -230,3 +230,17 @@ def test_a_16_bit_psd_from_psd_tools_is_read_code_for_code(tmp_path):
     assert render.image_bits(out) == 16  # the painting's depth
     want = render.composite(render.decode_shapemap(shape), bg, None, fg, at=(20, 10), alpha_g=0.6)
     assert np.abs(render.read_image(out) - want).max() <= 0.5 / 65535 + 1e-7
+
+
+def test_a_folder_of_paintings_with_sidecars_is_a_batch(painting):
+    tmp_path, layers, expected = painting
+    folder = tmp_path / "paintings"
+    folder.mkdir()
+    for name in ("one", "two"):
+        write_test_ora(folder / f"{name}.ora", layers, (W, H))
+    (folder / "two.toml").write_text("a = -0.5\n")  # a sidecar, not an input
+    assert main([str(folder), "-o", str(tmp_path / "out"), "-q"]) == 0
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["one_comp.png", "two_comp.png"]
+    render.write_image(tmp_path / "want.png", expected)
+    assert (tmp_path / "out" / "one_comp.png").read_bytes() == (tmp_path / "want.png").read_bytes()
+    assert (tmp_path / "out" / "two_comp.png").read_bytes() != (tmp_path / "want.png").read_bytes()
