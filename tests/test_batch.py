@@ -207,3 +207,32 @@ def test_run_batch_reports_bugs_with_their_traceback_and_goes_on(tmp_path, capsy
         assert (out / "a_up.txt").read_text() == "ONE"
     single = parser.parse_args([str(tmp_path / "a.txt"), "-o", str(tmp_path / "single.txt")])
     assert batch.run_batch(single, copy_upper, "_up") == 0 and (tmp_path / "single.txt").read_text() == "ONE"
+
+
+# -- the authoring tools take the same batch flags ------------------------------------
+def sphere_normal_map(n=32, shift=0):
+    v, u = np.mgrid[0:n, 0:n].astype(np.float32)
+    x, y = (u + 0.5 - n / 2 - shift) / (n / 2 - 2), (n / 2 - v - 0.5) / (n / 2 - 2)
+    inside = x**2 + y**2 < 1
+    z = np.sqrt(np.clip(1 - x**2 - y**2, 0, 1))
+    normal = np.where(inside[..., None], np.dstack([x, y, z]), np.float32([0, 0, 1]))
+    return (normal + 1) / 2
+
+
+def test_normal2shapemap_batch(tmp_path, capsys):
+    from authoring.cli.normal2shapemap import main as normal2shapemap
+
+    for k in range(2):
+        render.write_image(tmp_path / f"ball{k}_n.png", sphere_normal_map(shift=2 * k))
+    render.write_image(tmp_path / "grey_n.png", np.full((8, 8), 0.5, np.float32))
+    outs = {}
+    for jobs in ("1", "2"):
+        out = tmp_path / f"maps{jobs}"
+        status = normal2shapemap([str(tmp_path / "*_n.png"), "-o", str(out), "--preview", str(tmp_path / "prev"),
+                                  "--jobs", jobs, "--quiet"])
+        assert status == 1 and "grey_n.png" in capsys.readouterr().err
+        outs[jobs] = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(outs["1"]) == ["ball0_n_shape.png", "ball1_n_shape.png"] and outs["1"] == outs["2"]
+    assert sorted(p.name for p in (tmp_path / "prev").iterdir()) == ["ball0_n_preview.png", "ball1_n_preview.png"]
+    assert normal2shapemap([str(tmp_path / "ball0_n.png"), "-o", str(tmp_path / "one.png"), "--quiet"]) == 0
+    assert (tmp_path / "one.png").read_bytes() == outs["1"]["ball0_n_shape.png"]

@@ -4,11 +4,13 @@ import sys
 import warnings
 from pathlib import Path
 
+from render.batch import add_batch_args, run_batch
 from render.clitools import make_parser, progress, run_cli
 
 EPILOG = """examples:
   normal2shapemap sprite_normal.png -o sprite_shape.png
   normal2shapemap rock_n.tga --convention directx --thickness inflate -o rock_shape.png
+  normal2shapemap sprites/*_n.png -o shapes/ --jobs 2      # a batch: shapes/<name>_shape.png
 """
 
 
@@ -19,7 +21,8 @@ def build_parser():
         "sprite tools): x, y are the unit normal's image-plane part, d a thickness, c the "
         "object's coverage (docs/normal2shapemap.md).",
         EPILOG)
-    p.add_argument("normalmap", help="the normal map: 8- or 16-bit PNG, TIFF, TGA or JPEG")
+    p.add_argument("normalmap", nargs="+", help="the normal map: 8- or 16-bit PNG, TIFF, TGA or JPEG; several, "
+                   "a folder, a glob or a sequence n_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True,
                    help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
     p.add_argument("--convention", choices=("opengl", "directx"), default="opengl",
@@ -42,6 +45,7 @@ def build_parser():
     p.add_argument("--preview", metavar="PNG",
                    help="also write the shape map composited over the shipped background")
     p.add_argument("--quiet", action="store_true", help="no progress bar or warnings")
+    add_batch_args(p)
     return p
 
 
@@ -103,9 +107,13 @@ def _handle(args):
 def main(argv=None):
     """Run normal2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
     try:
-        return run_cli(build_parser(), _handle, argv)
+        return run_cli(build_parser(), _batch, argv)
     except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
         return exc.code if isinstance(exc.code, int) else 1
+
+
+def _batch(args):
+    return run_batch(args, _handle, "_shape", input="normalmap", also={"preview": "_preview.png"})
 
 
 if __name__ == "__main__":
