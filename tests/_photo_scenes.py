@@ -78,9 +78,7 @@ def half_space_directions(axis, n):
     phi = np.pi * (1 + 5**0.5) * k
     r = np.sqrt(1 - z * z)
     pts = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-    axis = np.asarray(axis, float)
-    # Rotate the set so the sphere's z-axis (uniform in z) is not aligned with `axis`.
-    return pts[pts @ axis > 0]
+    return pts[pts @ np.asarray(axis, float) > 0]
 
 
 def _light_pose(direction):
@@ -196,6 +194,8 @@ def render_scene(objects, *, shape=(192, 256), background="astronaut", red_from=
         for d in dirs:
             scene.add(pyrender.DirectionalLight(color=colour, intensity=intensity),
                       pose=_light_pose(d))
+    n_lights_used = len(scene.directional_light_nodes)
+    assert n_lights_used <= pyrender.renderer.MAX_N_LIGHTS, "pyrender would drop lights"
     renderer = pyrender.OffscreenRenderer(w, h)
     try:
         renderer._renderer._program_cache = ShaderProgramCache(shader_dir=_shader_dir())

@@ -90,6 +90,14 @@ def test_mask_modes_recover_silhouette_and_normals(mode, background, min_iou, tr
     assert mean_angle(sm, mask, normals) <= 4.0
 
 
+def test_the_colour_hint_is_what_makes_grabcut_work_on_warm_backgrounds(truth, photos):
+    # Without the hint (bluish or near-black pixels start as probable background)
+    # GrabCut takes the coffee cup's saucer in: measured IoU 0.67 against 0.95.
+    mask, _ = truth
+    sm = photo_to_shapemap(photos["coffee"][0], auto_mask="grabcut", blue_hint=False)
+    assert iou(sm, mask) < 0.85
+
+
 def test_undoing_srgb_matters(truth, photos):
     # Reading the sRGB photo as if linear bends the vectors: at least twice the error.
     mask, normals = truth
@@ -173,6 +181,30 @@ def test_cli_writes_map_mask_and_preview(tmp_path, photos, truth):
     assert iou(sm, mask) >= 0.98 and mean_angle(sm, mask, normals) <= 4.0
     assert render.read_image(tmp_path / "p.png").shape == SHAPE + (3,)
     assert render.read_image(tmp_path / "mask.png").shape[:2] == SHAPE
+
+
+def test_cli_key_colour_and_thickness_flags(tmp_path, photos, truth):
+    mask, normals = truth
+    render.write_image(tmp_path / "blue.png", photos["bluescreen"][0] / np.float32(255))
+    out = tmp_path / "s.png"
+    assert main([str(tmp_path / "blue.png"), "-o", str(out), "--key-color", "40,60,200",
+                 "--blue", "0.3", "--outside", "neutral", "--quiet"]) == 0
+    sm = render.read_shapemap(out)
+    assert iou(sm, mask) >= 0.98 and mean_angle(sm, mask, normals) <= 4.0
+    assert np.abs(sm.d[sm.c > 0] - 0.3).max() <= 0.5 / 65535 + 1e-7
+    ramp = np.tile(np.linspace(0, 1, SHAPE[1], dtype=np.float32), (SHAPE[0], 1))
+    render.write_image(tmp_path / "d.png", ramp, bits=16)
+    assert main([str(tmp_path / "blue.png"), "-o", str(out), "--thickness", str(tmp_path / "d.png"),
+                 "--quiet"]) == 0
+    sm = render.read_shapemap(out)
+    assert np.abs(sm.d - ramp)[sm.c > 0].max() <= 1 / 65535 + 1e-6
+
+
+def test_bad_flags(tmp_path, capsys, photos):
+    render.write_image(tmp_path / "photo.png", photos["rocket"][0] / np.float32(255))
+    assert "not both" in _bad(tmp_path, capsys, [str(tmp_path / "photo.png"), "--blue", "0.3",
+                                                 "--thickness", "dome"])
+    assert "in [0, 1]" in _bad(tmp_path, capsys, [str(tmp_path / "photo.png"), "--blue", "2"])
 
 
 def _bad(tmp_path, capsys, args):
