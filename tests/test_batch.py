@@ -236,3 +236,23 @@ def test_normal2shapemap_batch(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "prev").iterdir()) == ["ball0_n_preview.png", "ball1_n_preview.png"]
     assert normal2shapemap([str(tmp_path / "ball0_n.png"), "-o", str(tmp_path / "one.png"), "--quiet"]) == 0
     assert (tmp_path / "one.png").read_bytes() == outs["1"]["ball0_n_shape.png"]
+
+
+def test_sketch2shapemap_batch_takes_svg_and_raster_from_a_folder(tmp_path, capsys):
+    from authoring.cli.sketch2shapemap import main as sketch2shapemap
+
+    drawings = tmp_path / "drawings"
+    drawings.mkdir()
+    v, u = np.mgrid[0:40, 0:40]
+    render.write_image(drawings / "disk.png", ((u - 20) ** 2 + (v - 20) ** 2 > 12**2).astype(np.float32))
+    (drawings / "ring.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" width="40" height="40">'
+                                       '<circle cx="20" cy="20" r="14" fill="black"/></svg>')
+    render.write_image(drawings / "blank.png", np.ones((40, 40), np.float32))  # nothing drawn
+    (drawings / "notes.txt").write_text("not an input")
+    status = sketch2shapemap([str(drawings), "-o", str(tmp_path / "maps"), "--jobs", "2", "-q"])
+    assert status == 1
+    err = capsys.readouterr().err
+    assert "blank.png" in err and "1 of 3 inputs failed" in err
+    assert sorted(p.name for p in (tmp_path / "maps").iterdir()) == ["disk_shape.png", "ring_shape.png"]
+    sm = render.read_shapemap(tmp_path / "maps" / "disk_shape.png")
+    assert sm.c.sum() == pytest.approx(np.pi * 12**2, rel=0.1)  # the disk's area, coverage-weighted

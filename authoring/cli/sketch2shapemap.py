@@ -3,6 +3,7 @@
 import sys
 
 from render import ShapemapError
+from render.batch import IMAGE_SUFFIXES, add_batch_args, run_batch
 from render.clitools import make_parser, progress, run_cli
 
 EPILOG = """\
@@ -11,6 +12,7 @@ examples:
   sketch2shapemap samples/sketch/ring.svg -o ring_map.png --size 512 --margin 16 --gamma 0.7
   sketch2shapemap samples/sketch/fish_lines.png -o fish.png --close-gaps 4 \\
       --creases samples/sketch/fish_creases.png --crease-sign -0.6
+  sketch2shapemap drawings/ -o maps/ --jobs 2      # a batch: maps/<name>_shape.png
 
 Inputs: a filled silhouette (alpha, dark on light or light on dark: the border
 decides, and what was found is reported), a line drawing whose closed outlines
@@ -38,7 +40,8 @@ def build_parser():
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
                     "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
     p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
-    p.add_argument("sketch", help="PNG/TIFF/JPEG silhouette or line drawing, or an .svg file")
+    p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, or an .svg file; several, "
+                   "a folder, a glob or a sequence s_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
     g = p.add_argument_group("reading the sketch")
     g.add_argument("--mode", choices=MODES, default="auto",
@@ -77,6 +80,7 @@ def build_parser():
                    help="amg: pyamg Ruge-Stueben; direct: scipy spsolve (slow when large); "
                         "auto: direct below 20000 unknowns (default)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no report")
+    add_batch_args(p)
     return p
 
 
@@ -129,7 +133,12 @@ def handle(args):
 
 def main(argv=None):
     """Console entry point: ``sketch2shapemap SKETCH -o MAP [options]``."""
-    return run_cli(build_parser(), handle, argv)
+    return run_cli(build_parser(), _batch, argv)
+
+
+def _batch(args):
+    return run_batch(args, handle, "_shape", input="sketch", also={"preview": "_preview.png"},
+                     extensions=(*IMAGE_SUFFIXES, ".svg"))
 
 
 if __name__ == "__main__":
