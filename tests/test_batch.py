@@ -256,3 +256,21 @@ def test_sketch2shapemap_batch_takes_svg_and_raster_from_a_folder(tmp_path, caps
     assert sorted(p.name for p in (tmp_path / "maps").iterdir()) == ["disk_shape.png", "ring_shape.png"]
     sm = render.read_shapemap(tmp_path / "maps" / "disk_shape.png")
     assert sm.c.sum() == pytest.approx(np.pi * 12**2, rel=0.1)  # the disk's area, coverage-weighted
+
+
+def test_mesh2shapemap_batch(tmp_path, capsys):
+    import trimesh
+
+    from authoring.cli.mesh2shapemap import main as mesh2shapemap
+
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    trimesh.creation.icosphere(3).export(meshes / "ball.ply")
+    trimesh.creation.box().export(meshes / "box.obj")
+    (meshes / "bad.stl").write_text("solid nothing\nendsolid nothing\n")  # no triangles
+    (meshes / "ball.mtl").write_text("")  # not a mesh: left out
+    status = mesh2shapemap([str(meshes), "-o", str(tmp_path / "maps"), "--size", "32", "--jobs", "2", "-q"])
+    assert status == 1 and "bad.stl" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "maps").iterdir()) == ["ball_shape.png", "box_shape.png"]
+    assert mesh2shapemap([str(meshes / "ball.ply"), "-o", str(tmp_path / "one.png"), "--size", "32", "-q"]) == 0
+    assert (tmp_path / "one.png").read_bytes() == (tmp_path / "maps" / "ball_shape.png").read_bytes()

@@ -3,12 +3,14 @@
 import warnings
 
 from render import ShapemapError
+from render.batch import add_batch_args, run_batch
 from render.clitools import make_parser, progress, run_cli
 
 EPILOG = """\
 examples:
   mesh2shapemap samples/meshes/wine_bottle.glb -o bottle.png --size 512 --preview bottle_preview.png
   mesh2shapemap model.obj -o side.png --view left --rotate 0,0,15 --samples 3 --extent 2.5
+  mesh2shapemap props/ -o maps/ --size 512 --jobs 2      # a batch: maps/<name>_shape.png
 
 World axes as in glTF/OBJ: +y up, the object's front faces +z; the camera is
 orthographic and looks along -z (SPEC §1). --view left puts the camera at -x,
@@ -25,7 +27,8 @@ def build_parser():
     p = make_parser("mesh2shapemap", "Render a shape map (x, y = view-space normal, d = thickness, "
                     "c = coverage; SPEC §2) of a mesh.", EPILOG)
     p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
-    p.add_argument("mesh", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened)")
+    p.add_argument("mesh", nargs="+", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened); "
+                   "several, a folder, a glob or a sequence m_%%04d.obj make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
     g = p.add_argument_group("view")
     g.add_argument("--size", default="1024", metavar="W[xH]", help="image size in pixels (default 1024)")
@@ -56,6 +59,7 @@ def build_parser():
     g.add_argument("--preview", metavar="PNG",
                    help="also write the map composited over the shipped background, for a quick look")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings")
+    add_batch_args(p)
     return p
 
 
@@ -139,7 +143,12 @@ def _run(args):
 
 def main(argv=None):
     """Entry point of ``mesh2shapemap``; returns the exit status."""
-    return run_cli(build_parser(), _run, argv)
+    return run_cli(build_parser(), _batch, argv)
+
+
+def _batch(args):
+    return run_batch(args, _run, "_shape", input="mesh", also={"preview": "_preview.png"},
+                     extensions=(".obj", ".ply", ".stl", ".off", ".glb", ".gltf"))
 
 
 if __name__ == "__main__":
