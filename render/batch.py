@@ -336,6 +336,8 @@ def run_one(handler, name, args):
         return Result(name, False, str(exc).splitlines()[0] if str(exc) else "failed")
     except OSError as exc:
         msg = str(exc) or exc.__class__.__name__
+        if getattr(exc, "filename", None) and str(exc.filename) not in msg:
+            msg = f"{exc.filename}: {msg}"
         return Result(name, False, msg.splitlines()[0])
     except SystemExit as exc:
         return Result(name, False, f"exited with status {exc.code}")
@@ -367,10 +369,13 @@ def _local(handler, runs, jobs):
     ctx = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(min(jobs, len(runs)), mp_context=ctx,
                                                 initializer=_worker_init) as pool:
-        futures = [pool.submit(run_one, handler, name, ns) for name, ns in runs]
+        futures = {pool.submit(run_one, handler, name, ns): name for name, ns in runs}
         try:
             for future in concurrent.futures.as_completed(futures):
-                yield future.result()
+                try:
+                    yield future.result()
+                except concurrent.futures.process.BrokenProcessPool:
+                    yield Result(futures[future], False, "its worker process died (a crash or out of memory)")
         except BaseException:
             for future in futures:
                 future.cancel()

@@ -274,3 +274,28 @@ def test_mesh2shapemap_batch(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "maps").iterdir()) == ["ball_shape.png", "box_shape.png"]
     assert mesh2shapemap([str(meshes / "ball.ply"), "-o", str(tmp_path / "one.png"), "--size", "32", "-q"]) == 0
     assert (tmp_path / "one.png").read_bytes() == (tmp_path / "maps" / "ball_shape.png").read_bytes()
+
+
+def die_on_crash(args):
+    """A toy tool whose process dies on one input, as a segfault in a native library would."""
+    if "crash" in Path(args.input).read_text():
+        os._exit(3)
+    Path(args.output).write_text("ok")
+    return 0
+
+
+def test_a_worker_that_dies_fails_its_inputs_not_the_batch(tmp_path, capsys):
+    import argparse
+
+    (tmp_path / "a.txt").write_text("crash")
+    (tmp_path / "b.txt").write_text("fine")
+    parser = argparse.ArgumentParser(prog="toy")
+    parser.add_argument("input", nargs="+")
+    parser.add_argument("-o", "--output")
+    batch.add_batch_args(parser)
+    args = parser.parse_args([str(tmp_path / "a.txt"), str(tmp_path / "b.txt"), "-o", str(tmp_path / "o"),
+                              "--jobs", "2"])
+    # exit status 1 and the input named, not a traceback; a dead worker breaks the whole pool, so the
+    # inputs not finished by then fail with it (b.txt may or may not have been done first)
+    assert batch.run_batch(args, die_on_crash, "_x", extensions=None) == 1
+    assert "a.txt: its worker process died" in capsys.readouterr().err
