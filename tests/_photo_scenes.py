@@ -22,6 +22,7 @@ normals interpolated barycentrically as pyrender's smooth shading does) comes
 from an independent ray cast with trimesh, not from the renderer.
 """
 
+import atexit
 import functools
 import os
 import shutil
@@ -62,6 +63,7 @@ def _shader_dir():
     pyrender = _pyrender()
     src = Path(pyrender.__file__).parent / "shaders"
     dst = Path(tempfile.mkdtemp(prefix="shapemaps-shaders-"))
+    atexit.register(shutil.rmtree, dst, ignore_errors=True)
     shutil.copytree(src, dst, dirs_exist_ok=True)
     text = (dst / "mesh.frag").read_text()
     for old, new in _EDITS:

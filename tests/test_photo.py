@@ -35,7 +35,9 @@ def photos(objects):
         out[bg] = (scenes.render_scene(objects, shape=SHAPE, background=bg),
                    scenes.render_scene(objects, shape=SHAPE, background=bg, with_objects=False,
                                        seed=1))
-    out["bluescreen"] = (scenes.render_scene(objects, shape=SHAPE, background=(40, 60, 200)), None)
+    for name, colour in (("bluescreen", (40, 60, 200)), ("black", (0, 0, 0)),
+                         ("white", (255, 255, 255)), ("yellow", (255, 255, 0))):
+        out[name] = (scenes.render_scene(objects, shape=SHAPE, background=colour), None)
     return out
 
 
@@ -75,11 +77,14 @@ def test_the_renderer_is_lambertian_under_half_space_lights(objects, truth, phot
 # 0.986 / 2.61 (each background); GrabCut astronaut 0.994 / 3.13, rocket 0.994 /
 # 3.12, chelsea 0.974 / 2.77, coffee 0.953 / 2.52 (warm backgrounds with the
 # object's own colours touch it); chroma key 0.994 / 3.03. Bounds: IoU as listed
-# (1 for a given mask), mean angle <= 4 degrees everywhere.
+# (1 for a given mask), mean angle <= 4 degrees everywhere. Chroma key on flat
+# black / white / yellow: IoU 0.990 / 0.994 / 0.942 (yellow is the object's own
+# colour where it faces both lights), angles 3.05 / 2.99 / 2.95.
 @pytest.mark.parametrize("mode, background, min_iou", [
     ("mask", "astronaut", 1.0), ("clean-plate", "astronaut", 0.98), ("clean-plate", "rocket", 0.98),
     ("clean-plate", "coffee", 0.98), ("grabcut", "astronaut", 0.98), ("grabcut", "rocket", 0.98),
-    ("grabcut", "chelsea", 0.96), ("grabcut", "coffee", 0.94), ("chroma", "bluescreen", 0.98)])
+    ("grabcut", "chelsea", 0.96), ("grabcut", "coffee", 0.94), ("chroma", "bluescreen", 0.98),
+    ("chroma", "black", 0.98), ("chroma", "white", 0.98), ("chroma", "yellow", 0.93)])
 def test_mask_modes_recover_silhouette_and_normals(mode, background, min_iou, truth, photos):
     mask, normals = truth
     photo, plate = photos[background]
@@ -96,6 +101,16 @@ def test_the_colour_hint_is_what_makes_grabcut_work_on_warm_backgrounds(truth, p
     mask, _ = truth
     sm = photo_to_shapemap(photos["coffee"][0], auto_mask="grabcut", blue_hint=False)
     assert iou(sm, mask) < 0.85
+
+
+def test_a_16_bit_photo_gives_the_same_map(tmp_path, truth, photos):
+    # The same codes stored in 16 bits (x 257): the sRGB table is looked up per 16-bit
+    # code; the maps agree to float rounding.
+    mask, _ = truth
+    photo = photos["rocket"][0]
+    a = photo_to_shapemap(photo, mask=mask)
+    b = photo_to_shapemap(photo.astype(np.uint16) * 257, mask=mask)
+    np.testing.assert_allclose(a.data, b.data, rtol=0, atol=1e-5)
 
 
 def test_undoing_srgb_matters(truth, photos):
