@@ -274,3 +274,19 @@ def test_flat_thickness_and_edge_strength():
     rim = np.abs(np.hypot(x, y) - 25) < 0.5
     assert_allclose(np.hypot(sm.x, sm.y)[rim], 0.5, atol=0.02)
     assert isinstance(sm, render.ShapeMap)
+
+
+def test_geometric_multigrid_matches_the_direct_solve(monkeypatch):
+    import authoring.sketch._shapemap as shapemap
+
+    # force two geometric levels (and creases, which have their own system) at 192²
+    monkeypatch.setattr(shapemap, "CASCADE_MIN", 2_000)
+    n = 192
+    disk = aa_disk(n, 80)
+    crease = np.zeros((n, n), np.float32)
+    crease[40:150, 95:97] = 1
+    direct = sketch_to_shapemap(disk, creases=crease, solver="direct")
+    mg = sketch_to_shapemap(disk, creases=crease, solver="amg")
+    # update-based stop at 3e-5 (x, y) and 1e-5 (h): measured 1.5e-5 in x, y and 4e-7 in d
+    assert np.abs(mg.data[:, :, :2] - direct.data[:, :, :2]).max() < 3e-5
+    assert np.abs(mg.d - direct.d).max() < 5e-5

@@ -4,7 +4,7 @@ import numpy as np
 
 from render import ShapemapError, as_float32
 
-from ._solve import DirichletSystem
+from ._solve import AMG_TOL_POISSON, DirichletSystem
 
 
 def inflate(mask, *, gamma=0.5, max_thickness=1.0):
@@ -77,9 +77,14 @@ def _check_profile(gamma, max_thickness):
         raise ShapemapError(f"`max_thickness` must be in [0, 1]; got {max_thickness!r}")
 
 
-def poisson_height(system, **solve_kw):
-    """h of −Δh = 1, h = 0 at the crossings of `system`: (H, W) float64, px²."""
-    u = system.solve(np.ones(system.n), **solve_kw)
+def poisson_height(system, *, guess=None, **solve_kw):
+    """h of −Δh = 1, h = 0 at the crossings of `system`: (H, W) float64, px².
+
+    `guess` (H, W) is a first estimate for the iterative solver.
+    """
+    solve_kw.setdefault("tol", AMG_TOL_POISSON)
+    x0 = None if guess is None else np.asarray(guess, np.float64)[system.inside]
+    u = system.solve(np.ones(system.n), x0=x0, **solve_kw)
     return system.to_image(np.maximum(u, 0.0), dtype=np.float64)
 
 
@@ -89,9 +94,11 @@ def thickness_from_system(system, *, gamma=0.5, max_thickness=1.0, height=None, 
 
     _check_profile(gamma, max_thickness)
     h = poisson_height(system, **solve_kw) if height is None else height
-    count = int(system.labels.max())
-    top = ndimage.maximum(h, system.labels, index=np.arange(1, count + 1))
-    top = np.concatenate([[1.0], np.where(np.asarray(top) > 0, top, 1.0)])
+    top = np.ones(int(system.labels.max()) + 1)
+    for k, box in enumerate(ndimage.find_objects(system.labels), start=1):
+        if box is not None:
+            peak = h[box][system.labels[box] == k].max()
+            top[k] = peak if peak > 0 else 1.0
     ratio = np.clip(h / top[system.labels], 0.0, 1.0)
     d = max_thickness * ratio**gamma
     d[~system.inside] = 0.0

@@ -78,17 +78,17 @@ def boundary_normals(system, outline):
     return np.where(length > 1e-9, v / np.maximum(length, 1e-12), n_p)
 
 
-def normals_from_outline(outline, *, edge_strength=1.0, creases=None, crease_sign=1.0,
-                         system=None, solve_kw=None):
-    """:func:`harmonic_normals` on an :class:`Outline`; `system` reuses a built one."""
+def normal_problem(outline, *, edge_strength=1.0, creases=None, crease_sign=1.0, system=None):
+    """The Laplace problem for (x, y) of `outline`.
+
+    Returns ``(system, values, crease_px)``: the :class:`DirichletSystem`
+    (`system` itself when given and there is no crease), the (m, 2) boundary
+    values at its crossings, and the crease pixels inside the shape (or None).
+    Crease pixels leave the system; the pixels beside them take the crease
+    value, ``crease_sign`` times the unit vector away from the stroke.
+    """
     _check(edge_strength, crease_sign)
-    solve_kw = solve_kw or {}
-    h, w = outline.labels.shape
-    xy = np.zeros((h, w, 2), np.float32)
-    rim = (outline.labels == 0) & (outline.coverage > 0)
-    xy[rim] = edge_strength * outline.normal[rim]
-    if outline.count == 0:
-        return xy
+    h, w = outline.shape
     crease_px = None
     if creases is not None:
         creases = np.asarray(creases, np.float32)
@@ -100,25 +100,49 @@ def normals_from_outline(outline, *, edge_strength=1.0, creases=None, crease_sig
     if crease_px is None:
         if system is None:
             system = DirichletSystem(outline.labels, outline.phi)
-        values = edge_strength * boundary_normals(system, outline)
-        labels = outline.labels
-    else:
-        labels = np.where(crease_px, 0, outline.labels)
-        if not (labels > 0).any():
-            raise ShapemapError("the crease strokes cover the whole shape")
-        system = DirichletSystem(labels, outline.phi, hard=crease_px)
-        values = edge_strength * boundary_normals(system, outline)
-        on_crease = crease_px[system.neighbour[:, 0], system.neighbour[:, 1]]
-        across = _away_from(creases)[system.pixel[on_crease, 0], system.pixel[on_crease, 1]]
-        values[on_crease] = crease_sign * across
+        return system, edge_strength * boundary_normals(system, outline), None
+    labels = np.where(crease_px, 0, outline.labels)
+    if not (labels > 0).any():
+        raise ShapemapError("the crease strokes cover the whole shape")
+    system = DirichletSystem(labels, outline.phi, hard=crease_px)
+    values = edge_strength * boundary_normals(system, outline)
+    on_crease = crease_px[system.neighbour[:, 0], system.neighbour[:, 1]]
+    across = _away_from(creases)[system.pixel[on_crease, 0], system.pixel[on_crease, 1]]
+    values[on_crease] = crease_sign * across
+    return system, values, crease_px
+
+
+def solve_normals(outline, system, values, crease_px, *, edge_strength=1.0, guess=None, **solve_kw):
+    """Solve the problem of :func:`normal_problem`; (H, W, 2) float32 x, y.
+
+    `guess` (H, W, 2) is a first estimate for the iterative solver. Outside
+    the shape, where the coverage is partial, (x, y) is the boundary normal
+    times `edge_strength`; a crease pixel takes the value beside it.
+    """
+    h, w = outline.shape
+    xy = np.zeros((h, w, 2), np.float32)
+    rim = (outline.labels == 0) & (outline.coverage > 0)
+    xy[rim] = edge_strength * outline.normal[rim]
     for k in range(2):
-        u = system.solve(system.boundary_rhs(values[:, k]), **solve_kw)
-        xy[:, :, k][labels > 0] = u
+        x0 = None if guess is None else guess[:, :, k][system.inside]
+        xy[:, :, k][system.inside] = system.solve(system.boundary_rhs(values[:, k]), x0=x0, **solve_kw)
     if crease_px is not None:
-        # a crease pixel takes the value of the nearest pixel beside the stroke
-        _, (ri, ci) = ndimage.distance_transform_edt(~(labels > 0), return_indices=True)
+        _, (ri, ci) = ndimage.distance_transform_edt(~system.inside, return_indices=True)
         xy[crease_px] = xy[ri[crease_px], ci[crease_px]]
     return xy
+
+
+def normals_from_outline(outline, *, edge_strength=1.0, creases=None, crease_sign=1.0, **solve_kw):
+    """:func:`harmonic_normals` on an :class:`Outline`."""
+    if outline.count == 0:
+        _check(edge_strength, crease_sign)
+        xy = np.zeros(outline.shape + (2,), np.float32)
+        rim = outline.coverage > 0
+        xy[rim] = edge_strength * outline.normal[rim]
+        return xy
+    system, values, crease_px = normal_problem(outline, edge_strength=edge_strength, creases=creases,
+                                               crease_sign=crease_sign)
+    return solve_normals(outline, system, values, crease_px, edge_strength=edge_strength, **solve_kw)
 
 
 def _away_from(creases):

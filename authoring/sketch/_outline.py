@@ -61,6 +61,35 @@ class Outline:
         self.coverage = coverage
         self.count = int(labels.max()) if labels.size else 0
 
+    @property
+    def shape(self):
+        return self.labels.shape
+
+    def downsampled(self):
+        """The outline on a grid twice as coarse (2×2 pixels a cell), for a first guess.
+
+        phi, the normal and the coverage are averaged over each cell; a cell
+        is inside where its mean phi is > 0, with the label of its most
+        inside pixel.
+        """
+        h, w = self.labels.shape
+        ph, pw = h % 2, w % 2
+        lab = np.pad(self.labels, ((0, ph), (0, pw)))
+        phi = np.pad(self.phi, ((0, ph), (0, pw)), mode="edge")
+        nrm = np.pad(self.normal, ((0, ph), (0, pw), (0, 0)), mode="edge")
+        cov = np.pad(self.coverage, ((0, ph), (0, pw)))
+        hc, wc = lab.shape[0] // 2, lab.shape[1] // 2
+        blocks = lambda a: a.reshape(hc, 2, wc, 2, *a.shape[2:]).swapaxes(1, 2).reshape(hc, wc, 4, *a.shape[2:])
+        lab4, phi4 = blocks(lab), blocks(phi)
+        phi_c = phi4.mean(axis=2)
+        best = np.argmax(np.where(lab4 > 0, phi4, -np.inf), axis=2)[:, :, None]
+        lab_c = np.take_along_axis(lab4, best, axis=2)[:, :, 0]
+        lab_c[phi_c <= 0] = 0
+        n_c = blocks(nrm).mean(axis=2)
+        n_c /= np.maximum(np.hypot(n_c[:, :, 0], n_c[:, :, 1]), 1e-9)[:, :, None]
+        return Outline(lab_c.astype(np.int32), phi_c.astype(np.float32), n_c.astype(np.float32),
+                       blocks(cov).mean(axis=2).astype(np.float32))
+
     @classmethod
     def from_coverage(cls, coverage, *, sigma=None, min_area=4):
         """Parts are the connected pieces of the smoothed coverage's 0.5 level.

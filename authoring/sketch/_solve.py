@@ -23,6 +23,15 @@ DIRECTIONS = ((0, 1), (0, -1), (1, 0), (-1, 0))
 THETA_MIN = 1e-3
 # Below this many unknowns a direct sparse solve is quicker than building AMG.
 DIRECT_LIMIT = 20_000
+# The V-cycles stop once a cycle changes no unknown by more than AMG_TOL times
+# the largest |u| (or after AMG_MAXITER cycles). The cycles contract the error
+# by 0.1-0.3 each (measured), so the error left is below AMG_TOL · max|u| / 3:
+# 1e-5, a third of a 16-bit code of x. A test on the update, unlike one on
+# the residual, is not fooled by the rough residual of an upsampled guess.
+AMG_TOL = 3e-5
+# h is square-rooted into d, which magnifies its error near the rim: 3x tighter.
+AMG_TOL_POISSON = 1e-5
+AMG_MAXITER = 60
 
 
 class DirichletSystem:
@@ -66,20 +75,29 @@ class DirichletSystem:
         phi_pad = np.pad(phi, 1, constant_values=-0.5)
         idx_pad = np.pad(index, 1, constant_values=-1)
         hard_pad = None if hard is None else np.pad(np.asarray(hard, bool), 1)
+        shifted = lambda a, dr, dc: a[1 + dr:h + 1 + dr, 1 + dc:w + 1 + dc]
         rr, cc = np.nonzero(inside)
+        lab_in = labels[inside]
+        phi_in = phi[inside]
         diag = np.zeros(n)
-        off_r, off_c = [], []
-        b_rows, b_theta, b_dir, b_where, b_foreign = [], [], [], [], []
+        # CSR built directly, five slots a row in increasing column order
+        # (up, left, centre, right, down): no sort, no duplicates.
+        slot_of = {(-1, 0): 0, (0, -1): 1, (0, 1): 3, (1, 0): 4}
+        cols = np.empty((n, 5), np.int64)
+        valid = np.zeros((n, 5), bool)
+        cols[:, 2] = np.arange(n)
+        valid[:, 2] = True
+        b_rows, b_theta, b_dir, b_foreign = [], [], [], []
         for k, (dr, dc) in enumerate(DIRECTIONS):
-            lab_q = lab_pad[rr + 1 + dr, cc + 1 + dc]
-            same = lab_q == labels[rr, cc]
-            me = index[rr, cc]
-            off_r.append(me[same])
-            off_c.append(idx_pad[rr[same] + 1 + dr, cc[same] + 1 + dc])
-            diag[me[same]] += 1.0
-            bnd = ~same
-            p_in = phi[rr[bnd], cc[bnd]]
-            q = phi_pad[rr[bnd] + 1 + dr, cc[bnd] + 1 + dc]
+            lab_q = shifted(lab_pad, dr, dc)[inside]
+            same = lab_q == lab_in
+            slot = slot_of[(dr, dc)]
+            cols[:, slot] = shifted(idx_pad, dr, dc)[inside]
+            valid[:, slot] = same
+            diag += same
+            bnd = np.flatnonzero(~same)
+            p_in = phi_in[bnd]
+            q = shifted(phi_pad, dr, dc)[inside][bnd]
             # A neighbour of another part is outside for this one: its level
             # field, seen from here, is minus its own (the two add to 1).
             foreign = lab_q[bnd] > 0
@@ -87,33 +105,32 @@ class DirichletSystem:
             q = np.minimum(q, -1e-9)
             theta = np.clip(p_in / np.maximum(p_in - q, 1e-12), THETA_MIN, 1.0)
             if hard_pad is not None:
-                on_hard = hard_pad[rr[bnd] + 1 + dr, cc[bnd] + 1 + dc]
+                on_hard = shifted(hard_pad, dr, dc)[inside][bnd]
                 theta[on_hard] = 0.5
                 foreign &= ~on_hard
-            diag[me[bnd]] += 1.0 / theta
-            b_rows.append(me[bnd])
+            diag[bnd] += 1.0 / theta
+            b_rows.append(bnd)
             b_theta.append(theta)
             b_dir.append(np.full(theta.size, k, np.int8))
             b_foreign.append(foreign)
-            b_where.append(np.stack([rr[bnd] + theta * dr, cc[bnd] + theta * dc], axis=1))
-        off_r = np.concatenate(off_r)
-        off_c = np.concatenate(off_c)
-        rows = np.concatenate([np.arange(n), off_r])
-        cols = np.concatenate([np.arange(n), off_c])
-        vals = np.concatenate([diag, -np.ones(off_r.size)])
-        self.matrix = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        data = np.full((n, 5), -1.0)
+        data[:, 2] = diag
+        indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))])
+        self.matrix = sp.csr_matrix((data[valid], cols[valid], indptr), shape=(n, n))
+        self.matrix.has_sorted_indices = True
         self.index = index
         self.inside = inside
         self.labels = labels
         self.rows = np.concatenate(b_rows)
         self.theta = np.concatenate(b_theta)
         self.direction = np.concatenate(b_dir)
-        self.where = np.concatenate(b_where)
         self.foreign = np.concatenate(b_foreign)
         step = np.array(DIRECTIONS, np.int64)[self.direction]
-        self.pixel = np.stack([rr, cc], axis=1)[self.rows]
+        self.pixel = np.stack([rr[self.rows], cc[self.rows]], axis=1)
+        self.where = self.pixel + self.theta[:, None] * step
         self.neighbour = np.clip(self.pixel + step, 0, [h - 1, w - 1])
         self._solver = None
+        self._lu = None
 
     @property
     def n(self):
@@ -124,31 +141,71 @@ class DirichletSystem:
         return np.bincount(self.rows, weights=np.asarray(values, np.float64) / self.theta,
                            minlength=self.n)
 
-    def solve(self, rhs, *, method="auto", tol=1e-8, x0=None):
+    def solve(self, rhs, *, method="auto", tol=AMG_TOL, x0=None):
         """Solve ``matrix @ u = rhs``; returns (n,) float64.
 
-        `method` is 'amg' (pyamg Ruge–Stüben, CG-accelerated, set up
-        once and reused for later right-hand sides), 'direct'
-        (``scipy.sparse.linalg.spsolve``) or 'auto' (direct below
-        ``DIRECT_LIMIT`` unknowns, else amg). `tol` is the relative residual
-        for amg.
+        `method` is 'amg' (plain multigrid V-cycles, see :meth:`multigrid`,
+        until a cycle changes no unknown by more than `tol` · max |u|; the hierarchy is
+        built once and reused for later right-hand sides), 'direct' (a sparse
+        LU, factorised once) or 'auto' (direct below ``DIRECT_LIMIT``
+        unknowns, else amg). `x0` is a first guess for amg.
         """
         rhs = np.asarray(rhs, np.float64)
         if method == "auto":
             method = "direct" if self.n < DIRECT_LIMIT else "amg"
         if method == "direct":
-            from scipy.sparse.linalg import spsolve
+            if self._lu is None:
+                from scipy.sparse.linalg import splu
 
-            return spsolve(self.matrix.tocsc(), rhs)
+                self._lu = splu(self.matrix.tocsc())
+            return self._lu.solve(rhs)
         if method != "amg":
             raise ShapemapError(f"`method` must be 'auto', 'amg' or 'direct'; got {method!r}")
+        ml = self.multigrid()
+        u = np.zeros(self.n) if x0 is None else np.array(x0, np.float64)
+        for _ in range(AMG_MAXITER):
+            before = u.copy()
+            v_cycle(ml, 0, u, rhs)
+            if np.abs(u - before).max() <= tol * max(np.abs(u).max(), 1e-300):
+                break
+        return u
+
+    def multigrid(self):
+        """The pyamg multilevel solver: built on first use, kept for later solves.
+
+        Without :meth:`use_coarse` it is pyamg's Ruge–Stüben AMG of the
+        matrix (measured at 1024²: 5-9 V-cycles where smoothed aggregation
+        needs ~20 CG steps; float32 stalls above 1e-6 for −Δh = 1).
+        """
         if self._solver is None:
             import pyamg
 
-            # Ruge–Stüben: measured 2.5x quicker than smoothed aggregation
-            # on these M-matrices (benchmarks/bench_sketch.py).
             self._solver = pyamg.ruge_stuben_solver(self.matrix)
-        return self._solver.solve(rhs, x0=x0, tol=tol, accel="cg", maxiter=200)
+        return self._solver
+
+    def use_coarse(self, coarse):
+        """Make the multigrid geometric on top: this grid, then `coarse`'s hierarchy.
+
+        `coarse` is the system of the same outline on a grid twice as coarse
+        (:meth:`Outline.downsampled`), rediscretised with its own sub-pixel
+        crossings. The two are linked by cell-centred bilinear interpolation
+        P (weights 9/16, 3/16, 3/16, 1/16) and R = Pᵀ; with pixel spacing 1 on
+        both grids, Pᵀ A P ≈ A_coarse for smooth fields, so the coarse
+        operator needs no Galerkin product. Measured at 1024²: the same
+        convergence per V-cycle as Ruge–Stüben on the fine matrix, a third
+        cheaper cycles, and a setup of 0.1 s instead of 0.6 s.
+        """
+        from pyamg.multilevel import MultilevelSolver
+        from pyamg.relaxation.smoothing import change_smoothers
+
+        top = MultilevelSolver.Level()
+        top.A = self.matrix
+        top.P = prolongation(self.inside, coarse.index)
+        top.R = top.P.T.tocsr()
+        ml = MultilevelSolver([top] + list(coarse.multigrid().levels), coarse_solver="pinv")
+        gs = ("gauss_seidel", {"sweep": "symmetric"})
+        change_smoothers(ml, gs, gs)
+        self._solver = ml
 
     def to_image(self, u, *, fill=0.0, dtype=np.float32):
         """Scatter the unknowns `u` (n,) back to an (H, W) image."""
@@ -157,8 +214,49 @@ class DirichletSystem:
         return out
 
 
-def sample(field, where):
-    """Bilinear sample of (H, W) `field` at (row, col) points `where` (m, 2)."""
-    from scipy.ndimage import map_coordinates
+def v_cycle(ml, level, x, b):
+    """One V-cycle of pyamg multilevel solver `ml` on ``A x = b`` from `level`, in place.
 
-    return map_coordinates(np.asarray(field, np.float64), where.T, order=1, mode="nearest")
+    The same cycle as ``ml.solve(b, x0=x, maxiter=1)`` without its two
+    residual norms, which cost a third of a cycle on the finest grid.
+    """
+    lev = ml.levels[level]
+    if len(ml.levels) == 1:  # a system so small that AMG made no hierarchy
+        x[:] = ml.coarse_solver(lev.A, b)
+        return
+    lev.presmoother(lev.A, x, b)
+    coarse_b = lev.R @ (b - lev.A @ x)
+    if level + 2 == len(ml.levels):
+        coarse_x = ml.coarse_solver(ml.levels[-1].A, coarse_b)
+    else:
+        coarse_x = np.zeros_like(coarse_b)
+        v_cycle(ml, level + 1, coarse_x, coarse_b)
+    x += lev.P @ coarse_x
+    lev.postsmoother(lev.A, x, b)
+
+
+def prolongation(fine_inside, coarse_index):
+    """Cell-centred bilinear interpolation (nf, nc) from a 2× coarser grid.
+
+    Fine pixel i (centre i + 1/2) lies between coarse cells i // 2 (weight
+    3/4) and i // 2 ∓ 1 (1/4, the nearer side); in 2-D the product. Coarse
+    cells outside the coarse domain (index -1) are dropped: there the error
+    is taken as zero, as on the boundary.
+    """
+    hc, wc = coarse_index.shape
+    r, c = np.nonzero(fine_inside)
+    nf = r.size
+
+    def axis(i, count):
+        near = i // 2
+        far = np.where(i % 2 == 0, near - 1, near + 1)
+        return np.clip(near, 0, count - 1), np.clip(far, 0, count - 1)
+
+    r0, r1 = axis(r, hc)
+    c0, c1 = axis(c, wc)
+    rows = np.tile(np.arange(nf), 4)
+    cells = coarse_index[np.concatenate([r0, r0, r1, r1]), np.concatenate([c0, c1, c0, c1])]
+    weights = np.repeat([9 / 16, 3 / 16, 3 / 16, 1 / 16], nf)
+    ok = cells >= 0
+    nc = int(coarse_index.max()) + 1
+    return sp.csr_matrix((weights[ok], (rows[ok], cells[ok])), shape=(nf, nc))
