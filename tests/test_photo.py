@@ -123,12 +123,15 @@ def test_undoing_srgb_matters(truth, photos):
 
 
 def test_levels_are_per_object(truth, photos):
-    # One range for both objects leaves the darker blob with short vectors.
+    # One range for both objects leaves the darker blob with short vectors: measured
+    # 24.75 degrees (global) against 2.96 (auto); the silhouette fit 6.66.
     mask, normals = truth
     photo = photos["rocket"][0]
     per_object = mean_angle(photo_to_shapemap(photo, mask=mask), mask, normals)
     shared = mean_angle(photo_to_shapemap(photo, mask=mask, levels="global"), mask, normals)
-    assert shared > per_object + 2
+    assert shared > per_object + 10
+    fitted = mean_angle(photo_to_shapemap(photo, mask=mask, levels="silhouette"), mask, normals)
+    assert fitted <= 8.0
 
 
 def test_a_thin_bridge_does_not_join_the_objects_levels(truth, photos):

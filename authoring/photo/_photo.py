@@ -130,7 +130,8 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
         object. 'silhouette': per part, the values on a 2-px ring inside the
         edge, fitted against the edge's outward normal o as ``a + b o``, give
         lo = a - b (o = -1) and hi = a + b (at an occluding contour the normal
-        is o): better on a sphere, worse on outlines with small bumps. Parts
+        is o): no prior on the interior, but less accurate than 'auto' on
+        the test scenes (docs/photo2shapemap.md). Parts
         smaller than `min_part` of the object use the whole object's.
         Numbers: (lo, hi) for both channels or
         (red lo, red hi, green lo, green hi), in linear units.
