@@ -201,6 +201,18 @@ def test_cli_writes_map_mask_and_preview(tmp_path, photos, truth):
     assert render.read_image(tmp_path / "mask.png").shape[:2] == SHAPE
 
 
+def test_cli_reads_a_jpeg_photo(tmp_path, photos, truth):
+    # A camera JPEG (Pillow, quality 90, 4:2:0 chroma) with the automatic mask. Measured
+    # IoU 0.988 and mean angle 4.41 degrees (3.4 at quality 95, 5.45 at 85).
+    from PIL import Image
+
+    mask, normals = truth
+    Image.fromarray(photos["astronaut"][0]).save(tmp_path / "photo.jpg", quality=90)
+    assert main([str(tmp_path / "photo.jpg"), "-o", str(tmp_path / "s.png"), "--quiet"]) == 0
+    sm = render.read_shapemap(tmp_path / "s.png")
+    assert iou(sm, mask) >= 0.98 and mean_angle(sm, mask, normals) <= 6.0
+
+
 def test_cli_key_colour_and_thickness_flags(tmp_path, photos, truth):
     mask, normals = truth
     render.write_image(tmp_path / "blue.png", photos["bluescreen"][0] / np.float32(255))
