@@ -35,7 +35,7 @@ def _thickness(values):
 
 
 def build_parser():
-    from authoring.sketch._sketch import FILL_RULES, MODES
+    from authoring.sketch._options import FILL_RULES, MODES, SOLVERS
 
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
                     "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
@@ -76,7 +76,7 @@ def build_parser():
     g.add_argument("--bits", type=int, choices=(8, 16), default=16, help="bits per channel (default 16)")
     g.add_argument("--preview", metavar="PNG",
                    help="also write the map composited over the shipped background, for a quick look")
-    g.add_argument("--solver", choices=("auto", "amg", "direct"), default="auto",
+    g.add_argument("--solver", choices=SOLVERS, default="auto",
                    help="amg: pyamg Ruge-Stueben; direct: scipy spsolve (slow when large); "
                         "auto: direct below 20000 unknowns (default)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no report")

@@ -9,10 +9,10 @@ from render import ShapemapError
 
 from ._inflate import poisson_height, thickness_from_system
 from ._normals import normal_problem, solve_normals
+from ._options import SOLVERS
 from ._sketch import Sketch, read_sketch
 from ._solve import DIRECT_LIMIT, DirichletSystem
 
-SOLVERS = ("auto", "amg", "direct")
 # Above this many unknowns the solve is geometric multigrid: the fields solved
 # on a grid twice as coarse (recursively) are the first guess and that grid is
 # the coarse level (measured at 1024²: 3 fine V-cycles a field instead of 5-9,

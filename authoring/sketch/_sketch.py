@@ -8,10 +8,9 @@ from scipy import ndimage
 import render
 from render import ShapemapError
 
+from ._options import FILL_RULES, MODES
 from ._outline import Outline
 
-MODES = ("auto", "silhouette", "lines")
-FILL_RULES = ("nonzero", "evenodd")
 # Enclosed areas smaller than this (px) are specks in the strokes, not parts.
 MIN_REGION = 16
 # Gaps in outlines are looked for up to this share of the shorter image side.
