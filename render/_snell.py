@@ -69,14 +69,14 @@ def schlick(cos, ior):
 
 
 def _normal(x, y, w):
-    """SPEC §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²))))."""
-    wx, wy = np.float32(w) * x, np.float32(w) * y
+    """SPEC §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²)))), and n_x² + n_y² (= 1 − n_z²)."""
+    wx, wy = (x, y) if w == 1 else (np.float32(w) * x, np.float32(w) * y)
     r2 = wx * wx + wy * wy
     if r2.max(initial=0) <= 1:  # the usual case: already a unit vector
-        return wx, wy, np.sqrt(1 - r2)
+        return wx, wy, np.sqrt(1 - r2), r2
     nz = np.sqrt(np.maximum(0, 1 - r2))
-    norm = np.maximum(1, np.sqrt(r2))
-    return wx / norm, wy / norm, nz / norm
+    inv = 1 / np.maximum(1, np.sqrt(r2))
+    return wx * inv, wy * inv, nz * inv, np.minimum(r2, 1)
 
 
 def _lookup(image, cols, rows):
@@ -104,7 +104,7 @@ def _check(ior, object_depth, bg_distance, w, back, method):
 
 
 def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=None, w=0.5,
-                 back="mirror", cols=None, rows=None, method="fixed-point", steps=None):
+                 back="mirror", cols=None, rows=None, method="fixed-point", steps=None, _prepared=None):
     """Where each pixel's eye ray meets the background, by Snell's law at both surfaces.
 
     Parameters
@@ -191,16 +191,16 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     out_r = np.array(rows, np.float32)
     if ior == 1 or object_depth == 0:  # no interface (Schlick would still reflect at grazing angles)
         return out_c, out_r, np.ones(d.shape, np.float32), np.zeros(d.shape, bool)
-    covered = d > 0 if c is None else (np.asarray(c) > 0) & (d > 0)
-    cov = covered.astype(np.float32)
-    xm, ym = x * cov, y * cov  # (x, y) only where they stand for a surface
-    hmap = d * cov * np.float32(object_depth * m / 2)  # half thickness, pixels
-    optics = dict(eta=float(ior), half=float(object_depth * m / 2), plane=float(bg_distance * m), w=float(w),
-                  back=back, method=method, steps=int(steps), hmax=float(hmap.max(initial=0)), hmap=hmap,
-                  xyc=np.dstack([xm, ym, cov]) if back == "mirror" else None)
+    prep = _prepare(x, y, d, c) if _prepared is None else _prepared
+    covered, cov, xm, ym = prep["covered"], prep["cov"], prep["xm"], prep["ym"]
+    half = object_depth * m / 2
+    hmap = prep["dcov"] * np.float32(half)  # half thickness, pixels
+    optics = dict(eta=float(ior), half=float(half), plane=float(bg_distance * m), w=float(w), back=back,
+                  method=method, steps=int(steps), hmax=prep["dmax"] * half, hmap=hmap,
+                  xyc=prep["xyc"] if back == "mirror" else None)
     weight = np.ones(d.shape, np.float32)
     tir = np.zeros(d.shape, bool)
-    # Row bands keep the ~60 temporaries of a pixel's path in the CPU cache (1.5-2x faster
+    # Row bands of 64K pixels keep the ~60 temporaries of a pixel's path in the CPU cache (1.5-2x faster
     # at 1080p), each cut to its covered columns.
     band = max(1, _BAND_PIXELS // w_)
     for r0 in range(0, h_, band):
@@ -215,7 +215,17 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     return out_c, out_r, weight, tir
 
 
-_BAND_PIXELS = 32768
+_BAND_PIXELS = 65536
+
+
+def _prepare(x, y, d, c=None):
+    """What :func:`snell_lookup` needs of the fields alone (a caller may cache it per layout)."""
+    covered = d > 0 if c is None else (np.asarray(c) > 0) & (d > 0)
+    cov = covered.astype(np.float32)
+    xm, ym = x * cov, y * cov  # (x, y) only where they stand for a surface
+    dcov = d * cov
+    return dict(covered=covered, cov=cov, xm=xm, ym=ym, dcov=dcov, dmax=float(dcov.max(initial=0)),
+                xyc=np.dstack([xm, ym, cov]))
 
 
 def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps, hmax, hmap, xyc):
@@ -225,9 +235,9 @@ def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps,
     ii = np.arange(r0, r0 + nrow, dtype=np.float32)[:, None]
     f32 = np.float32
     # 1. Refraction into the object at the front normal: I = (0, 0, −1), r = 1/η.
-    nx, ny, nz = _normal(xs, ys, w)
+    nx, ny, nz, sin2 = _normal(xs, ys, w)
     r = f32(1 / eta)
-    k_in = 1 - r * r * (1 - nz * nz)
+    k_in = 1 - f32(r * r) * sin2
     cos_t_in = np.sqrt(np.maximum(k_in, 0))
     beta = r * nz - cos_t_in
     tx, ty = beta * nx, beta * ny
@@ -238,19 +248,20 @@ def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps,
     # 2. The crossing of the back surface, in the depth s travelled below the front point.
     if back == "flat":
         s = 2 * h0
-        pc, pr = jj + s * qc, ii + s * qr
+        lat_c, lat_r = s * qc, s * qr  # lateral travel inside
         z_exit = f32(-half)
         bx = by = f32(0)
         bz = f32(-1)
     else:
         hx = _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax)
-        pc, pr = jj + (h0 + hx) * qc, ii + (h0 + hx) * qr
+        s = h0 + hx
+        lat_c, lat_r = s * qc, s * qr  # lateral travel inside
         z_exit = -hx
         # the normal at the exit point from the covered neighbours only (normalised convolution)
-        xyc_e = _lookup(xyc, pc, pr)
+        xyc_e = _lookup(xyc, jj + lat_c, ii + lat_r)
         inv = 1 / np.maximum(xyc_e[:, :, 2], f32(1e-6))
-        bx, by, bz = _normal(xyc_e[:, :, 0] * inv, xyc_e[:, :, 1] * inv, w)
-        bz = -bz
+        bx, by, bz, _ = _normal(xyc_e[:, :, 0] * inv, xyc_e[:, :, 1] * inv, w)
+        np.negative(bz, out=bz)
     # 3. Refraction out of the back: the inward normal N = −n_b faces the ray.
     cos_i = tx * bx + ty * by + tz * bz
     flip = cos_i < 0  # n_b·T < 0 only where the map disagrees with itself: face the ray anyway
@@ -274,16 +285,29 @@ def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps,
     # 4. On to the background plane z = −D·m; grazing exits are clamped at |E_z| = EZ_MIN.
     s_bg = np.maximum(z_exit + f32(plane), 0) / np.maximum(-ez, f32(EZ_MIN))
     moved = cov if tir_in is None else cov * ~tir_in
-    dc = (pc - jj + s_bg * ex) * moved
-    dr = (pr - ii - s_bg * ey) * moved
+    dc = (lat_c + s_bg * ex) * moved
+    dr = (lat_r - s_bg * ey) * moved
     # Fresnel: Schlick on the optically thinner side (air for η ≥ 1) of each interface.
+    r0_ = f32(((eta - 1) / (eta + 1)) ** 2)
     if eta >= 1:
-        f_in, f_out = schlick(nz, eta), schlick(cos_t_out, eta)
+        t_in, t_out = _transmit(nz, r0_), _transmit(cos_t_out, r0_)
     else:
-        f_in, f_out = schlick(cos_t_in, eta), schlick(cos_i, eta)
+        t_in, t_out = _transmit(cos_t_in, r0_), _transmit(cos_i, r0_)
+    weight = t_in * t_out
+    np.copyto(weight, 1, where=cov <= 0)
     tir &= cov > 0
-    weight = (1 + cov * ((1 - f_in) * (1 - f_out) - 1)) * ~tir
-    return dc, dr, weight.astype(np.float32), tir
+    if tir.any():
+        weight[tir] = 0
+    return dc, dr, weight, tir
+
+
+def _transmit(cos, r0):
+    """1 − Schlick for a cosine already in [0, 1]."""
+    c = 1 - cos
+    c2 = c * c
+    c2 *= c2
+    c2 *= c
+    return (1 - r0) * (1 - c2)
 
 
 def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
@@ -399,10 +423,11 @@ def snell_lookups(comp, lay, p):
     g = lay.fields
     eta = 2.0 ** min(max(p["a"], -16.0), 16.0)  # so that η² stays finite in float32
     key = (p["at"], p["tile"], eta, p["object_depth"], p["bg_distance"], p["w"], p["back"])
+    prepared = comp._cached("snell-fields", (p["at"], p["tile"]), lambda: _prepare(g.x, g.y, g.d, g.c))
     cols, rows, weight, tir = comp._cached(
         "snell", key, lambda: snell_lookup(g.x, g.y, g.d, g.c, ior=eta, object_depth=p["object_depth"],
                                            bg_distance=p["bg_distance"], m=lay.m, w=p["w"], back=p["back"],
-                                           cols=g.cols, rows=g.rows))
+                                           cols=g.cols, rows=g.rows, _prepared=prepared))
     sigma = p["translucency"]
     if p["adaptive_blur"] > 0:
         moved = np.hypot(cols - g.cols, rows - g.rows)
