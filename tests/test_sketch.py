@@ -41,11 +41,11 @@ def test_disk_normals_are_the_spheres(disk512):
     err = np.hypot(sm.x - x / radius, sm.y - y / radius)
     # SPEC §6: the harmonic interpolation of a disk's boundary normal is the
     # sphere's (x, y). The discrete error comes from the boundary normal
-    # (gradient of a sampled one-pixel ramp): measured 3.1e-3 inside 0.98 R,
-    # 2.0e-4 inside 0.9 R, 1.1e-5 inside 0.5 R.
+    # (gradient of a sampled one-pixel ramp): measured 3.0e-3 inside 0.98 R,
+    # 1.9e-4 inside 0.9 R, 1.8e-6 inside 0.5 R.
     assert err[r < 0.98].max() < 5e-3
-    assert err[r < 0.9].max() < 5e-4
-    assert err[r < 0.5].max() < 5e-5
+    assert err[r < 0.9].max() < 4e-4
+    assert err[r < 0.5].max() < 1e-5
 
 
 def test_disk_thickness_is_the_spheres(disk512):
@@ -53,9 +53,9 @@ def test_disk_thickness_is_the_spheres(disk512):
     x, y = grid(n)
     r = np.hypot(x, y) / radius
     err = np.abs(sm.d - np.sqrt(np.clip(1 - r**2, 0, 1)))
-    # Poisson inflation square-rooted: measured 6.2e-4 inside 0.98 R, 1.0e-4 inside 0.9 R.
-    assert err[r < 0.98].max() < 1.5e-3
-    assert err[r < 0.9].max() < 3e-4
+    # Poisson inflation square-rooted: measured 3.5e-4 inside 0.98 R, 5.1e-5 inside 0.9 R.
+    assert err[r < 0.98].max() < 7e-4
+    assert err[r < 0.9].max() < 1.5e-4
     # coverage: the input's antialiasing is kept; nothing outside R + 1 px
     assert_allclose(sm.c, aa_disk(n, radius), atol=1e-6)
     assert sm.d[r > 1 + 1 / radius].max() == 0
@@ -68,11 +68,13 @@ def test_hard_disk_is_close_to_the_sphere():
     r = np.hypot(x, y) / radius
     sm = sketch_to_shapemap(np.hypot(x, y) < radius)
     err = np.hypot(sm.x - x / radius, sm.y - y / radius)
-    # measured 2.9e-2 inside 0.98 R and 3.6e-3 inside 0.9 R (staircase of 115 px radius)
-    assert err[r < 0.98].max() < 4e-2
-    assert err[r < 0.9].max() < 6e-3
-    assert np.abs(sm.d - np.sqrt(np.clip(1 - r**2, 0, 1)))[r < 0.9].max() < 3e-3
-    # the coverage is antialiased: partial values on the rim, within a pixel of the truth
+    # measured 1.1e-2 inside 0.98 R and 1.9e-3 inside 0.9 R (staircase of 115 px
+    # radius); d 7.9e-4 inside 0.9 R
+    assert err[r < 0.98].max() < 2e-2
+    assert err[r < 0.9].max() < 4e-3
+    assert np.abs(sm.d - np.sqrt(np.clip(1 - r**2, 0, 1)))[r < 0.9].max() < 2e-3
+    # the coverage is antialiased: partial values on the rim (612 pixels), within
+    # 0.6 px of the true circle
     rim = (sm.c > 0.05) & (sm.c < 0.95)
     assert rim.sum() > 2 * np.pi * radius * 0.8
     assert np.abs(np.hypot(x, y)[rim] - radius).max() < 1.0
@@ -90,8 +92,8 @@ def test_annulus_normals_near_the_hole_point_into_it():
     near_hole = (r > inner + 0.5) & (r < inner + 2.5)
     near_rim = (r > outer - 2.5) & (r < outer - 0.5)
     # within 2.5 px of each boundary the vector is radial (tangential part measured
-    # < 2e-3): into the hole (radial component measured -0.87 at worst, since it
-    # turns over 65 px to +1 at the rim) and out of the rim (measured +0.93 at worst)
+    # 7.4e-3 at worst): into the hole (radial component measured -0.87 at worst, since
+    # it turns over 65 px to +1 at the rim) and out of the rim (measured +0.95 at worst)
     assert radial[near_hole].max() < -0.8
     assert radial[near_rim].min() > 0.85
     assert np.abs(across[near_hole | near_rim]).max() < 1e-2
@@ -234,10 +236,11 @@ def test_svg_circle_matches_the_sphere(tmp_path):
     x, y = grid(n)
     r = np.hypot(x, y) / radius
     err = np.hypot(sm.x - x / radius, sm.y - y / radius)
-    # 4×4 supersampled coverage: measured 5.5e-3 inside 0.98 R, 3.0e-4 inside 0.9 R
-    assert err[r < 0.98].max() < 1e-2
-    assert err[r < 0.9].max() < 1e-3
-    assert np.abs(sm.d - np.sqrt(np.clip(1 - r**2, 0, 1)))[r < 0.9].max() < 1e-3
+    # 4×4 supersampled coverage: measured 2.4e-3 inside 0.98 R, 1.9e-4 inside 0.9 R;
+    # d 1.8e-4 inside 0.9 R
+    assert err[r < 0.98].max() < 5e-3
+    assert err[r < 0.9].max() < 5e-4
+    assert np.abs(sm.d - np.sqrt(np.clip(1 - r**2, 0, 1)))[r < 0.9].max() < 5e-4
 
 
 def test_open_outline_names_the_gap_and_close_gaps_fixes_it():

@@ -32,8 +32,8 @@ def test_disk_inflates_to_the_sphere_profile():
     r = radius_map(n, radius)
     truth = np.sqrt(np.clip(1 - r**2, 0, 1))
     assert d.dtype == np.float32 and d.shape == (n, n)
-    # Sub-pixel boundary (antialiased coverage): measured 1.9e-3 inside 0.98 R
-    # (where sqrt(1 - r²) is steep) and 2.3e-4 inside 0.9 R at R = 115 px.
+    # Sub-pixel boundary (antialiased coverage): measured 1.4e-3 inside 0.98 R
+    # (where sqrt(1 - r²) is steep) and 2.5e-4 inside 0.9 R at R = 115 px.
     assert np.abs(d - truth)[r < 0.98].max() < 4e-3
     assert np.abs(d - truth)[r < 0.9].max() < 5e-4
     assert d[r > 1 + 1 / radius].max() == 0

@@ -77,8 +77,8 @@ def build_parser():
     g.add_argument("--preview", metavar="PNG",
                    help="also write the map composited over the shipped background, for a quick look")
     g.add_argument("--solver", choices=SOLVERS, default="auto",
-                   help="amg: pyamg Ruge-Stueben; direct: scipy spsolve (slow when large); "
-                        "auto: direct below 20000 unknowns (default)")
+                   help="amg: multigrid (geometric coarse grids, pyamg Ruge-Stueben at the bottom); "
+                        "direct: sparse LU (slow when large); auto: direct below 20000 unknowns (default)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no report")
     add_batch_args(p)
     return p
