@@ -49,7 +49,7 @@ EZ_MIN = 0.05
 #: Floor of |T_z| for the ray inside the object.
 TZ_MIN = 1e-3
 #: Default number of lookups of the thickness map per method.
-DEFAULT_STEPS = {"fixed-point": 8, "march": 48}
+DEFAULT_STEPS = {"fixed-point": 7, "march": 48}
 
 
 def schlick(cos, ior):
@@ -130,7 +130,7 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     method : {'fixed-point', 'march'}
         How the crossing of the back surface is found (``back='mirror'``).
     steps : int, optional
-        Lookups of the thickness map: fixed-point iterations (default 8) or
+        Lookups of the thickness map: fixed-point iterations (default 7) or
         uniform march steps (default 48, then one secant refinement).
 
     Returns
@@ -160,9 +160,10 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
 
     Measured on the exact glass ball (256², η = 1.5, D = 3; docs/snell.md),
     median / 90th-percentile error of the background coordinate:
-    fixed-point 0.003 / 0.067 px with 8 lookups (0.005 / 0.71 with 4); the
+    fixed-point 0.003 / 0.067 px with 7 or 8 lookups (0.005 / 0.71 with 4); the
     march 0.062 / 1.7 px with 8, 0.005 / 0.20 px with 64. Fixed-point with
-    8 iterations is the default.
+    7 iterations (the fewest with no ray wrongly trapped at the rim) is
+    the default.
 
     Examples
     --------
