@@ -293,3 +293,22 @@ def test_geometric_multigrid_matches_the_direct_solve(monkeypatch):
     # update-based stop at 3e-5 (x, y) and 1e-5 (h): measured 1.5e-5 in x, y and 4e-7 in d
     assert np.abs(mg.data[:, :, :2] - direct.data[:, :, :2]).max() < 3e-5
     assert np.abs(mg.d - direct.d).max() < 5e-5
+
+
+def test_svg_islands_from_use_and_an_offset_viewbox(tmp_path):
+    svg = tmp_path / "dots.svg"
+    svg.write_text("""<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"
+        width="120" height="60" viewBox="-60 -30 120 60">
+      <defs><circle id="dot" r="12"/></defs>
+      <use xlink:href="#dot" x="-35"/><use href="#dot"/><use xlink:href="#dot" x="35"/>
+    </svg>""")
+    from scipy import ndimage
+
+    sm = sketch_to_shapemap(read_sketch(svg))
+    labels, count = ndimage.label(sm.c > 0.5)
+    assert count == 3
+    for k, col in zip(range(1, 4), (25, 60, 95)):  # viewBox x -35, 0, 35 -> pixel columns
+        part = labels == k
+        row_c, col_c = ndimage.center_of_mass(part)
+        assert abs(row_c + 0.5 - 30) < 0.1 and abs(col_c + 0.5 - col) < 0.1  # index i is centred at i + 1/2
+        assert sm.d[part].max() == pytest.approx(1.0, abs=2e-3)  # every island is a full dome
