@@ -108,28 +108,22 @@ def _flatten(segments, scale=1.0):
     return np.concatenate(pts) if pts else np.zeros((0, 2))
 
 
-def winding(polys, shape):
-    """Winding number of the sample points (i + 0.5, j + 0.5) of an `shape` grid.
+def crossings(polys, shape):
+    """Where closed polylines cross the sample rows of a grid: (row, col, sign).
 
-    `polys` are closed polylines in (x = column, y = row) units of the grid.
-    Vectorised scanline: every edge adds ±1 at the first sample to the right
-    of its crossing with each sample row, and a cumulative sum along the row
-    gives the winding number. Exact for polygons (no sampling of the inside).
+    `polys` are in (x = column, y = row) units of an `shape` grid whose
+    sample points are (i + 0.5, j + 0.5). For every edge and every sample
+    row it spans (half-open, so a vertex counts once), `col` is the first
+    sample right of the crossing and `sign` is +1 downwards, -1 upwards.
     """
     h, w = shape
-    diff = np.zeros((h, w + 1), np.int32)
+    out_r, out_c, out_s = [], [], []
     for poly in polys:
-        a = poly
         b = np.roll(poly, -1, axis=0)
-        y0, y1 = a[:, 1], b[:, 1]
-        x0, x1 = a[:, 0], b[:, 0]
-        lo = np.minimum(y0, y1)
-        hi = np.maximum(y0, y1)
+        x0, y0, x1, y1 = poly[:, 0], poly[:, 1], b[:, 0], b[:, 1]
         # rows i with lo <= i + 0.5 < hi
-        first = np.ceil(lo - 0.5).astype(np.int64)
-        last = np.ceil(hi - 0.5).astype(np.int64)  # exclusive
-        first = np.clip(first, 0, h)
-        last = np.clip(last, 0, h)
+        first = np.clip(np.ceil(np.minimum(y0, y1) - 0.5).astype(np.int64), 0, h)
+        last = np.clip(np.ceil(np.maximum(y0, y1) - 0.5).astype(np.int64), 0, h)
         count = np.maximum(last - first, 0)
         keep = count > 0
         if not keep.any():
@@ -140,27 +134,56 @@ def winding(polys, shape):
         row = first[edge] + (np.arange(edge.size) - np.repeat(np.cumsum(count) - count, count))
         t = (row + 0.5 - y0[edge]) / (y1[edge] - y0[edge])
         xc = x0[edge] + t * (x1[edge] - x0[edge])
-        col = np.clip(np.floor(xc - 0.5).astype(np.int64) + 1, 0, w)
-        sign = np.where(y1[edge] > y0[edge], 1, -1).astype(np.int32)
-        np.add.at(diff, (row, col), sign)
-    return np.cumsum(diff[:, :w], axis=1)
+        out_r.append(row)
+        out_c.append(np.clip(np.floor(xc - 0.5).astype(np.int64) + 1, 0, w))
+        out_s.append(np.where(y1[edge] > y0[edge], 1, -1).astype(np.int32))
+    if not out_r:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int32)
+    return np.concatenate(out_r), np.concatenate(out_c), np.concatenate(out_s)
 
 
-def rasterize(shapes, transform, shape, *, supersample=SUPERSAMPLE):
+def winding(polys, shape, *, rows=None):
+    """Winding number (int32) of the sample points of an `shape` grid.
+
+    Vectorised scanline: every crossing (see :func:`crossings`) adds its
+    sign at the first sample to its right, and a cumulative sum along the
+    row gives the winding number. Exact for polygons. `rows` (start, stop)
+    computes a band of rows only, from precomputed ``crossings`` given as
+    `polys` = (row, col, sign).
+    """
+    h, w = shape
+    row, col, sign = crossings(polys, shape) if rows is None else polys
+    r0, r1 = (0, h) if rows is None else rows
+    sel = (row >= r0) & (row < r1)
+    diff = np.zeros((r1 - r0, w + 1), np.int32)
+    np.add.at(diff, (row[sel] - r0, col[sel]), sign[sel])
+    return np.cumsum(diff[:, :w], axis=1, dtype=np.int32)
+
+
+def rasterize(shapes, transform, shape, *, supersample=SUPERSAMPLE, band=256):
     """Antialiased coverage (H, W) float32 of `shapes` (from :func:`svg_outlines`).
 
     `transform` maps SVG px to output pixels: ``(scale, offset_x, offset_y)``.
-    Each element is filled by its own rule; elements are united.
+    Each element is filled by its own rule; elements are united. Works in
+    bands of `band` output rows, so memory stays at a few bands of samples.
     """
     h, w = shape
     s = supersample
     scale, ox, oy = transform
-    inside = np.zeros((h * s, w * s), bool)
+    fine = (h * s, w * s)
+    elements = []
     for rule, polys in shapes:
         grid = [np.column_stack([(p[:, 0] * scale + ox) * s, (p[:, 1] * scale + oy) * s]) for p in polys]
-        wn = winding(grid, inside.shape)
-        inside |= (wn % 2 != 0) if rule == "evenodd" else (wn != 0)
-    return inside.reshape(h, s, w, s).mean(axis=(1, 3), dtype=np.float32)
+        elements.append((rule, crossings(grid, fine)))
+    coverage = np.empty((h, w), np.float32)
+    for top in range(0, h, band):
+        bottom = min(top + band, h)
+        inside = np.zeros(((bottom - top) * s, w * s), bool)
+        for rule, cross in elements:
+            wn = winding(cross, fine, rows=(top * s, bottom * s))
+            inside |= (wn % 2 != 0) if rule == "evenodd" else (wn != 0)
+        coverage[top:bottom] = inside.reshape(bottom - top, s, w, s).mean(axis=(1, 3), dtype=np.float32)
+    return coverage
 
 
 def fit_transform(svg_size, *, size=None, margin=0):
