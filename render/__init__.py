@@ -5,14 +5,16 @@ encoding, the compositing equation and Fresnel.
 """
 
 from ._color import linear_to_srgb, srgb_to_linear
-from ._composite import DEFAULTS, Compositor, composite, resolve_params
+from ._composite import DEFAULTS, REFLECTION_MODES, Compositor, composite, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT, default_background, default_environment
 from ._dtype import as_float32, check_image
 from ._errors import ShapemapError
 from ._format import (
     ShapeMap,
     as_shapemap,
+    decode_image,
     decode_shapemap,
+    encode_image,
     encode_shapemap,
     image_bits,
     read_image,
@@ -20,10 +22,11 @@ from ._format import (
     write_image,
     write_shapemap,
 )
-from ._fresnel import FRESNEL_HI, FRESNEL_LO, fresnel_weight, parse_curve
+from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight, parse_curve
 from ._io import atomic_path, check_output_path
 from ._preview import cover, preview
 from ._pyramid import BlurPyramid
+from ._sample import EDGE_MODES
 from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 from ._sequence import parse_sweep, write_sequence
 
@@ -33,6 +36,9 @@ __all__ = [
     "DEFAULTS",
     "DEFAULT_BACKGROUND",
     "DEFAULT_ENVIRONMENT",
+    "EDGE_MODES",
+    "FRESNEL_T_CHOICES",
+    "REFLECTION_MODES",
     "FRESNEL_HI",
     "FRESNEL_LO",
     "Layer",
@@ -59,7 +65,9 @@ __all__ = [
     "atomic_path",
     "check_image",
     "check_output_path",
+    "decode_image",
     "decode_shapemap",
+    "encode_image",
     "encode_shapemap",
     "image_bits",
     "read_image",

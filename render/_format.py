@@ -6,6 +6,7 @@ r = x, g = y with the middle code exactly zero (8-bit x = (r - 128) / 127,
 16-bit x = (r - 32768) / 32767), b = d, alpha = c.
 """
 
+import io
 from pathlib import Path
 
 import cv2
@@ -20,8 +21,6 @@ _ZERO = {np.dtype(np.uint8): (128, 127), np.dtype(np.uint16): (32768, 32767)}
 _BITS = {8: np.uint8, 16: np.uint16}
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif")
 ARRAY_SUFFIXES = (".npy", ".npz")
-# Formats OpenCV does not read (or reads without alpha / palette transparency).
-_PIL_SUFFIXES = (".tga", ".gif")
 
 
 class ShapeMap:
@@ -254,34 +253,66 @@ def _read_raw(path):
     path = Path(path)
     if not path.is_file():
         raise ShapemapError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix in _PIL_SUFFIXES or _is_palette(path):
-        return _read_pil(path)
-    buf = np.fromfile(path, dtype=np.uint8)
-    image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
+    return decode_image(path.read_bytes(), name=str(path))
+
+
+def decode_image(data, *, name="image", max_pixels=None):
+    """Decode image file bytes to the array as stored, in RGB(A) order.
+
+    Parameters
+    ----------
+    data : bytes
+        PNG, TIFF, JPEG, TGA, BMP, WebP or GIF file contents.
+    name : str
+        Names the image in error messages.
+    max_pixels : int, optional
+        Refuse larger images before decoding them; Pillow's decompression-bomb
+        guard then counts as a refusal too.
+
+    Returns
+    -------
+    raw : (H, W) or (H, W, C) uint8, uint16 or float ndarray
+        Palette images are expanded (RGBA where they have transparency).
+
+    Examples
+    --------
+    >>> raw = decode_image(encode_image(np.full((2, 3, 3), 7, np.uint8)))
+    >>> raw.shape, raw.dtype.name, int(raw[0, 0, 0])
+    ((2, 3, 3), 'uint8', 7)
+    """
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    if not data:
+        raise ShapemapError(f"{name}: the file is empty")
+    try:
+        with warnings.catch_warnings():
+            if max_pixels is not None:
+                warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(io.BytesIO(data))
+            with im:
+                if max_pixels is not None and im.size[0] * im.size[1] > max_pixels:
+                    raise ShapemapError(f"{name}: {im.size[0]}x{im.size[1]} is more than the "
+                                        f"{max_pixels:,} pixels allowed")
+                use_pil = im.mode in ("P", "PA", "LA", "1") or im.format in ("GIF", "TGA")
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise ShapemapError(f"{name}: refused as a possible decompression bomb ({exc})") from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
+        use_pil = False  # OpenCV may still read it (some TIFFs); else the error comes below
+    image = None if use_pil else cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None:
-        return _read_pil(path)
-    if image.ndim == 3:
-        order = [2, 1, 0] if image.shape[2] == 3 else [2, 1, 0, 3]
-        image = image[:, :, order[: image.shape[2]]] if image.shape[2] in (3, 4) else image
+        return _read_pil(io.BytesIO(data), name)
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
     return np.ascontiguousarray(image)
 
 
-def _is_palette(path):
+def _read_pil(file, name):
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as im:
-            return im.mode in ("P", "PA", "LA", "1")
-    except (UnidentifiedImageError, OSError):
-        return False
-
-
-def _read_pil(path):
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(path) as im:
+        with Image.open(file) as im:
             if im.mode in ("P", "PA"):
                 im = im.convert("RGBA" if ("transparency" in im.info or im.mode == "PA") else "RGB")
             elif im.mode == "1":
@@ -291,29 +322,51 @@ def _read_pil(path):
             elif im.mode in ("I;16", "I;16B", "I;16L"):
                 return np.array(im, dtype=np.uint16)
             return np.array(im)
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise ShapemapError(f"{path}: cannot read image ({exc})") from None
+    except UnidentifiedImageError:
+        raise ShapemapError(f"{name}: not an image this toolkit can read "
+                            "(PNG, TIFF, JPEG, TGA, BMP, WebP, GIF)") from None
+    except (OSError, ValueError, SyntaxError) as exc:
+        raise ShapemapError(f"{name}: cannot read image ({exc})") from None
+
+
+def encode_image(codes, suffix=".png", *, name="image"):
+    """Encode an integer RGB(A) or grey image as file bytes (inverse of :func:`decode_image`).
+
+    Parameters
+    ----------
+    codes : (H, W[, C]) uint8 or uint16, RGB(A) order
+    suffix : str
+        ``.png``, ``.tif``/``.tiff`` (8 or 16 bit), ``.jpg``, ``.webp``, ``.bmp`` (8 bit).
+
+    Returns
+    -------
+    data : bytes
+    """
+    image = np.asarray(codes)
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
+    image = np.ascontiguousarray(image)
+    ext = ".tif" if suffix.lower() == ".tiff" else suffix.lower()
+    if ext in (".jpg", ".jpeg", ".webp", ".bmp") and image.dtype != np.uint8:
+        raise ShapemapError(f"{name}: {ext} holds 8 bits only; use --bits 8 or a .png/.tif output")
+    try:
+        ok, data = cv2.imencode(ext, image)
+    except cv2.error as exc:
+        raise ShapemapError(f"{name}: cannot encode {ext} ({exc})") from None
+    if not ok:
+        raise ShapemapError(f"{name}: cannot encode {ext}")
+    return data.tobytes()
 
 
 def _write_raw(path, image):
     """Encode an RGB(A)/grey integer image by suffix and write it atomically."""
     path = Path(path)
-    suffix = path.suffix.lower()
-    if image.ndim == 3 and image.shape[2] in (3, 4):
-        order = [2, 1, 0] if image.shape[2] == 3 else [2, 1, 0, 3]
-        image = image[:, :, order]
-    image = np.ascontiguousarray(image)
-    ext = ".tif" if suffix == ".tiff" else suffix
-    if ext in (".jpg", ".jpeg", ".webp", ".bmp") and image.dtype != np.uint8:
-        raise ShapemapError(f"{path}: {ext} holds 8 bits only; use --bits 8 or a .png/.tif output")
-    try:
-        ok, data = cv2.imencode(ext, image)
-    except cv2.error as exc:
-        raise ShapemapError(f"{path}: cannot encode {ext} ({exc})") from None
-    if not ok:
-        raise ShapemapError(f"{path}: cannot encode {ext}")
+    data = encode_image(image, path.suffix, name=str(path))
     with atomic_path(path) as tmp:
-        data.tofile(tmp)
+        with open(tmp, "wb") as fh:
+            fh.write(data)
 
 
 def read_image(path):

@@ -66,15 +66,7 @@ class Input:
 
 def encode_png(codes):
     """PNG bytes of an integer (H, W[, C]) image in RGB(A) order (8 or 16 bit), as render writes them."""
-    codes = np.asarray(codes)
-    if codes.ndim == 3 and codes.shape[2] == 1:
-        codes = codes[:, :, 0]
-    if codes.ndim == 3:
-        codes = codes[:, :, [2, 1, 0, 3][: codes.shape[2]]]
-    ok, data = cv2.imencode(".png", np.ascontiguousarray(codes))
-    if not ok:  # pragma: no cover - OpenCV encodes every uint8/uint16 1/3/4-channel image
-        raise render.ShapemapError("cannot encode PNG")
-    return data.tobytes()
+    return render.encode_image(codes, ".png")
 
 
 def quantize(image, bits):
@@ -115,47 +107,11 @@ def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS):
     >>> raw.shape, raw.dtype.name, int(raw[0, 0, 0])
     ((2, 3, 3), 'uint8', 7)
     """
-    from PIL import Image, UnidentifiedImageError
-
     if not data:
         raise render.ShapemapError(f"{name}: the file is empty")
     if data[:6] == _NPY_MAGIC:
         return _decode_npy(data, name, max_pixels)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
-            im = Image.open(io.BytesIO(data))
-        with im:
-            width, height = im.size
-            if width * height > max_pixels:
-                raise render.ShapemapError(f"{name}: {width}x{height} is more than the {max_pixels:,} pixels "
-                                           "allowed for one input")
-            palette = im.mode in ("P", "PA", "LA", "1") or im.format in ("GIF", "TGA")
-        if palette:
-            return _pil_array(data, name)
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
-        raise render.ShapemapError(f"{name}: refused as a possible decompression bomb ({exc})") from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
-        raise render.ShapemapError(f"{name}: not an image this studio can read ({exc})") from None
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if image is None:  # OpenCV cannot read it but Pillow identified it: let Pillow decode it
-        return _pil_array(data, name)
-    if image.ndim == 3 and image.shape[2] in (3, 4):
-        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
-    return np.ascontiguousarray(image)
-
-
-def _pil_array(data, name):
-    """Pillow decoding with render's own mode rules (palette, 1-bit, CMYK, 16-bit grey).
-
-    render's reader takes a path; Pillow accepts the in-memory file as well.
-    """
-    from render._format import _read_pil
-
-    try:
-        return _read_pil(io.BytesIO(data))
-    except render.ShapemapError as exc:
-        raise render.ShapemapError(f"{name}: {str(exc).split(': ', 1)[-1]}") from None
+    return render.decode_image(data, name=name, max_pixels=max_pixels)
 
 
 def _decode_npy(data, name, max_pixels):

@@ -210,9 +210,9 @@ class Studio:
         return {
             "defaults": {k: to_json(v) for k, v in render.DEFAULTS.items()},
             "params": {k: to_json(v) for k, v in self.params.items()},
-            "choices": {"fresnel_t": list(render._fresnel.FRESNEL_T_CHOICES),
-                        "reflection": list(render._composite.REFLECTION_MODES),
-                        "edge": list(render._sample.EDGE_MODES)},
+            "choices": {"fresnel_t": list(render.FRESNEL_T_CHOICES),
+                        "reflection": list(render.REFLECTION_MODES),
+                        "edge": list(render.EDGE_MODES)},
             "inputs": {slot: None if i is None else {"name": i.name, "width": i.size[0], "height": i.size[1],
                                                     "bits": i.bits}
                        for slot, i in inputs.items()},

@@ -184,7 +184,7 @@ BAD = [
     (["{shape}", "-b", "{bg}", "-o", "{bg}"], "overwrite"),
     (["{shape}", "--sweep", "q=0:1:3", "-o", "{out}"], "cannot sweep"),
     (["{shape}", "--alpha-g", "2", "-o", "{out}"], "alpha_g"),
-    (["{garbage}", "-o", "{out}"], "cannot read"),
+    (["{garbage}", "-o", "{out}"], "garbage.png"),
 ]
 
 

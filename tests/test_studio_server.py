@@ -114,7 +114,7 @@ def test_display_codes_are_the_8bit_export_codes():
 
 
 def test_bad_files_are_refused_with_their_name():
-    with pytest.raises(render.ShapemapError, match="junk.png: not an image"):
+    with pytest.raises(render.ShapemapError, match="junk.png: (not an image|cannot read image)"):
         load_input(b"\x89PNG\r\n\x1a\n" + b"junk" * 20, "background", name="junk.png")
     with pytest.raises(render.ShapemapError, match="empty"):
         load_input(b"", "shape", name="e.png")
