@@ -30,7 +30,7 @@ import render
 from authoring.cli.sketch2shapemap import main
 from authoring.sketch import sketch_to_shapemap
 from authoring.sketch._outline import Outline
-from authoring.sketch._shapemap import solve_fields
+from authoring.sketch._fields import solve_fields
 from authoring.sketch._solve import DirichletSystem
 
 # A blob of four overlapping disks, (centre row, centre col, radius) in units of the size.

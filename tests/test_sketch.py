@@ -280,10 +280,10 @@ def test_flat_thickness_and_edge_strength():
 
 
 def test_geometric_multigrid_matches_the_direct_solve(monkeypatch):
-    import authoring.sketch._shapemap as shapemap
+    import authoring.sketch._fields as fields
 
     # force two geometric levels (and creases, which have their own system) at 192²
-    monkeypatch.setattr(shapemap, "CASCADE_MIN", 2_000)
+    monkeypatch.setattr(fields, "CASCADE_MIN", 2_000)
     n = 192
     disk = aa_disk(n, 80)
     crease = np.zeros((n, n), np.float32)

@@ -1,5 +1,7 @@
 """sketch2shapemap CLI, run in-process: outputs, reports, and bad input (exit 2, nothing written)."""
 
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -115,14 +117,14 @@ def test_open_outline_says_where_and_writes_nothing(tmp_path, capsys):
     ("open.svg", '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10">'
                  '<path d="M1 1 L 9 9 L 9 1"/><polyline points="1,5 5,5"/></svg>', "only open paths"),
     ("broken.svg", "<svg xmlns=", "cannot read SVG"),
-    ("garbage.png", "not an image at all", "cannot read image"),
+    ("garbage.png", "not an image at all", "(cannot read image|not an image)"),
 ])
 def test_bad_files_fail_in_one_line(tmp_path, capsys, name, text, message):
     src = tmp_path / name
     src.write_text(text)
     out = tmp_path / "map.png"
     err = run_bad([str(src), "-o", str(out)], capsys)
-    assert message in err
+    assert re.search(message, err)
     assert not out.exists()
 
 

@@ -40,8 +40,9 @@ def inflate(mask, *, gamma=0.5, max_thickness=1.0):
     -----
     The discretisation is the symmetric ghost-fluid one (Gibou et al. 2002)
     on the pixel grid, with the boundary at its sub-pixel crossing; the
-    sparse system is solved with pyamg's Ruge–Stüben AMG (a direct
-    sparse solve for small regions). Memory and time grow linearly with the
+    sparse system is solved by multigrid (geometric coarse grids with
+    pyamg's Ruge–Stüben AMG at the bottom; a direct sparse solve for small
+    regions). Memory and time grow linearly with the
     number of pixels inside; no dense matrix is formed. The profile near the
     boundary of a part follows ``(distance)^gamma``.
 
@@ -63,11 +64,15 @@ def inflate(mask, *, gamma=0.5, max_thickness=1.0):
     _check_profile(gamma, max_thickness)
     from scipy import ndimage
 
+    from ._fields import solve_fields
+    from ._outline import Outline
+
     labels, count = ndimage.label(m > 0.5)
     if count == 0:
         return np.zeros(m.shape, np.float32)
-    system = DirichletSystem(labels, m - 0.5)
-    return thickness_from_system(system, gamma=gamma, max_thickness=max_thickness)
+    outline = Outline(labels.astype(np.int32), m - np.float32(0.5), np.zeros(m.shape + (2,), np.float32), m)
+    _, height, system, _ = solve_fields(outline, normals=False)
+    return thickness_from_system(system, gamma=gamma, max_thickness=max_thickness, height=height)
 
 
 def _check_profile(gamma, max_thickness):
