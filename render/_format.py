@@ -296,6 +296,8 @@ def decode_image(data, *, name="image", max_pixels=None):
                     raise ShapemapError(f"{name}: {im.size[0]}x{im.size[1]} is more than the "
                                         f"{max_pixels:,} pixels allowed")
                 use_pil = im.mode in ("P", "PA", "LA", "1") or im.format in ("GIF", "TGA")
+    except ShapemapError:
+        raise
     except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
         raise ShapemapError(f"{name}: refused as a possible decompression bomb ({exc})") from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
