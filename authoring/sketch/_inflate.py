@@ -4,7 +4,7 @@ import numpy as np
 
 from render import ShapemapError, as_float32
 
-from ._solve import AMG_TOL_POISSON, DirichletSystem
+from ._solve import AMG_TOL_POISSON
 
 
 def inflate(mask, *, gamma=0.5, max_thickness=1.0):

@@ -66,13 +66,11 @@ def drop_silhouette(size=256):
 def fish_lines(w=320, h=200):
     """A fish as a line drawing: the body and the tail are two closed regions."""
     img = np.full((h, w), 255, np.uint8)
-    s = 16  # sub-pixel bits for OpenCV
-    k = 1 << 4
+    k = 1 << 4  # OpenCV sub-pixel coordinates with 4 fractional bits
     cv2.ellipse(img, (int(150 * k), int(100 * k)), (int(105 * k), int(62 * k)), 0, 0, 360, 0, 3,
                 cv2.LINE_AA, 4)
     tail = np.array([[250, 100], [305, 45], [300, 155]], np.float64)
     cv2.polylines(img, [np.round(tail * k).astype(np.int32)], True, 0, 3, cv2.LINE_AA, 4)
-    del s
     return img
 
 
@@ -95,7 +93,11 @@ def write_all():
     cv2.imwrite(str(HERE / "fish_lines.png"), fish_lines())
     cv2.imwrite(str(HERE / "fish_creases.png"), fish_creases())
     (HERE / "icon.svg").write_text(ICON_SVG)
-    rel = lambda name: str((HERE / name).relative_to(Path.cwd())) if HERE.is_relative_to(Path.cwd()) else str(HERE / name)
+
+    def rel(name):
+        path = HERE / name
+        return str(path.relative_to(Path.cwd())) if path.is_relative_to(Path.cwd()) else str(path)
+
     run([rel("drop.png"), "-o", rel("drop_map.png"), "--preview", rel("drop_preview.png"), "-q"])
     run([rel("fish_lines.png"), "-o", rel("fish_map.png"), "--creases", rel("fish_creases.png"),
          "--crease-sign", "0.6", "--preview", rel("fish_preview.png"), "-q"])
