@@ -9,7 +9,7 @@ from render.clitools import make_parser, progress, run_cli
 EPILOG = """\
 examples:
   sketch2shapemap samples/sketch/drop.png -o drop_map.png --preview drop_preview.png
-  sketch2shapemap samples/sketch/ring.svg -o ring_map.png --size 512 --margin 16 --gamma 0.7
+  sketch2shapemap samples/sketch/icon.svg -o icon_map.png --size 512 --margin 16 --gamma 0.7
   sketch2shapemap samples/sketch/fish_lines.png -o fish.png --close-gaps 4 \\
       --creases samples/sketch/fish_creases.png --crease-sign -0.6
   sketch2shapemap drawings/ -o maps/ --jobs 2      # a batch: maps/<name>_shape.png
