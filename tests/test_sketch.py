@@ -290,7 +290,7 @@ def test_geometric_multigrid_matches_the_direct_solve(monkeypatch):
     crease[40:150, 95:97] = 1
     direct = sketch_to_shapemap(disk, creases=crease, solver="direct")
     mg = sketch_to_shapemap(disk, creases=crease, solver="amg")
-    # update-based stop at 3e-5 (x, y) and 1e-5 (h): measured 1.5e-5 in x, y and 4e-7 in d
+    # stop at an estimated error of 1e-5 (x, y) and 1e-6 (h): measured 7.3e-6 in x, y, 4.5e-7 in d
     assert np.abs(mg.data[:, :, :2] - direct.data[:, :, :2]).max() < 3e-5
     assert np.abs(mg.d - direct.d).max() < 5e-5
 

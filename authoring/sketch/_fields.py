@@ -8,8 +8,8 @@ from ._solve import DIRECT_LIMIT, DirichletSystem
 
 # Above this many unknowns the solve is geometric multigrid: the fields solved
 # on a grid twice as coarse (recursively) are the first guess and that grid is
-# the coarse level (measured at 1024²: 3 fine V-cycles a field instead of 5-9,
-# 1.6 s instead of 3.4 s end to end); below it, Ruge–Stüben AMG alone.
+# the coarse level (measured at 1024²: 4 fine V-cycles a field instead of 5-9,
+# 1.9 s instead of 3.4 s end to end); below it, Ruge–Stüben AMG alone.
 CASCADE_MIN = 50_000
 
 

@@ -23,14 +23,14 @@ DIRECTIONS = ((0, 1), (0, -1), (1, 0), (-1, 0))
 THETA_MIN = 1e-3
 # Below this many unknowns a direct sparse solve is quicker than building AMG.
 DIRECT_LIMIT = 20_000
-# The V-cycles stop once a cycle changes no unknown by more than AMG_TOL times
-# the largest |u| (or after AMG_MAXITER cycles). The cycles contract the error
-# by 0.1-0.3 each (measured), so the error left is below AMG_TOL · max|u| / 3:
-# 1e-5, a third of a 16-bit code of x. A test on the update, unlike one on
-# the residual, is not fooled by the rough residual of an upsampled guess.
-AMG_TOL = 3e-5
-# h is square-rooted into d, which magnifies its error near the rim: 3x tighter.
-AMG_TOL_POISSON = 1e-5
+# The V-cycles stop once the error they leave, estimated from the last update
+# and the contraction ρ of the last two (0.1-0.3 measured), is below AMG_TOL
+# times the largest |u|: 1e-5 is a third of a 16-bit code of x. A test on the
+# update, unlike one on the residual, is not fooled by the rough residual of an
+# upsampled first guess.
+AMG_TOL = 1e-5
+# h is square-rooted into d, which magnifies its error near the rim (10x tighter).
+AMG_TOL_POISSON = 1e-6
 AMG_MAXITER = 60
 
 
@@ -145,8 +145,8 @@ class DirichletSystem:
         """Solve ``matrix @ u = rhs``; returns (n,) float64.
 
         `method` is 'amg' (plain multigrid V-cycles, see :meth:`multigrid`,
-        until a cycle changes no unknown by more than `tol` · max |u|; the hierarchy is
-        built once and reused for later right-hand sides), 'direct' (a sparse
+        until the estimated error left is below `tol` · max |u|; the
+        hierarchy is built once and reused for later right-hand sides), 'direct' (a sparse
         LU, factorised once) or 'auto' (direct below ``DIRECT_LIMIT``
         unknowns, else amg). `x0` is a first guess for amg.
         """
@@ -163,11 +163,18 @@ class DirichletSystem:
             raise ShapemapError(f"`method` must be 'auto', 'amg' or 'direct'; got {method!r}")
         ml = self.multigrid()
         u = np.zeros(self.n) if x0 is None else np.array(x0, np.float64)
+        last = None
         for _ in range(AMG_MAXITER):
             before = u.copy()
             v_cycle(ml, 0, u, rhs)
-            if np.abs(u - before).max() <= tol * max(np.abs(u).max(), 1e-300):
+            change = np.abs(u - before).max()
+            # the error left after this cycle is about change·ρ/(1 − ρ), with
+            # the contraction ρ estimated from the last two changes
+            rho = 1.0 if last is None else min(change / max(last, 1e-300), 0.9)
+            left = change if last is None else change * rho / (1 - rho)
+            if left <= tol * max(np.abs(u).max(), 1e-300):
                 break
+            last = change
         return u
 
     def multigrid(self):
@@ -254,9 +261,13 @@ def prolongation(fine_inside, coarse_index):
 
     r0, r1 = axis(r, hc)
     c0, c1 = axis(c, wc)
-    rows = np.tile(np.arange(nf), 4)
-    cells = coarse_index[np.concatenate([r0, r0, r1, r1]), np.concatenate([c0, c1, c0, c1])]
-    weights = np.repeat([9 / 16, 3 / 16, 3 / 16, 1 / 16], nf)
+    # (nf, 4) columns and weights, one row per fine pixel; built as CSR directly
+    cells = np.stack([coarse_index[r0, c0], coarse_index[r0, c1], coarse_index[r1, c0],
+                      coarse_index[r1, c1]], axis=1)
+    weights = np.broadcast_to(np.array([9 / 16, 3 / 16, 3 / 16, 1 / 16]), cells.shape)
     ok = cells >= 0
+    indptr = np.concatenate([[0], np.cumsum(ok.sum(axis=1))])
     nc = int(coarse_index.max()) + 1
-    return sp.csr_matrix((weights[ok], (rows[ok], cells[ok])), shape=(nf, nc))
+    P = sp.csr_matrix((weights[ok], cells[ok], indptr), shape=(nf, nc))
+    P.sum_duplicates()  # at the image edge near and far can be the same cell
+    return P
