@@ -5,8 +5,8 @@
 
 For each size the layer is a shape map as large as the background holding a
 glass ball whose diameter is 0.9 of the shorter side, with an RGBA foreground.
-"warm" is a render with a :class:`render.Compositor` that has rendered once
-(an artist dragging a slider); "cold" is the one-shot :func:`render.composite`,
+"warm" is a render with a :class:`render.Compositor` that has rendered once,
+with `a` changing from one render to the next (an artist dragging a slider); "cold" is the one-shot :func:`render.composite`,
 which builds its blur pyramids. The baseline is the obvious way to write the
 same equation: ``scipy.ndimage.map_coordinates(order=1)`` per channel for each
 lookup, ``scipy.ndimage.gaussian_filter`` for each blur, numpy for the rest.
@@ -14,6 +14,7 @@ Peak memory is the resident set of a fresh process rendering that size once.
 """
 
 import argparse
+import itertools
 import json
 import math
 import resource
@@ -123,7 +124,9 @@ def main(argv=None):
         for case, params in (("every effect", EVERY_EFFECT), ("refr+refl+Fresnel", REFR_REFL_FRESNEL),
                              ("every effect, linear", {**EVERY_EFFECT, "linear": True})):
             comp.render(**params)
-            warm = median_time(lambda: comp.render(**params), args.repeat)
+            # a slider drag: `a` changes every render, so the refraction and Fresnel are recomputed
+            drag = itertools.cycle(params["a"] + np.linspace(-0.05, 0.05, 7))
+            warm = median_time(lambda: comp.render(**{**params, "a": float(next(drag))}), args.repeat)
             cold = median_time(lambda: render.composite(sm, bg, env, fg, **params), max(3, args.repeat // 3))
             base = None
             if "linear" not in params:
