@@ -17,7 +17,6 @@ import argparse
 import itertools
 import json
 import math
-import resource
 import statistics
 import subprocess
 import sys
@@ -93,13 +92,20 @@ def median_time(fn, repeat):
 
 
 def peak_rss(size):
-    """Peak resident memory (MB) of a fresh process doing one cold composite at `size`."""
+    """Peak resident memory (MB) of a fresh process doing one cold composite at `size`.
+
+    Linux keeps ru_maxrss across fork and exec (a child would report this
+    parent's size), so the child resets its high-water mark through
+    /proc/self/clear_refs and reads VmHWM: (peak with inputs, peak above them).
+    """
     code = (
-        "import resource, sys; sys.path.insert(0, 'benchmarks'); import bench_composite as b, render;"
+        "import sys; sys.path.insert(0, 'benchmarks'); import bench_composite as b, render;"
+        "hwm = lambda: int([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]);"
+        "open('/proc/self/clear_refs', 'w').write('5');"
         f"h, w = b.SIZES[{size!r}]; sm, bg, env, fg = b.make_inputs(h, w);"
-        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss;"
+        "import gc; gc.collect(); open('/proc/self/clear_refs', 'w').write('5'); base = hwm();"
         "render.composite(sm, bg, env, fg, **b.EVERY_EFFECT);"
-        "print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "print(base, hwm())"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     return int(out[1]) / 1024, (int(out[1]) - int(out[0])) / 1024
@@ -139,8 +145,8 @@ def main(argv=None):
             rows.append(dict(size=name, case=case, warm_ms=warm * 1e3, cold_ms=cold * 1e3,
                              scipy_ms=None if base is None else base * 1e3))
         peak, delta = peak_rss(name)
-        print(f"{name:>9} peak memory of a cold 'every effect' render: {peak:.0f} MB "
-              f"({delta:.0f} MB above the loaded inputs)")
+        print(f"{name:>9} peak memory of a cold 'every effect' render: {peak:.0f} MB, "
+              f"of which {delta:.0f} MB above the process with its inputs loaded")
         rows.append(dict(size=name, peak_mb=peak, render_mb=delta))
     if args.json:
         with open(args.json, "w") as fh:
