@@ -299,3 +299,26 @@ def test_a_worker_that_dies_fails_its_inputs_not_the_batch(tmp_path, capsys):
     # inputs not finished by then fail with it (b.txt may or may not have been done first)
     assert batch.run_batch(args, die_on_crash, "_x", extensions=None) == 1
     assert "a.txt: its worker process died" in capsys.readouterr().err
+
+
+def test_photo2shapemap_batch_with_mask_folder(tmp_path, capsys):
+    from authoring.cli.photo2shapemap import main as photo2shapemap
+
+    v, u = np.mgrid[0:48, 0:48].astype(np.float32)
+    for k in range(2):  # a ball lit red from the right and green from above, on a flat blue backdrop
+        x, y = (u - 24 - k) / 16, (24 - v) / 16
+        inside = (x**2 + y**2 < 1)[..., None]
+        photo = np.where(inside, np.dstack([np.clip(x, 0, 1), np.clip(y, 0, 1), np.zeros_like(x)]), [0.1, 0.2, 0.9])
+        render.write_image(tmp_path / f"ball{k}.png", photo.astype(np.float32))
+    (tmp_path / "cut.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")
+    outs = {}
+    for jobs in ("1", "2"):
+        out = tmp_path / f"maps{jobs}"
+        status = photo2shapemap([str(tmp_path / "*.png"), "-o", str(out), "--save-mask", str(tmp_path / "masks"),
+                                 "--jobs", jobs, "--quiet"])
+        assert status == 1 and "cut.png" in capsys.readouterr().err
+        outs[jobs] = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(outs["1"]) == ["ball0_shape.png", "ball1_shape.png"] and outs["1"] == outs["2"]
+    assert sorted(p.name for p in (tmp_path / "masks").iterdir()) == ["ball0_mask.png", "ball1_mask.png"]
+    mask = render.read_image(tmp_path / "masks" / "ball0_mask.png")[..., 0]
+    assert mask.sum() == pytest.approx(np.pi * 16**2, rel=0.15)  # the ball's area

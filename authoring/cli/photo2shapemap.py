@@ -3,11 +3,13 @@
 import argparse
 from pathlib import Path
 
+from render.batch import add_batch_args, run_batch
 from render.clitools import make_parser, progress, run_cli
 
 EPILOG = """examples:
   photo2shapemap bottle.jpg -o bottle_shape.png
   photo2shapemap shot.png --clean-plate plate.png --thickness dome --denoise guided -o shape.png
+  photo2shapemap shoot/*.jpg -o maps/ --save-mask masks/ --jobs 2      # a batch: maps/<name>_shape.png
 """
 
 
@@ -41,7 +43,9 @@ def build_parser():
         "green light above (or below), each filling a half-space: the photo's linear red and "
         "green are the normal's x and y, up to albedo and exposure (docs/photo2shapemap.md).",
         EPILOG)
-    p.add_argument("photo", help="the photo (PNG, JPEG, TIFF; sRGB-encoded unless --input-linear)")
+    p.add_argument("photo", nargs="+", help="the photo (PNG, JPEG, TIFF; sRGB-encoded unless --input-linear); "
+                   "several, a folder, a glob or a sequence p_%%04d.png make a batch (-o, --save-mask and "
+                   "--preview are then folders)")
     p.add_argument("-o", "--output", required=True,
                    help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
     g = p.add_argument_group("object mask (first given wins; default automatic)")
@@ -106,6 +110,7 @@ def build_parser():
     p.add_argument("--preview", metavar="PNG",
                    help="also write the shape map composited over the shipped background")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_batch_args(p)
     return p
 
 
@@ -170,9 +175,14 @@ def _handle(args):
 def main(argv=None):
     """Run photo2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
     try:
-        return run_cli(build_parser(), _handle, argv)
+        return run_cli(build_parser(), _batch, argv)
     except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
         return exc.code if isinstance(exc.code, int) else 1
+
+
+def _batch(args):
+    return run_batch(args, _handle, "_shape", input="photo",
+                     also={"save_mask": "_mask.png", "preview": "_preview.png"})
 
 
 if __name__ == "__main__":
