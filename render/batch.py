@@ -263,7 +263,8 @@ def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=
     Returns
     -------
     runs : list of (str, argparse.Namespace)
-        Every namespace has absolute paths, ``quiet=True`` and no batch options.
+        Every namespace has absolute paths (inputs, outputs, and any other
+        option naming an existing file), ``quiet=True`` and no batch options.
     """
     specs = _as_list(getattr(args, input))
     sequences = {name: expand_sequence(getattr(args, name)) for name in paired
@@ -309,7 +310,7 @@ def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=
         if key in inputs:
             raise ShapemapError(f"output {out} is also an input; refusing to overwrite it")
         taken[key] = name_from
-        ns = argparse.Namespace(**vars(args))
+        ns = argparse.Namespace(**{k: _absolute(v) for k, v in vars(args).items()})
         for name, value in row.items():
             setattr(ns, name, None if value is None else os.path.abspath(value))
         setattr(ns, output, str(key))
@@ -321,6 +322,14 @@ def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=
                 setattr(ns, name, value)
         runs.append((str(name_from), ns))
     return runs
+
+
+def _absolute(value):
+    """An existing relative file name (with a suffix, so never a keyword such as 'inflate')
+    made absolute, so that a worker started elsewhere (Dask) finds it; anything else as it is."""
+    if isinstance(value, str) and Path(value).suffix and not os.path.isabs(value) and os.path.isfile(value):
+        return os.path.abspath(value)
+    return value
 
 
 def run_one(handler, name, args):

@@ -322,3 +322,15 @@ def test_photo2shapemap_batch_with_mask_folder(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "masks").iterdir()) == ["ball0_mask.png", "ball1_mask.png"]
     mask = render.read_image(tmp_path / "masks" / "ball0_mask.png")[..., 0]
     assert mask.sum() == pytest.approx(np.pi * 16**2, rel=0.15)  # the ball's area
+
+
+def test_relative_file_options_reach_workers_as_absolute_paths(scene, monkeypatch):
+    import argparse
+
+    monkeypatch.chdir(scene)
+    ns = argparse.Namespace(shape=["shots/bottle0.png", "shots/bottle1.png"], environment="env.png",
+                            thickness="inflate", a="0.5", output="out", jobs=2, dask=None, quiet=False)
+    runs = batch.plan_batch(ns, "_comp", input="shape")
+    for name, run in runs:
+        assert run.environment == str(scene / "env.png") and run.shape == str(scene / name)
+        assert (run.thickness, run.a, run.jobs, run.quiet) == ("inflate", "0.5", 1, True)
