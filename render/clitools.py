@@ -2,7 +2,7 @@
 
 A tool is ``main(argv=None) -> int``: it builds an ``argparse`` parser, then
 hands a handler to :func:`run_cli`, which turns expected failures (bad input)
-into one line on stderr and exit status 2. Anything else is a bug and keeps
+into one line on stderr and returns exit status 2. Anything else is a bug and keeps
 its traceback.
 """
 
@@ -26,23 +26,37 @@ def run_cli(parser, handler, argv=None):
     Returns
     -------
     status : int
+        0 on success, 2 for bad input or a usage error (one line on stderr),
+        130 when interrupted; ``--help`` returns 0. Nothing raises SystemExit,
+        so in-process callers and tests get the status as a value.
     """
-    args = parser.parse_args(argv)
     try:
+        args = parser.parse_args(argv)
         status = handler(args)
+    except SystemExit as exc:  # argparse (--help, usage errors) and parser.exit
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except (ShapemapError, OSError) as exc:
         msg = str(exc) or exc.__class__.__name__
         if isinstance(exc, OSError) and getattr(exc, "filename", None) and str(exc.filename) not in msg:
             msg = f"{exc.filename}: {msg}"
-        parser.exit(2, f"{parser.prog}: error: {msg.splitlines()[0]}\n")
+        print(f"{parser.prog}: error: {msg.splitlines()[0]}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
-        parser.exit(130, f"{parser.prog}: interrupted; nothing was written\n")
+        print(f"{parser.prog}: interrupted; nothing was written", file=sys.stderr)
+        return 130
     return 0 if status is None else int(status)
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        # one line, like every other bad input (argparse would print the usage too)
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def make_parser(prog, description, epilog=None):
-    """An ``ArgumentParser`` with the project's look: raw epilog with examples."""
-    return argparse.ArgumentParser(
+    """An ``ArgumentParser`` with the project's look: raw epilog with examples,
+    usage errors in one line."""
+    return _Parser(
         prog=prog,
         description=description,
         epilog=epilog,

@@ -97,9 +97,8 @@ def test_unusable_arguments_are_status_2_and_write_nothing(scene, capsys, inputs
     (scene / "other").mkdir()
     (scene / "other" / "bottle0.png").write_bytes((scene / "shots" / "bottle0.png").read_bytes())
     (scene / "shots" / "bottle0_comp.png").write_bytes(b"")
-    with pytest.raises(SystemExit) as exc:
-        main(comp_args(scene, *[scene / i for i in inputs], out=scene / "shots"))
-    assert exc.value.code == 2
+    code = main(comp_args(scene, *[scene / i for i in inputs], out=scene / "shots"))
+    assert code == 2
     assert message in capsys.readouterr().err
     assert (scene / "shots" / "bottle0_comp.png").read_bytes() == b""
 
@@ -130,9 +129,9 @@ def test_dask_local_cluster_gives_the_same_bytes(scene, capsys):
 def test_unreachable_dask_scheduler_is_status_2(scene, capsys):
     import dask
 
-    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(SystemExit) as exc:
-        main(comp_args(scene, scene / "shots", out=scene / "x", extra=["--dask", "tcp://127.0.0.1:1"]))
-    assert exc.value.code == 2
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        code = main(comp_args(scene, scene / "shots", out=scene / "x", extra=["--dask", "tcp://127.0.0.1:1"]))
+    assert code == 2
     assert "--dask" in capsys.readouterr().err
 
 
@@ -159,9 +158,8 @@ def test_numbered_sequences_of_shape_maps_and_backgrounds(scene):
     assert sorted(p.name for p in out2.iterdir()) == [f"plate_{k:04d}_comp.png" for k in (1, 2, 3)]
     # sequences with different frames are unusable
     (seq / "plate_0004.png").write_bytes((seq / "plate_0003.png").read_bytes())
-    with pytest.raises(SystemExit) as exc:
-        main([str(seq / "shape_%04d.png"), "-b", str(seq / "plate_%04d.png"), "-o", str(scene / "f3"), "-q"])
-    assert exc.value.code == 2 and not (scene / "f3").exists()
+    code = main([str(seq / "shape_%04d.png"), "-b", str(seq / "plate_%04d.png"), "-o", str(scene / "f3"), "-q"])
+    assert code == 2 and not (scene / "f3").exists()
 
 
 def test_passes_in_a_batch_go_to_one_folder_per_input(scene):

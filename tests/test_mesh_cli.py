@@ -54,9 +54,7 @@ def test_preview_is_a_composite_over_the_shipped_background(sphere_ply, tmp_path
     img = render.read_image(prev)
     assert img.shape == (64, 64, 3)
     sm = render.read_shapemap(out)
-    from authoring.cli.mesh2shapemap import preview_image
-
-    assert np.abs(img - preview_image(sm)).max() <= 1 / 255 + 1e-6  # 8-bit PNG of the same
+    assert np.abs(img - render.preview(sm)).max() <= 1 / 255 + 1e-6  # 8-bit PNG of the same
     # outside the object the preview is the shipped background, scaled to cover the map
     # (640x427 -> 96x64) and centre-cropped to 64x64
     import cv2
@@ -91,9 +89,8 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, make, ex
 
     src = make(tmp_path)
     out, prev = tmp_path / "out.png", tmp_path / "prev.png"
-    with pytest.raises(SystemExit) as exc:
-        main([str(src), "-o", str(out), "--preview", str(prev), "-q", *extra])
-    assert exc.value.code == 2
+    code = main([str(src), "-o", str(out), "--preview", str(prev), "-q", *extra])
+    assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("mesh2shapemap: error:") and re.search(needle, err)
     assert not out.exists() and not prev.exists()
@@ -101,9 +98,8 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, make, ex
 
 
 def test_refuses_to_overwrite_its_input(sphere_ply, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main([str(sphere_ply), "-o", str(sphere_ply)])
-    assert exc.value.code == 2 and "refusing to overwrite" in capsys.readouterr().err
+    code = main([str(sphere_ply), "-o", str(sphere_ply)])
+    assert code == 2 and "refusing to overwrite" in capsys.readouterr().err
 
 
 def test_parse_size():
@@ -112,8 +108,7 @@ def test_parse_size():
 
 
 def test_help_lists_every_flag(capsys):
-    with pytest.raises(SystemExit):
-        main(["--help"])
+    assert main(["--help"]) == 0
     text = capsys.readouterr().out
     for flag in ("--size", "--view", "--rotate", "--margin", "--extent", "--samples", "--thickness",
                  "--thickness-scale", "--flat", "--crease", "--backend", "--bits", "--preview", "--quiet"):

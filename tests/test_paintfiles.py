@@ -185,23 +185,20 @@ def test_a_toml_sidecar_sets_parameters_and_flags_win(painting):
     want = render.composite(*args, a=0.2, **base)
     assert np.abs(render.read_image(out) - want).max() <= 0.5 / 65535 + 1e-7
     (tmp_path / "painting.toml").write_text("sharpness = 3\n")
-    with pytest.raises(SystemExit) as exc:
-        main([str(ora), "-o", str(tmp_path / "bad.png"), "-q"])
-    assert exc.value.code == 2 and not (tmp_path / "bad.png").exists()
+    code = main([str(ora), "-o", str(tmp_path / "bad.png"), "-q"])
+    assert code == 2 and not (tmp_path / "bad.png").exists()
 
 
 def test_a_painting_without_a_shape_layer_names_its_layers(tmp_path, capsys):
     write_test_ora(tmp_path / "p.ora", [("Layer 1", np.zeros((4, 4, 3), np.uint8), 0, 0, 1.0),
                                         ("background", np.zeros((4, 4, 3), np.uint8), 0, 0, 1.0)], (4, 4))
-    with pytest.raises(SystemExit) as exc:
-        main([str(tmp_path / "p.ora"), "-o", str(tmp_path / "o.png"), "-q"])
-    assert exc.value.code == 2
+    code = main([str(tmp_path / "p.ora"), "-o", str(tmp_path / "o.png"), "-q"])
+    assert code == 2
     err = capsys.readouterr().err
     assert "no layer named shape" in err and "'Layer 1'" in err
     (tmp_path / "junk.ora").write_bytes(b"not a zip")
-    with pytest.raises(SystemExit) as exc:
-        main([str(tmp_path / "junk.ora"), "-o", str(tmp_path / "o.png"), "-q"])
-    assert exc.value.code == 2 and "OpenRaster" in capsys.readouterr().err
+    code = main([str(tmp_path / "junk.ora"), "-o", str(tmp_path / "o.png"), "-q"])
+    assert code == 2 and "OpenRaster" in capsys.readouterr().err
 
 
 def test_a_16_bit_psd_from_psd_tools_is_read_code_for_code(tmp_path):

@@ -197,9 +197,8 @@ def test_bad_input_is_one_line_and_status_2(files, argv, message, capsys):
     names = {"missing": files / "missing.png", "shape": files / "shape.png", "bg": files / "bg.png",
              "out": files / "out.png", "nan": files / "nan.npy", "garbage": files / "garbage.png"}
     before = sorted(p.name for p in files.iterdir())
-    with pytest.raises(SystemExit) as exc:
-        main([a.format(**names) for a in argv])
-    assert exc.value.code == 2
+    code = main([a.format(**names) for a in argv])
+    assert code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err
     assert sorted(p.name for p in files.iterdir()) == before  # nothing written
@@ -216,8 +215,7 @@ def test_console_script_help_and_error():
 def test_output_is_untouched_when_a_render_fails(files, capsys):
     out = files / "out.png"
     out.write_bytes(b"previous")
-    with pytest.raises(SystemExit):
-        run(files, "--w", "0", "-o", out)
+    assert run(files, "--w", "0", "-o", out) == 2
     assert out.read_bytes() == b"previous"
     assert_array_equal(sorted(p.name for p in files.iterdir() if p.name.startswith(".")), [])
 

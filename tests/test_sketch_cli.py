@@ -23,9 +23,8 @@ def disk_rgba(n=96, radius=36.0):
 
 
 def run_bad(argv, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
+    code = main(argv)
+    assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     return err
@@ -87,13 +86,15 @@ def test_preview_is_a_composite_over_the_shipped_background(tmp_path):
     out, prev = tmp_path / "map.png", tmp_path / "prev.png"
     assert main([str(src), "-o", str(out), "--preview", str(prev), "-q"]) == 0
     image = render.read_image(prev)
-    bg = render.default_background()
-    assert image.shape == bg.shape
-    # outside the centred 96×96 layer it is the background (8-bit); inside it is not
-    h, w = bg.shape[:2]
-    top, left = (h - 96) // 2, (w - 96) // 2
-    assert np.abs(image[:top - 2] - bg[:top - 2]).max() <= 1 / 255 + 1e-6
-    assert np.abs(image[top + 38:top + 58, left + 38:left + 58] - bg[top + 38:top + 58, left + 38:left + 58]).mean() > 0.02
+    sm = render.read_shapemap(out)
+    assert image.shape == sm.shape + (3,)
+    # outside the disk it is the shipped background, scaled to cover the map (640x427 ->
+    # 144x96) and centre-cropped to 96x96 (8-bit); through the disk it is refracted
+    import cv2
+
+    bg = cv2.resize(render.default_background(), (144, 96), interpolation=cv2.INTER_AREA)[:, 24:120]
+    assert np.abs(image - bg)[sm.c == 0].max() <= 1 / 255 + 1e-6
+    assert np.abs(image - bg)[sm.c == 1].mean() > 0.02
 
 
 def test_open_outline_says_where_and_writes_nothing(tmp_path, capsys):
@@ -141,9 +142,8 @@ def test_missing_file_overwrite_and_bad_flags(tmp_path, capsys):
 
 
 def test_help_lists_every_flag(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["--help"])
-    assert exc.value.code == 0
+    code = main(["--help"])
+    assert code == 0
     text = capsys.readouterr().out
     for flag in ["--mode", "--invert", "--close-gaps", "--size", "--margin", "--fill-rule", "--edge-strength",
                  "--thickness", "--gamma", "--max-thickness", "--creases", "--crease-sign", "--bits",

@@ -330,18 +330,15 @@ def test_limits_host_and_origin(small_studio):
 
 
 def test_cli_help_and_errors(capsys, tmp_path):
-    with pytest.raises(SystemExit) as exc:
-        shapestudio(["--help"])
-    assert exc.value.code == 0
+    code = shapestudio(["--help"])
+    assert code == 0
     help_text = capsys.readouterr().out
     assert "--host" in help_text and "127.0.0.1" in help_text and "examples:" in help_text
     assert studio.cli.build_parser().parse_args([]).host == "127.0.0.1"
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"not an image")
-    with pytest.raises(SystemExit) as exc:
-        shapestudio([str(bad), "--no-browser"])
-    assert exc.value.code == 2
+    code = shapestudio([str(bad), "--no-browser"])
+    assert code == 2
     assert "bad.png: not an image" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exc:
-        shapestudio([str(tmp_path / "missing.png"), "--no-browser"])
-    assert exc.value.code == 2
+    code = shapestudio([str(tmp_path / "missing.png"), "--no-browser"])
+    assert code == 2

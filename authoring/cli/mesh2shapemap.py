@@ -26,7 +26,6 @@ def build_parser():
 
     p = make_parser("mesh2shapemap", "Render a shape map (x, y = view-space normal, d = thickness, "
                     "c = coverage; SPEC §2) of a mesh.", EPILOG)
-    p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
     p.add_argument("mesh", nargs="+", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened); "
                    "several, a folder, a glob or a sequence m_%%04d.obj make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
@@ -88,23 +87,6 @@ def parse_size(text):
     return (vals[0], vals[-1])
 
 
-def preview_image(sm):
-    """The shape map composited over the shipped background, resized to cover it."""
-    import cv2
-    import numpy as np
-
-    import render
-
-    H, W = sm.shape
-    bg = render.default_background()
-    k = max(W / bg.shape[1], H / bg.shape[0])
-    bw, bh = max(W, round(bg.shape[1] * k)), max(H, round(bg.shape[0] * k))
-    bg = cv2.resize(bg, (bw, bh), interpolation=cv2.INTER_AREA if k < 1 else cv2.INTER_LINEAR)
-    y0, x0 = (bh - H) // 2, (bw - W) // 2
-    bg = np.ascontiguousarray(bg[y0:y0 + H, x0:x0 + W])
-    return render.composite(sm, bg, render.default_environment())
-
-
 def _run(args):
     import render
     from authoring.mesh import MeshRepairWarning, mesh_to_shapemap
@@ -134,7 +116,7 @@ def _run(args):
     for w in caught:
         if not args.quiet:
             print(f"mesh2shapemap: warning: {w.message}", file=__import__("sys").stderr)
-    preview = preview_image(sm) if args.preview else None
+    preview = render.preview(sm) if args.preview else None
     render.write_shapemap(args.output, sm, bits=args.bits)
     if preview is not None:
         render.write_image(args.preview, preview, bits=8)

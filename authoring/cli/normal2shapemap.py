@@ -68,7 +68,7 @@ def _thickness(text):
 def _handle(args):
     import render
     from authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
-    from authoring.photo import preview, read_codes
+    from authoring.photo import read_codes
 
     outputs = [o for o in (args.output, args.preview) if o]
     for out in outputs:
@@ -91,7 +91,7 @@ def _handle(args):
                                        thickness=thickness, allow_non_unit=args.allow_non_unit,
                                        tolerance=10 / 127 if jpeg else None)
         bar.update(1)
-        shown = preview(sm) if args.preview else None
+        shown = render.preview(sm) if args.preview else None
         bar.update(1)
     for w in caught:
         if not issubclass(w.category, NormalMapWarning):
@@ -106,10 +106,7 @@ def _handle(args):
 
 def main(argv=None):
     """Run normal2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
-    try:
-        return run_cli(build_parser(), _batch, argv)
-    except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
-        return exc.code if isinstance(exc.code, int) else 1
+    return run_cli(build_parser(), _batch, argv)
 
 
 def _batch(args):

@@ -138,7 +138,7 @@ def _thickness(args, shape):
 
 def _handle(args):
     import render
-    from authoring.photo import photo_to_shapemap, preview, read_codes
+    from authoring.photo import photo_to_shapemap, read_codes
 
     outputs = [o for o in (args.output, args.save_mask, args.preview) if o]
     inputs = [args.photo, args.mask, args.clean_plate, args.thickness]
@@ -163,7 +163,7 @@ def _handle(args):
             outside=args.outside, blue_hint=not args.no_blue_hint,
             max_grabcut_pixels=int(args.grabcut_megapixels * 1e6),
             on_step=lambda label: bar.update(1))
-        shown = preview(sm) if args.preview else None
+        shown = render.preview(sm) if args.preview else None
     render.write_shapemap(args.output, sm, bits=args.bits)
     if args.save_mask:
         render.write_image(args.save_mask, sm.c, bits=8)
@@ -174,10 +174,7 @@ def _handle(args):
 
 def main(argv=None):
     """Run photo2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
-    try:
-        return run_cli(build_parser(), _batch, argv)
-    except SystemExit as exc:  # argparse and run_cli exit; in-process callers get the status
-        return exc.code if isinstance(exc.code, int) else 1
+    return run_cli(build_parser(), _batch, argv)
 
 
 def _batch(args):

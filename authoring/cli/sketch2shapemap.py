@@ -39,7 +39,6 @@ def build_parser():
 
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
                     "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
-    p.error = lambda msg: p.exit(2, f"{p.prog}: error: {msg}\n")  # one line, as every bad input
     p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, or an .svg file; several, "
                    "a folder, a glob or a sequence s_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
@@ -84,23 +83,6 @@ def build_parser():
     return p
 
 
-def preview_image(sm):
-    """The map composited at the centre of the shipped background (scaled to hold it)."""
-    import cv2
-    import numpy as np
-
-    import render
-
-    h, w = sm.shape
-    bg = render.default_background()
-    k = max(1.0, w / bg.shape[1], h / bg.shape[0])
-    if k > 1:
-        bg = cv2.resize(bg, (int(np.ceil(bg.shape[1] * k)), int(np.ceil(bg.shape[0] * k))),
-                        interpolation=cv2.INTER_LINEAR)
-    at = ((bg.shape[1] - w) // 2, (bg.shape[0] - h) // 2)
-    return render.composite(sm, bg, render.default_environment(), at=at)
-
-
 def handle(args):
     import render
     from authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
@@ -123,7 +105,7 @@ def handle(args):
                                 gamma=args.gamma, max_thickness=args.max_thickness, creases=creases,
                                 crease_sign=args.crease_sign, solver=args.solver,
                                 progress=lambda stage: bar.update())
-        preview = preview_image(sm) if args.preview else None
+        preview = render.preview(sm) if args.preview else None
     # everything is computed before anything is written
     render.write_shapemap(args.output, sm, bits=args.bits)
     if preview is not None:

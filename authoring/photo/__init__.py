@@ -21,7 +21,6 @@ from ._photo import (
     srgb_to_linear,
 )
 from ._io import read_codes
-from ._preview import preview
 
 __all__ = [
     "apply_levels",
@@ -35,7 +34,6 @@ __all__ = [
     "grabcut_mask",
     "object_mask",
     "photo_to_shapemap",
-    "preview",
     "read_codes",
     "srgb_to_linear",
 ]
