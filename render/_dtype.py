@@ -69,3 +69,28 @@ def split_alpha(image):
     if c == 3:
         return image, None
     return image[:, :, :3], image[:, :, 3]
+
+
+def as_plane(image, shape, *, name="image", of="the shape map"):
+    """One float32 (H, W) plane of `image`: its alpha if it has one, else its first channel.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, C) array
+    shape : (int, int)
+        The (H, W) the plane must have.
+    name, of : str
+        Name the parameter and what it must match, in the error message.
+
+    Examples
+    --------
+    >>> as_plane(np.full((2, 3, 4), 255, np.uint8), (2, 3)).shape
+    (2, 3)
+    """
+    values = as_float32(image)
+    if values.ndim == 3:
+        values = values[:, :, -1] if values.shape[2] in (2, 4) else values[:, :, 0]
+    if values.shape != tuple(shape):
+        raise ShapemapError(f"`{name}` is {values.shape[1]}x{values.shape[0]} but {of} is "
+                            f"{shape[1]}x{shape[0]}; they must be the same size")
+    return values

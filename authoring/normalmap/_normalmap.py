@@ -5,7 +5,7 @@ import warnings
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32
+from render import ShapeMap, ShapemapError, as_float32, as_plane
 
 # Zero code and codes per unit (SPEC §2), per integer depth.
 _ZERO = {np.dtype(np.uint8): (128.0, 127.0), np.dtype(np.uint16): (32768.0, 32767.0)}
@@ -213,9 +213,9 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
     shape = normals.shape[:2]
     bits = 16 if image.dtype == np.uint16 else 8
     if mask is not None:
-        coverage = _as_plane(mask, shape, "mask")
+        coverage = as_plane(mask, shape, name="mask", of="the normal map")
     elif alpha is not None:
-        coverage = _as_plane(alpha, shape, "alpha")
+        coverage = as_plane(alpha, shape, name="alpha", of="the normal map")
     elif image.shape[2] >= 4 and not np.all(as_float32(image[:, :, 3]) >= 1):
         coverage = as_float32(image[:, :, 3]).copy()
     else:
@@ -257,7 +257,7 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
             raise ShapemapError(f"a constant thickness must be in [0, 1]; got {t}")
         d = np.full(shape, t, np.float32)
     else:
-        d = np.clip(_as_plane(thickness, shape, "thickness"), 0, 1)
+        d = np.clip(as_plane(thickness, shape, name="thickness", of="the normal map"), 0, 1)
     out = np.empty(shape + (4,), np.float32)
     keep = coverage > 0
     np.multiply(unit[:, :, 0], keep, out=out[:, :, 0])
@@ -267,12 +267,3 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
     return ShapeMap(out)
 
 
-def _as_plane(values, shape, name):
-    values = as_float32(values)
-    if values.ndim == 3:
-        # An RGBA or grey+alpha image gives its alpha; otherwise the first channel.
-        values = values[:, :, -1] if values.shape[2] in (2, 4) else values[:, :, 0]
-    if values.shape != shape:
-        raise ShapemapError(f"`{name}` is {values.shape[1]}x{values.shape[0]} but the normal map is "
-                            f"{shape[1]}x{shape[0]}; they must be the same size")
-    return values

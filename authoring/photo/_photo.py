@@ -12,7 +12,7 @@ import functools
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32
+from render import ShapeMap, ShapemapError, as_float32, as_plane
 
 from ._mask import (
     clean_plate_mask,
@@ -240,17 +240,6 @@ def dome_thickness(mask):
     return (np.sqrt(1 - (1 - t) ** 2) * mask).astype(np.float32)
 
 
-def _as_mask(mask, shape, name):
-    mask = as_float32(mask)
-    if mask.ndim == 3:
-        # An RGBA or grey+alpha image gives its alpha; otherwise the first channel.
-        mask = mask[:, :, -1] if mask.shape[2] in (2, 4) else mask[:, :, 0]
-    if mask.shape != shape:
-        raise ShapemapError(f"`{name}` is {mask.shape[1]}x{mask.shape[0]} but the photo is "
-                            f"{shape[1]}x{shape[0]}; they must be the same size")
-    return mask
-
-
 def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", key_color=None,
                       threshold=None, red_from="right", green_from="top", linear=False,
                       levels="auto", denoise="none", denoise_radius=4, denoise_eps=1e-3,
@@ -350,7 +339,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
 
     soft = None
     if mask is not None:
-        m = _as_mask(mask, shape, "mask")
+        m = as_plane(mask, shape, name="mask", of="the photo")
         hard = m > 0.5
         if np.any((m > 0.01) & (m < 0.99)):
             soft = np.clip(m, 0, 1)
@@ -427,7 +416,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
             raise ShapemapError(f"a constant thickness must be in [0, 1]; got {t}")
         d = np.full(shape, t, np.float32)
     else:
-        d = np.clip(_as_mask(thickness, shape, "thickness"), 0, 1)
+        d = np.clip(as_plane(thickness, shape, name="thickness", of="the photo"), 0, 1)
     paint = np.asarray(OUTSIDE[outside], np.float32)
     out = np.empty(shape + (4,), np.float32)
     out[:, :, :2] = xy
