@@ -22,6 +22,7 @@ from ._format import as_shapemap, read_image
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
+from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
 
 #: Every parameter of :func:`composite` with its default (SPEC §5).
 DEFAULTS = {
@@ -46,6 +47,10 @@ DEFAULTS = {
     "tile": False,
     "linear": False,
     "allow_extreme": False,
+    "optics": "artistic",  # or "snell": physical refraction (render/_snell.py, docs/snell.md)
+    "object_depth": 1.0,
+    "bg_distance": 1.0,
+    "back": "mirror",
 }
 REFLECTION_MODES = ("sphere", "plane")
 #: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
@@ -74,20 +79,26 @@ def resolve_params(params):
         if not (np.isfinite(p["ior"]) and p["ior"] > 0):
             raise ShapemapError(f"`ior` must be a positive number; got {p['ior']!r}")
         p["a"] = math.log2(p["ior"])
-    for name in ("a", "alpha_g", "scale", "w", "translucency", "adaptive_blur", "env_distance"):
+    for name in ("a", "alpha_g", "scale", "w", "translucency", "adaptive_blur", "env_distance",
+                 "object_depth", "bg_distance"):
         try:
             p[name] = float(p[name])
         except (TypeError, ValueError):
             raise ShapemapError(f"`{name}` must be a number; got {p[name]!r}") from None
         if not math.isfinite(p[name]):
             raise ShapemapError(f"`{name}` must be finite; got {p[name]!r}")
-    if not p["allow_extreme"] and not -1 <= p["a"] <= 1:
-        raise ShapemapError(f"`a` must lie in [-1, 1] (got {p['a']:g}); pass allow_extreme=True (--allow-extreme) to go beyond")
+    if p["optics"] not in OPTICS_MODES:
+        raise ShapemapError(f"`optics` must be one of {', '.join(OPTICS_MODES)}; got {p['optics']!r}")
+    if p["back"] not in BACK_MODES:
+        raise ShapemapError(f"`back` must be one of {', '.join(BACK_MODES)}; got {p['back']!r}")
+    lim = 2 if p["optics"] == "snell" else 1  # Snell mode: real indices from 1/4 to 4 (diamond: 2.42)
+    if not p["allow_extreme"] and not -lim <= p["a"] <= lim:
+        raise ShapemapError(f"`a` must lie in [-{lim}, {lim}] (got {p['a']:g}); pass allow_extreme=True (--allow-extreme) to go beyond")
     if not 0 <= p["alpha_g"] <= 1:
         raise ShapemapError(f"`alpha_g` must lie in [0, 1]; got {p['alpha_g']:g}")
     if not 0 < p["w"] <= 1:
         raise ShapemapError(f"`w` must lie in (0, 1]; got {p['w']:g}")
-    for name in ("scale", "translucency", "adaptive_blur", "env_distance"):
+    for name in ("scale", "translucency", "adaptive_blur", "env_distance", "object_depth", "bg_distance"):
         if p[name] < 0:
             raise ShapemapError(f"`{name}` must not be negative; got {p[name]:g}")
     gloss = p["gloss"]
@@ -234,6 +245,8 @@ class Compositor:
 
     def _lookups(self, lay, p):
         """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection."""
+        if p["optics"] == "snell":
+            return snell_lookups(self, lay, p)
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
         cols = cv2.scaleAdd(g.dx, -k, g.cols)
@@ -529,7 +542,19 @@ def composite(shape, background, environment=None, foreground=None, **params):
     linear : bool
         Composite in linear light (inputs and output are sRGB).
     allow_extreme : bool
-        Let `a` leave [−1, 1].
+        Let `a` leave [−1, 1] ([−2, 2] in Snell mode).
+    optics : {'artistic', 'snell'}
+        The paper's linear refraction, or Snell's law through the object
+        onto a background plane (docs/snell.md); Snell mode uses
+        η = `ior` (or 2^a), and its own Fresnel unless curves are given.
+    object_depth : float, default 1
+        Snell mode: thickness d = 1 is this many layer shorter sides.
+    bg_distance : float, default 1
+        Snell mode: the background plane's distance behind the layer's
+        middle, layer shorter sides.
+    back : {'mirror', 'flat'}
+        Snell mode: the back surface is the front mirrored about the
+        mid-plane, or a plane.
 
     Returns
     -------

@@ -11,6 +11,7 @@ from ._io import check_output_path
 from ._sample import EDGE_MODES
 from ._scene import gloss_from_map, load_scene, render_scene
 from ._sequence import parse_sweep, write_sequence
+from ._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
 from .paintfiles import is_paintfile, shapecomp_painting, write_passes
 from .clitools import make_parser, pair, progress, run_cli
@@ -21,6 +22,7 @@ examples:
   shapecomp samples/sphere/shape.png -b photo.jpg -e sky.png --ior 1.5 --gloss 3 --at 120,40 -o out.png
   shapecomp samples/sphere/shape.png --sweep a=-1:1:24 --fps 12 -o sweep.gif
   shapecomp --scene samples/scene.toml -o scene.png
+  shapecomp samples/sphere/shape.png --optics snell --ior 1.5 --w 1 --bg-distance 2 -o glass.png
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
 
@@ -33,7 +35,7 @@ layer shorter sides, --at is the layer's top-left corner in background pixels.
 # flag name -> composite() keyword, for the parameters passed through as they are
 _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
          "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center",
-         "at", "edge", "tile", "linear", "allow_extreme")
+         "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back")
 
 
 def build_parser():
@@ -87,6 +89,20 @@ def build_parser():
                    help="curve t:f,t:f,... for a = +1 (default: Schlick, entering glass)")
     g.add_argument("--fresnel-t", choices=FRESNEL_T_CHOICES, default=DEFAULTS["fresnel_t"],
                    help="incidence parameter: euclid |(x,y)|, linf max(|x|,|y|), nz 1 - n_z (default %(default)s)")
+    g = p.add_argument_group("physical refraction (docs/snell.md)")
+    g.add_argument("--optics", choices=OPTICS_MODES, default=DEFAULTS["optics"],
+                   help="artistic: the paper's linear refraction; snell: Snell's law through the object onto a "
+                        "background plane, with eta = --ior or 2^a (default %(default)s)")
+    g.add_argument("--object-depth", type=float, default=DEFAULTS["object_depth"], metavar="L",
+                   help="snell: thickness d = 1 is L layer shorter sides (default %(default)s)")
+    g.add_argument("--bg-distance", type=float, default=DEFAULTS["bg_distance"], metavar="D",
+                   help="snell: the background plane lies D layer shorter sides behind the layer's middle "
+                        "(default %(default)s)")
+    g.add_argument("--back", choices=BACK_MODES, default=DEFAULTS["back"],
+                   help="snell: back surface = the front mirrored about the mid-plane, or flat (default %(default)s)")
+    g.add_argument("--suggest-a", action="store_true",
+                   help="print the artistic a that best matches the snell mode for these --ior, --object-depth, "
+                        "--bg-distance, --back, --w, and render the artistic composite with it")
     g = p.add_argument_group("layer and output")
     g.add_argument("--alpha-g", type=float, default=DEFAULTS["alpha_g"], metavar="G",
                    help="global opacity of the foreground in [0, 1] (default %(default)s)")
@@ -114,12 +130,31 @@ def _params(args):
     return params
 
 
+def _suggested(shape, params):
+    """--suggest-a: the artistic parameters closest to the Snell setup in `params` (printed)."""
+    from ._composite import resolve_params
+    from ._snell import suggest_a
+
+    p = resolve_params({**params, "optics": "snell"})
+    a = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
+                  scale=p["scale"], w=p["w"], back=p["back"])
+    print(f"suggested a = {a:.4f} at --scale {p['scale']:g} (a*s = {a * p['scale']:.4f})")
+    params = {**params, "optics": "artistic", "a": a}
+    params.pop("ior", None)
+    if abs(a) > 1 and not p["allow_extreme"]:
+        params["a"], params["scale"] = (1.0 if a > 0 else -1.0), abs(a) * p["scale"]
+        print(f"outside [-1, 1]: rendering with --a {params['a']:g} --scale {params['scale']:.4f} (the same a*s)")
+    return params
+
+
 def _run(args):
     if args.passes and (args.scene or args.sweep):
         raise ShapemapError("--passes writes the passes of one layer and one frame; not with --scene or --sweep")
     if args.scene:
         if args.shape:
             raise ShapemapError("give either SHAPE or --scene, not both")
+        if args.suggest_a:
+            raise ShapemapError("--suggest-a works on one SHAPE, not on a --scene")
         scene = load_scene(args.scene)
         check_output_path(args.output, [args.scene, *scene.inputs()])
         bits = args.bits or scene.bits or image_bits(scene.background)
@@ -139,6 +174,8 @@ def _run(args):
             raise ShapemapError(f"{path}: no such file")
     comp = Compositor(args.shape, background, environment, args.foreground)
     params = _params(args)
+    if args.suggest_a:
+        params = _suggested(comp.shape, params)
     if args.gloss_map:
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
     bits = args.bits or image_bits(background)

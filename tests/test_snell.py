@@ -281,3 +281,130 @@ def test_suggest_a_is_the_weighted_least_squares_fit():
     assert suggest_a(sm, scale=0.25, **kw) == pytest.approx(expected, rel=1e-5)  # float32 fields
     # only a·s is fitted
     assert suggest_a(sm, scale=1.0, **kw) == pytest.approx(expected / 4, rel=1e-5)
+
+
+# -- through render.composite, shapecomp and scene files (the integration) -------------------
+
+def coordinate_background(h, w):
+    """R = column / w, G = row / h: a bilinear lookup of it returns its position exactly."""
+    rows, cols = np.mgrid[0:h, 0:w].astype(np.float32)
+    return np.dstack([cols / w, rows / h, np.zeros((h, w), np.float32)])
+
+
+def ball_layer(n):
+    x, y, d, inside, *_ = ball_map(n)
+    return np.dstack([x, y, d, inside]).astype(np.float32), inside
+
+
+CLEAR = dict(no_reflection=True, adaptive_blur=0, translucency=0, w=1.0)
+
+
+def test_composite_samples_the_exact_ball_positions():
+    import render
+
+    n, H, W, at = 128, 640, 640, (256, 256)
+    sm, inside = ball_layer(n)
+    bg = coordinate_background(H, W)
+    out = render.composite(sm, bg, optics="snell", ior=1.33, object_depth=1, bg_distance=1, at=at, **CLEAR)
+    got_c = out[at[1]:at[1] + n, at[0]:at[0] + n, 0] * W - at[0] - np.arange(n)[None, :]
+    got_r = out[at[1]:at[1] + n, at[0]:at[0] + n, 1] * H - at[1] - np.arange(n)[:, None]
+    exact_c, exact_r = ball_exact(n, 1.33, 1.0)
+    # only where the exact sample lies on the background (clamped samples say nothing)
+    on = inside & (exact_c + at[0] + np.arange(n) > 0) & (exact_c + at[0] + np.arange(n) < W - 1)
+    on &= (exact_r + at[1] + np.arange(n)[:, None] > 0) & (exact_r + at[1] + np.arange(n)[:, None] < H - 1)
+    med, p90 = errors_px(got_c, got_r, exact_c, exact_r, on)
+    assert on.sum() > 0.95 * inside.sum()
+    # the lookup adds ≤ 1/64 px (remap's grid) and float32 rounding of the ramp (640·6e-8 px)
+    assert med <= 0.05 and p90 <= 0.5
+
+
+@pytest.mark.parametrize("params", [dict(ior=1.0), dict(ior=1.5, object_depth=0.0)])
+def test_composite_without_an_interface_is_the_background(params):
+    import render
+
+    sm, _ = ball_layer(64)
+    bg = coordinate_background(96, 96)
+    out = render.composite(sm, bg, optics="snell", at=(16, 16), w=1.0, **params)  # default Fresnel, blur
+    np.testing.assert_allclose(out, bg, rtol=0, atol=1e-6)  # blendLinear's 1e-10, remap at whole pixels: exact
+
+
+def test_total_internal_reflection_shows_the_environment_or_is_dark():
+    import render
+
+    n = 96
+    sm, inside = ball_layer(n)
+    rng = np.random.default_rng(1)
+    bg = rng.random((n, n, 3)).astype(np.float32)
+    env = rng.random((40, 40, 3)).astype(np.float32)
+    snell = dict(optics="snell", ior=2.0, object_depth=0.5, bg_distance=1.0, back="flat", w=1.0, adaptive_blur=0)
+    x, y, d = (sm[..., i] for i in range(3))
+    tir = snell_lookup(x, y, d, sm[..., 3], ior=2.0, object_depth=0.5, bg_distance=1.0, w=1.0, back="flat")[3]
+    assert tir.sum() > 100
+    out = render.composite(sm, bg, env, **snell)
+    mirror = render.composite(sm, bg, env, mirror=True, w=1.0)
+    np.testing.assert_allclose(out[tir], mirror[tir], atol=1e-5)  # f = 1: the environment
+    dark = render.composite(sm, bg, env, no_reflection=True, **snell)
+    assert dark[tir].max() == 0
+    # explicit Fresnel curves replace Schlick: f = 0 everywhere here, and trapped pixels are dark
+    curves = render.composite(sm, bg, env, fresnel_lo="0:0,1:0", fresnel_hi="0:0,1:0", **snell)
+    np.testing.assert_allclose(curves, dark, atol=1e-6)
+
+
+def test_snell_parameters_are_checked():
+    import render
+
+    sm, _ = ball_layer(16)
+    bg = np.zeros((16, 16, 3), np.float32)
+    for bad, match in ((dict(optics="physical"), "optics"), (dict(back="round"), "back"),
+                       (dict(object_depth=-1), "object_depth"), (dict(bg_distance="far"), "bg_distance")):
+        with pytest.raises(ShapemapError, match=match):
+            render.composite(sm, bg, **bad)
+    # Snell mode takes real indices beyond a = log2 η = 1 (diamond, 2.42) without allow_extreme
+    assert np.isfinite(render.composite(sm, bg, optics="snell", ior=2.42)).all()
+
+
+def test_shapecomp_snell_flags_and_suggest_a(tmp_path, capsys):
+    import render
+    from render.cli import main
+
+    sm, _ = ball_layer(64)
+    render.write_shapemap(tmp_path / "ball.png", sm)
+    bg = np.random.default_rng(2).random((96, 96, 3)).astype(np.float32)
+    render.write_image(tmp_path / "bg.png", bg, bits=16)
+    argv = [str(tmp_path / "ball.png"), "-b", str(tmp_path / "bg.png"), "-e", str(tmp_path / "bg.png"),
+            "--at", "16,16", "--ior", "1.5", "--w", "1", "--object-depth", "1", "--bg-distance", "0.5",
+            "--back", "mirror", "-q"]
+    assert main([*argv, "--optics", "snell", "-o", str(tmp_path / "snell.png")]) == 0
+    lib = render.composite(render.read_shapemap(tmp_path / "ball.png"), render.read_image(tmp_path / "bg.png"),
+                           optics="snell", ior=1.5, w=1.0, object_depth=1, bg_distance=0.5, at=(16, 16))
+    np.testing.assert_allclose(render.read_image(tmp_path / "snell.png"), lib, atol=1 / 65535 + 1e-6)
+    capsys.readouterr()
+    assert main([*argv, "--suggest-a", "-o", str(tmp_path / "artistic.png")]) == 0
+    printed = capsys.readouterr().out
+    a = suggest_a(render.read_shapemap(tmp_path / "ball.png"), ior=1.5, object_depth=1, bg_distance=0.5, w=1.0)
+    assert f"{a:.4f}" in printed
+    assert (tmp_path / "artistic.png").is_file()
+    for bad in (["--optics", "lens"], ["--optics", "snell", "--object-depth", "-1"], ["--back", "round"]):
+        try:  # status 2 (returned, or argparse's SystemExit), one line on stderr, nothing written
+            status = main([*argv, *bad, "-o", str(tmp_path / "x.png")])
+        except SystemExit as exc:
+            status = exc.code
+        assert status == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_scene_layers_take_the_snell_parameters(tmp_path):
+    import render
+
+    sm, _ = ball_layer(32)
+    render.write_shapemap(tmp_path / "ball.png", sm)
+    bg = np.random.default_rng(3).random((48, 48, 3)).astype(np.float32)
+    render.write_image(tmp_path / "bg.png", bg, bits=16)
+    (tmp_path / "scene.toml").write_text(
+        'background = "bg.png"\nenvironment = "bg.png"\n[[layers]]\nshape = "ball.png"\nat = [8, 8]\n'
+        'optics = "snell"\nior = 1.5\nobject_depth = 1.0\nbg_distance = 2.0\nback = "flat"\n')
+    out = render.render_scene(render.load_scene(tmp_path / "scene.toml"))
+    lib = render.composite(render.read_shapemap(tmp_path / "ball.png"), render.read_image(tmp_path / "bg.png"),
+                           optics="snell", ior=1.5, object_depth=1.0, bg_distance=2.0, back="flat", at=(8, 8))
+    np.testing.assert_allclose(out, lib, atol=1e-6)

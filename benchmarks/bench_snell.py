@@ -1,0 +1,94 @@
+"""Snell mode beside the artistic mode (issue 8: within 3x at 1080p).
+
+    python benchmarks/bench_snell.py                 # 1080p
+    python benchmarks/bench_snell.py --sizes 512 1080p --repeat 15
+
+The layer is a shape map as large as the background holding a glass ball
+whose diameter is 0.9 of the shorter side (true normals, so w = 1): the inputs
+of ``bench_composite.py``, without the foreground. Every render is "warm": a
+:class:`render.Compositor` that has rendered once, so blur pyramids and the
+layout are cached. The artistic case drags `a` (the refraction is recomputed
+every render); the Snell case drags the index of refraction (the whole ray
+path is traced every render); "Snell, cached path" drags the foreground
+opacity α_G instead, so the traced path comes from the cache (as it does
+while an artist drags anything but η, L, D, w, back or the placement). Wall
+time (median) and process CPU time (median, all threads) are printed: on a
+shared machine the CPU time is the steadier figure. ``--lookup`` also times
+:func:`render._snell.snell_lookup` alone for both crossing methods.
+"""
+
+import argparse
+import itertools
+import statistics
+import time
+
+import numpy as np
+from bench_composite import make_inputs  # the same inputs (benchmarks/ is on sys.path when run)
+
+import render
+
+SIZES = {"512": (512, 512), "1080p": (1080, 1920), "4k": (2160, 3840)}
+CASES = {
+    "refraction + Fresnel": dict(gloss=0.0, translucency=0.0, adaptive_blur=0.0),
+    "every effect": dict(gloss=3.0, translucency=2.0, adaptive_blur=0.1, alpha_g=0.8),
+}
+SNELL = dict(optics="snell", object_depth=1.0, bg_distance=2.0)
+
+
+def timed(fns, repeat):
+    """Median wall and CPU ms of each function, run in turn (so load changes hit all alike)."""
+    wall = {k: [] for k in fns}
+    cpu = {k: [] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return {k: (statistics.median(wall[k]) * 1e3, statistics.median(cpu[k]) * 1e3) for k in fns}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", nargs="+", default=["1080p"], choices=list(SIZES))
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--lookup", action="store_true", help="also time snell_lookup alone per method")
+    args = ap.parse_args(argv)
+    import cv2
+
+    print(f"numpy {np.__version__}, OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads)")
+    print(f"{'size':>6} {'case':<22} {'mode':<20} {'wall ms':>8} {'cpu ms':>8} {'x artistic (wall, cpu)':>24}")
+    for name in args.sizes:
+        h, w = SIZES[name]
+        sm, bg, env, _ = make_inputs(h, w)
+        comp = render.Compositor(sm, bg, env)
+        for case, params in CASES.items():
+            base = dict(params, w=1.0)
+            a_drag = itertools.cycle(0.6 + np.linspace(-0.05, 0.05, 7))
+            eta_drag = itertools.cycle(1.5 + np.linspace(-0.05, 0.05, 7))
+            alpha_drag = itertools.cycle(np.linspace(0.5, 1, 7))
+            runs = {
+                "artistic": lambda: comp.render(**base, a=float(next(a_drag))),
+                "Snell": lambda: comp.render(**base, **SNELL, ior=float(next(eta_drag))),
+                "Snell, cached path": lambda: comp.render(**{**base, "alpha_g": float(next(alpha_drag))}, **SNELL, ior=1.5),
+            }
+            for fn in runs.values():
+                fn()  # warm the pyramids, layout and caches
+            times = timed(runs, args.repeat)
+            ref = times["artistic"]
+            for mode, (wall, cpu) in times.items():
+                print(f"{name:>6} {case:<22} {mode:<20} {wall:8.1f} {cpu:8.1f} "
+                      f"{wall / ref[0]:11.2f}x {cpu / ref[1]:10.2f}x")
+        if args.lookup:
+            from render._snell import snell_lookup
+
+            x, y, d, c = (np.ascontiguousarray(sm[..., i]) for i in range(4))
+            kw = dict(ior=1.5, object_depth=1.0, bg_distance=2.0, w=1.0)
+            times = timed({m: (lambda m=m: snell_lookup(x, y, d, c, method=m, **kw)) for m in ("fixed-point", "march")},
+                          args.repeat)
+            for method, (wall, cpu) in times.items():
+                print(f"{name:>6} {'snell_lookup alone':<22} {method:<20} {wall:8.1f} {cpu:8.1f}")
+
+
+if __name__ == "__main__":
+    main()
