@@ -27,10 +27,12 @@ from ._io import atomic_path, check_output_path
 from ._preview import cover, preview
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
+from ._snell import BACK_MODES, OPTICS_MODES
 from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 from ._sequence import parse_sweep, write_sequence
 
 __all__ = [
+    "BACK_MODES",
     "BlurPyramid",
     "Compositor",
     "DEFAULTS",
@@ -42,6 +44,7 @@ __all__ = [
     "FRESNEL_HI",
     "FRESNEL_LO",
     "Layer",
+    "OPTICS_MODES",
     "Scene",
     "gloss_from_map",
     "load_scene",

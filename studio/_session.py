@@ -212,7 +212,9 @@ class Studio:
             "params": {k: to_json(v) for k, v in self.params.items()},
             "choices": {"fresnel_t": list(render.FRESNEL_T_CHOICES),
                         "reflection": list(render.REFLECTION_MODES),
-                        "edge": list(render.EDGE_MODES)},
+                        "edge": list(render.EDGE_MODES),
+                        "optics": list(render.OPTICS_MODES),
+                        "back": list(render.BACK_MODES)},
             "inputs": {slot: None if i is None else {"name": i.name, "width": i.size[0], "height": i.size[1],
                                                     "bits": i.bits}
                        for slot, i in inputs.items()},

@@ -300,12 +300,18 @@ def test_a_bad_value_shows_the_renderers_message_until_a_good_render(page):
 
 
 def test_a_parameter_render_gains_later_gets_a_generic_control(browser_page, server, monkeypatch):
-    monkeypatch.setitem(render.DEFAULTS, "optics", False)  # e.g. the physical refraction mode, not yet in render/
+    monkeypatch.setitem(render.DEFAULTS, "future_flag", False)  # a key render/ may gain later
     browser_page.goto(server.url)
     settle(browser_page)
     assert browser_page.is_visible("#other-box")
     browser_page.click("#other-box summary")
-    browser_page.check("#p-optics")
+    browser_page.check("#p-future_flag")
     settle(browser_page)  # the page sends it, the server passes it on, the render still succeeds
-    assert browser_page.evaluate("window.studio.params.optics") is True
+    assert browser_page.evaluate("window.studio.params.future_flag") is True
+    assert browser_page.is_hidden("#error") and browser_page.page_errors == []
+    # a string parameter with choices (the physical refraction mode) is a menu of them
+    assert browser_page.eval_on_selector_all("#p-optics option", "os => os.map(o => o.value)") == ["artistic", "snell"]
+    browser_page.select_option("#p-optics", "snell")
+    settle(browser_page)
+    assert browser_page.evaluate("window.studio.params.optics") == "snell"
     assert browser_page.is_hidden("#error") and browser_page.page_errors == []

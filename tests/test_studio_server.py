@@ -255,10 +255,11 @@ gloss = 1.5
 
 
 def test_future_parameters_pass_through(monkeypatch, small_studio):
-    monkeypatch.setitem(render.DEFAULTS, "optics", False)  # a key render/ may gain
+    monkeypatch.setitem(render.DEFAULTS, "future_flag", False)  # a key render/ may gain
     state = small_studio.state()
-    assert state["defaults"]["optics"] is False
-    assert studio.params_from_json({"optics": True, "no_such": 1})["optics"] is True
+    assert state["defaults"]["future_flag"] is False
+    assert studio.params_from_json({"future_flag": True, "no_such": 1})["future_flag"] is True
+    assert state["choices"]["optics"] == ["artistic", "snell"]
     assert "no_such" not in studio.params_from_json({"no_such": 1})
 
 

@@ -193,7 +193,8 @@
     for (const [name, def] of Object.entries(S.defaults)) {
       if (KNOWN.has(name)) continue;
       $("other-box").hidden = false;
-      if (typeof def === "boolean") checkbox(other, name, name);
+      if (S.state.choices[name]) select(other, name, name, S.state.choices[name]);
+      else if (typeof def === "boolean") checkbox(other, name, name);
       else if (typeof def === "number") {
         const n = el("input", { type: "number", step: "any", id: `p-${name}` });
         n.addEventListener("change", () => { if (!isNaN(+n.value)) { S.params[name] = +n.value; update(false); } });
