@@ -22,7 +22,7 @@ examples:
   shapecomp samples/sphere/shape.png -b photo.jpg -e sky.png --ior 1.5 --gloss 3 --at 120,40 -o out.png
   shapecomp samples/sphere/shape.png --sweep a=-1:1:24 --fps 12 -o sweep.gif
   shapecomp --scene samples/scene.toml -o scene.png
-  shapecomp samples/sphere/shape.png --optics snell --ior 1.5 --w 1 --bg-distance 2 -o glass.png
+  shapecomp samples/sphere/shape.png --optics snell --ior 1.5 --w 1 --bg-distance 2 --adaptive-blur 0 -o glass.png
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
 
