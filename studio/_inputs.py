@@ -8,7 +8,6 @@ composited with.
 """
 
 import io
-import warnings
 from dataclasses import dataclass
 
 import cv2

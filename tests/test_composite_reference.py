@@ -12,7 +12,6 @@ measured bound is below 2e-3 (asserted); 1e-5 more covers float32 arithmetic
 linear light the bound is carried through the sRGB encoding by its slope.
 """
 
-import math
 
 import numpy as np
 import pytest
