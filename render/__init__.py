@@ -7,7 +7,7 @@ encoding, the compositing equation and Fresnel.
 from ._color import linear_to_srgb, srgb_to_linear
 from ._composite import DEFAULTS, REFLECTION_MODES, Compositor, composite, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT, default_background, default_environment
-from ._dtype import as_float32, as_plane, check_image
+from ._dtype import as_float32, as_level, as_plane, check_image
 from ._errors import ShapemapError
 from ._format import (
     ShapeMap,
@@ -64,6 +64,7 @@ __all__ = [
     "ShapeMap",
     "ShapemapError",
     "as_float32",
+    "as_level",
     "as_plane",
     "as_shapemap",
     "atomic_path",

@@ -94,3 +94,19 @@ def as_plane(image, shape, *, name="image", of="the shape map"):
         raise ShapemapError(f"`{name}` is {values.shape[1]}x{values.shape[0]} but {of} is "
                             f"{shape[1]}x{shape[0]}; they must be the same size")
     return values
+
+
+def as_level(value, shape, *, name="thickness", of="the shape map"):
+    """A (H, W) float32 plane in [0, 1] from a constant in [0, 1] or an image (see :func:`as_plane`).
+
+    Examples
+    --------
+    >>> as_level(0.25, (1, 2))
+    array([[0.25, 0.25]], dtype=float32)
+    """
+    if np.ndim(value) == 0:
+        t = float(value)
+        if not 0 <= t <= 1:
+            raise ShapemapError(f"a constant {name} must be in [0, 1]; got {t}")
+        return np.full(shape, t, np.float32)
+    return np.clip(as_plane(value, shape, name=name, of=of), 0, 1)

@@ -5,7 +5,7 @@ import warnings
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32, as_plane
+from render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 # Zero code and codes per unit (SPEC §2), per integer depth.
 _ZERO = {np.dtype(np.uint8): (128.0, 127.0), np.dtype(np.uint16): (32768.0, 32767.0)}
@@ -251,13 +251,8 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
             from authoring.sketch import inflate
 
             d = inflate(coverage if np.any((coverage > 0) & (coverage < 1)) else inside)
-    elif np.ndim(thickness) == 0:
-        t = float(thickness)
-        if not 0 <= t <= 1:
-            raise ShapemapError(f"a constant thickness must be in [0, 1]; got {t}")
-        d = np.full(shape, t, np.float32)
     else:
-        d = np.clip(as_plane(thickness, shape, name="thickness", of="the normal map"), 0, 1)
+        d = as_level(thickness, shape, name="thickness", of="the normal map")
     out = np.empty(shape + (4,), np.float32)
     keep = coverage > 0
     np.multiply(unit[:, :, 0], keep, out=out[:, :, 0])

@@ -12,7 +12,7 @@ import functools
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32, as_plane
+from render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 from ._mask import (
     clean_plate_mask,
@@ -410,13 +410,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
             raise ShapemapError(f"`thickness` must be a number, 'dome' or an image; got {thickness!r}")
         d = dome_thickness(hard)
         d = np.maximum(d, 1.0 / 255) * (coverage > 0)
-    elif np.ndim(thickness) == 0:
-        t = float(thickness)
-        if not 0 <= t <= 1:
-            raise ShapemapError(f"a constant thickness must be in [0, 1]; got {t}")
-        d = np.full(shape, t, np.float32)
     else:
-        d = np.clip(as_plane(thickness, shape, name="thickness", of="the photo"), 0, 1)
+        d = as_level(thickness, shape, name="thickness", of="the photo")
     paint = np.asarray(OUTSIDE[outside], np.float32)
     out = np.empty(shape + (4,), np.float32)
     out[:, :, :2] = xy
