@@ -37,24 +37,26 @@ def _downsample(x, y, d, inside):
     return render.ShapeMap.from_channels(x, y, d, cov)
 
 
-def sphere(size=256):
-    """The unit sphere of SPEC §6: (x, y) = (u', v'), d = sqrt(1 − r²)."""
+def _disk(size):
+    """Supersampled unit-disk coordinates (u', v') in [−1, 1] (v up), the sphere's
+    thickness sqrt(1 − r²) and the inside mask."""
     cx, cy = _grid(size, size)
     u = cx / size * 2 - 1
     v = 1 - cy / size * 2
     r2 = u * u + v * v
-    inside = r2 < 1
-    return _downsample(u, v, np.sqrt(np.clip(1 - r2, 0, 1)), inside)
+    return u, v, np.sqrt(np.clip(1 - r2, 0, 1)), r2 < 1
+
+
+def sphere(size=256):
+    """The unit sphere of SPEC §6: (x, y) = (u', v'), d = sqrt(1 − r²)."""
+    u, v, d, inside = _disk(size)
+    return _downsample(u, v, d, inside)
 
 
 def impossible(size=256):
     """A rotating field (x, y) = (v', −u') on a disk: no height field has it."""
-    cx, cy = _grid(size, size)
-    u = cx / size * 2 - 1
-    v = 1 - cy / size * 2
-    r2 = u * u + v * v
-    inside = r2 < 1
-    return _downsample(v, -u, np.sqrt(np.clip(1 - r2, 0, 1)), inside)
+    u, v, d, inside = _disk(size)
+    return _downsample(v, -u, d, inside)
 
 
 def _bottle_profile(t):
