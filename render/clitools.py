@@ -64,6 +64,15 @@ def make_parser(prog, description, epilog=None):
     )
 
 
+def add_shapemap_output_args(group):
+    """The output flags every shape-map producer shares: ``--bits`` (default 16, SPEC §2)
+    and ``--preview PNG`` (:func:`render.preview`)."""
+    group.add_argument("--bits", type=int, choices=(8, 16), default=16,
+                       help="bits per channel of the shape map (default %(default)s)")
+    group.add_argument("--preview", metavar="PNG",
+                       help="also write the map composited over the shipped background, for a quick look")
+
+
 def pair(text, *, kind=float, name="value"):
     """Parse ``'A,B'`` into a tuple of two numbers (for ``--at``, ``--env-center``)."""
     parts = text.split(",")

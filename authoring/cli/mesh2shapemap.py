@@ -4,7 +4,7 @@ import warnings
 
 from render import ShapemapError
 from render.batch import add_batch_args, run_batch
-from render.clitools import make_parser, progress, run_cli
+from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
 
 EPILOG = """\
 examples:
@@ -54,9 +54,7 @@ def build_parser():
     g.add_argument("--backend", choices=BACKENDS, default="embree",
                    help="embree: Embree rays (default); triangle: trimesh's pure-Python rays (slow); "
                         "raster: OpenGL offscreen (EGL) with depth peeling")
-    g.add_argument("--bits", type=int, choices=(8, 16), default=16, help="bits per channel (default 16)")
-    g.add_argument("--preview", metavar="PNG",
-                   help="also write the map composited over the shipped background, for a quick look")
+    add_shapemap_output_args(g)
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings")
     add_batch_args(p)
     return p

@@ -5,7 +5,7 @@ import warnings
 from pathlib import Path
 
 from render.batch import add_batch_args, run_batch
-from render.clitools import make_parser, progress, run_cli
+from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
 
 EPILOG = """examples:
   normal2shapemap sprite_normal.png -o sprite_shape.png
@@ -40,11 +40,8 @@ def build_parser():
     p.add_argument("--allow-non-unit", action="store_true",
                    help="convert a map whose vectors are far from unit length (normally refused: "
                         "it may not be a normal map) with a warning")
-    p.add_argument("--bits", type=int, choices=(8, 16), default=16,
-                   help="shape-map depth (default: %(default)s)")
-    p.add_argument("--preview", metavar="PNG",
-                   help="also write the shape map composited over the shipped background")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or warnings")
+    add_shapemap_output_args(p)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or warnings")
     add_batch_args(p)
     return p
 

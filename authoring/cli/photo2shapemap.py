@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from render.batch import add_batch_args, run_batch
-from render.clitools import make_parser, progress, run_cli
+from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
 
 EPILOG = """examples:
   photo2shapemap bottle.jpg -o bottle_shape.png
@@ -105,11 +105,8 @@ def build_parser():
     g.add_argument("--outside", choices=("yellow", "neutral"), default="yellow",
                    help="what the uncovered area holds: yellow (1, 1, 0) as in the paper, or "
                         "neutral (0.5, 0.5, 0) (default: %(default)s)")
-    p.add_argument("--bits", type=int, choices=(8, 16), default=16,
-                   help="shape-map depth (default: %(default)s)")
-    p.add_argument("--preview", metavar="PNG",
-                   help="also write the shape map composited over the shipped background")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_shapemap_output_args(p)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     add_batch_args(p)
     return p
 

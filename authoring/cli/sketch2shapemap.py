@@ -4,7 +4,7 @@ import sys
 
 from render import ShapemapError
 from render.batch import IMAGE_SUFFIXES, add_batch_args, run_batch
-from render.clitools import make_parser, progress, run_cli
+from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
 
 EPILOG = """\
 examples:
@@ -72,9 +72,7 @@ def build_parser():
                    help="+1 ridge (normals point away from the stroke on both sides), -1 valley; "
                         "|S| < 1 softens the fold (default 1)")
     g = p.add_argument_group("output")
-    g.add_argument("--bits", type=int, choices=(8, 16), default=16, help="bits per channel (default 16)")
-    g.add_argument("--preview", metavar="PNG",
-                   help="also write the map composited over the shipped background, for a quick look")
+    add_shapemap_output_args(g)
     g.add_argument("--solver", choices=SOLVERS, default="auto",
                    help="amg: multigrid (geometric coarse grids, pyamg Ruge-Stueben at the bottom); "
                         "direct: sparse LU (slow when large); auto: direct below 20000 unknowns (default)")
