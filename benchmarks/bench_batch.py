@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-import render
+import shapemaps.render as render
 
 W, H = 1920, 1080
 
@@ -60,7 +60,7 @@ def main(argv=None):
             times = []
             for rep in range(args.repeat):
                 out = tmp / f"out_{jobs}_{rep}"
-                cmd = [sys.executable, "-c", "from render.cli import main; raise SystemExit(main())",
+                cmd = [sys.executable, "-c", "from shapemaps.tools.shapecomp import main; raise SystemExit(main())",
                        str(tmp / "shape_%04d.png"), "-b", str(tmp / "plate_%04d.png"), "-e", str(tmp / "env.png"),
                        "--gloss", "2", "-o", str(out), "-q", "--jobs", str(jobs)]
                 t0 = time.perf_counter()

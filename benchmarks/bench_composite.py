@@ -25,9 +25,9 @@ import time
 import numpy as np
 from scipy import ndimage as ndi
 
-import render
-from render._fresnel import blend_curves
-from render._pyramid import level_of_sigma, sigma_of_level
+import shapemaps.render as render
+from shapemaps.render._fresnel import blend_curves
+from shapemaps.render._pyramid import level_of_sigma, sigma_of_level
 
 SIZES = {"512": (512, 512), "1080p": (1080, 1920), "4k": (2160, 3840)}
 EVERY_EFFECT = dict(a=0.6, scale=0.25, gloss=3.0, translucency=2.0, adaptive_blur=0.1, alpha_g=0.8)

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-import render
-from authoring.mesh import image_extent, mesh_to_shapemap, view_rotation
-from authoring.mesh._rays import RAY_ENGINES
-from authoring.mesh._shapes import torus_knot
-from authoring.mesh._view import sample_grid
+import shapemaps.render as render
+from shapemaps.authoring.mesh import image_extent, mesh_to_shapemap, view_rotation
+from shapemaps.authoring.mesh._rays import RAY_ENGINES
+from shapemaps.authoring.mesh._shapes import torus_knot
+from shapemaps.authoring.mesh._view import sample_grid
 
 
 def timed(fn, repeat):

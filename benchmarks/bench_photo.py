@@ -49,11 +49,11 @@ def main():
     args = ap.parse_args()
 
     import _photo_scenes as scenes
-    import render
-    from authoring.cli.normal2shapemap import main as normal_cli
-    from authoring.cli.photo2shapemap import main as photo_cli
-    from authoring.normalmap import normalmap_to_shapemap
-    from authoring.photo import grabcut_mask, photo_to_shapemap
+    import shapemaps.render as render
+    from shapemaps.tools.normal2shapemap import main as normal_cli
+    from shapemaps.tools.photo2shapemap import main as photo_cli
+    from shapemaps.authoring.normalmap import normalmap_to_shapemap
+    from shapemaps.authoring.photo import grabcut_mask, photo_to_shapemap
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_photo_"))
     t0 = time.perf_counter()

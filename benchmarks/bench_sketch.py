@@ -26,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-import render
-from authoring.cli.sketch2shapemap import main
-from authoring.sketch import sketch_to_shapemap
-from authoring.sketch._outline import Outline
-from authoring.sketch._fields import solve_fields
-from authoring.sketch._solve import DirichletSystem
+import shapemaps.render as render
+from shapemaps.tools.sketch2shapemap import main
+from shapemaps.authoring.sketch import sketch_to_shapemap
+from shapemaps.authoring.sketch._outline import Outline
+from shapemaps.authoring.sketch._fields import solve_fields
+from shapemaps.authoring.sketch._solve import DirichletSystem
 
 # A blob of four overlapping disks, (centre row, centre col, radius) in units of the size.
 DISKS = ((0.56, 0.5, 0.36), (0.26, 0.3, 0.2), (0.24, 0.72, 0.18), (0.8, 0.82, 0.14))

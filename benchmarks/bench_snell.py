@@ -25,7 +25,7 @@ import time
 import numpy as np
 from bench_composite import make_inputs  # the same inputs (benchmarks/ is on sys.path when run)
 
-import render
+import shapemaps.render as render
 
 SIZES = {"512": (512, 512), "1080p": (1080, 1920), "4k": (2160, 3840)}
 CASES = {
@@ -80,7 +80,7 @@ def main(argv=None):
                 print(f"{name:>6} {case:<22} {mode:<20} {wall:8.1f} {cpu:8.1f} "
                       f"{wall / ref[0]:11.2f}x {cpu / ref[1]:10.2f}x")
         if args.lookup:
-            from render._snell import snell_lookup
+            from shapemaps.render._snell import snell_lookup
 
             x, y, d, c = (np.ascontiguousarray(sm[..., i]) for i in range(4))
             kw = dict(ior=1.5, object_depth=1.0, bg_distance=2.0, w=1.0)

@@ -34,7 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import render
+import shapemaps.render as render
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,7 +59,7 @@ def free_port():
 def start_server(files, workers):
     port = free_port()
     shape, bg, fg = files
-    proc = subprocess.Popen([sys.executable, "-m", "studio.cli", str(shape), "-b", str(bg), "-f", str(fg),
+    proc = subprocess.Popen([sys.executable, "-m", "shapemaps.tools.shapestudio", str(shape), "-b", str(bg), "-f", str(fg),
                              "--port", str(port), "--no-browser", "--workers", str(workers),
                              "--preview-pixels", "1000000"], stderr=subprocess.DEVNULL)
     for _ in range(200):

@@ -1,7 +1,8 @@
 """shapemaps' renderer: the shape-map format and the compositing equation.
 
-See ``SPEC.md`` (shipped beside the paper) for the contract: coordinates,
-encoding, the compositing equation and Fresnel.
+See ``docs/format.md`` for the contract: coordinates, encoding, the
+compositing equation and Fresnel. The commands that use it live in
+:mod:`shapemaps.tools`.
 """
 
 from ._color import linear_to_srgb, srgb_to_linear
@@ -24,12 +25,10 @@ from ._format import (
 )
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight, parse_curve
 from ._io import atomic_path, check_output_path
-from ._preview import cover, preview
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES
 from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
-from ._sequence import parse_sweep, write_sequence
 
 __all__ = [
     "BACK_MODES",
@@ -48,12 +47,8 @@ __all__ = [
     "Scene",
     "gloss_from_map",
     "load_scene",
-    "parse_sweep",
     "render_scene",
-    "write_sequence",
     "composite",
-    "cover",
-    "preview",
     "default_background",
     "default_environment",
     "fresnel_weight",

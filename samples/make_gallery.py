@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-import render
+import shapemaps.render as render
 
 HERE = Path(__file__).parent
 OUT = HERE.parent / "docs" / "gallery"

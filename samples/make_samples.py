@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import render
+import shapemaps.render as render
 
 HERE = Path(__file__).parent
 SS = 4  # supersampling factor per axis

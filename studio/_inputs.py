@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-import render
+from .. import render
 
 #: Upload slots and what they hold.
 SLOTS = ("shape", "background", "environment", "foreground", "gloss_map")

@@ -24,7 +24,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from urllib.parse import parse_qs, urlsplit
 
-import render
+from .. import render
 
 from ._inputs import display_rgba
 from ._session import params_from_json
@@ -38,7 +38,7 @@ _MAX_JSON = 1 << 20
 
 def load_static():
     """The page's files from the package data, as {request path: (bytes, content type)}."""
-    folder = resources.files("studio") / "static"
+    folder = resources.files(__package__) / "static"
     return {path: ((folder / name).read_bytes(), ctype) for path, (name, ctype) in _STATIC.items()}
 
 

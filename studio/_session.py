@@ -17,7 +17,7 @@ import zipfile
 import cv2
 import numpy as np
 
-import render
+from .. import render
 
 from ._inputs import LAYER_SLOTS, SLOTS, Input, encode_png, load_input, quantize
 from ._views import COLORMAPS, VIEWS, false_colour

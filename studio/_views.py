@@ -8,7 +8,7 @@ The Fresnel weight f is not recomputed here: it is the renderer's own
 
 import numpy as np
 
-import render
+from .. import render
 
 #: Colour maps as stops (position in [0, 1], '#rrggbb'); the page draws legends from them.
 COLORMAPS = {

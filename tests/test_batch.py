@@ -1,4 +1,4 @@
-"""Batches (render.batch) through shapecomp: inputs, names, failures, --jobs, Dask, sequences."""
+"""Batches (shapemaps.tools.batch) through shapecomp: inputs, names, failures, --jobs, Dask, sequences."""
 
 import os
 from pathlib import Path
@@ -6,9 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import render
-from render import batch
-from render.cli import main
+import shapemaps.render as render
+from shapemaps.tools import batch
+from shapemaps.tools import paintfiles
+from shapemaps.tools.shapecomp import main
 
 H, W = 48, 64
 
@@ -167,7 +168,7 @@ def test_passes_in_a_batch_go_to_one_folder_per_input(scene):
     assert main(comp_args(scene, *shots, out=scene / "o", extra=["--passes", str(scene / "passes")])) == 0
     for k in (0, 1):
         names = sorted(p.name for p in (scene / "passes" / f"bottle{k}").iterdir())
-        assert names == sorted(f"{n}.png" for n in render.paintfiles.PASS_ORDER)
+        assert names == sorted(f"{n}.png" for n in paintfiles.PASS_ORDER)
         assert (scene / "passes" / f"bottle{k}" / "composite.png").read_bytes() == (
             scene / "o" / f"bottle{k}_comp.png").read_bytes()
 
@@ -218,7 +219,7 @@ def sphere_normal_map(n=32, shift=0):
 
 
 def test_normal2shapemap_batch(tmp_path, capsys):
-    from authoring.cli.normal2shapemap import main as normal2shapemap
+    from shapemaps.tools.normal2shapemap import main as normal2shapemap
 
     for k in range(2):
         render.write_image(tmp_path / f"ball{k}_n.png", sphere_normal_map(shift=2 * k))
@@ -237,7 +238,7 @@ def test_normal2shapemap_batch(tmp_path, capsys):
 
 
 def test_sketch2shapemap_batch_takes_svg_and_raster_from_a_folder(tmp_path, capsys):
-    from authoring.cli.sketch2shapemap import main as sketch2shapemap
+    from shapemaps.tools.sketch2shapemap import main as sketch2shapemap
 
     drawings = tmp_path / "drawings"
     drawings.mkdir()
@@ -259,7 +260,7 @@ def test_sketch2shapemap_batch_takes_svg_and_raster_from_a_folder(tmp_path, caps
 def test_mesh2shapemap_batch(tmp_path, capsys):
     import trimesh
 
-    from authoring.cli.mesh2shapemap import main as mesh2shapemap
+    from shapemaps.tools.mesh2shapemap import main as mesh2shapemap
 
     meshes = tmp_path / "meshes"
     meshes.mkdir()
@@ -300,7 +301,7 @@ def test_a_worker_that_dies_fails_its_inputs_not_the_batch(tmp_path, capsys):
 
 
 def test_photo2shapemap_batch_with_mask_folder(tmp_path, capsys):
-    from authoring.cli.photo2shapemap import main as photo2shapemap
+    from shapemaps.tools.photo2shapemap import main as photo2shapemap
 
     v, u = np.mgrid[0:48, 0:48].astype(np.float32)
     for k in range(2):  # a ball lit red from the right and green from above, on a flat blue backdrop

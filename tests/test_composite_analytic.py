@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-import render
+import shapemaps.render as render
 
 NO_BLUR = dict(gloss=0, translucency=0, adaptive_blur=0)
 

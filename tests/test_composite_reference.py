@@ -18,7 +18,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.ndimage import gaussian_filter
 
-import render
+import shapemaps.render as render
 from reference_composite import (
     bilinear,
     curve_value,

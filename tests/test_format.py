@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-import render
-from render import ShapemapError
+import shapemaps.render as render
+from shapemaps.render import ShapemapError
 
 
 def random_map(rng, h=17, w=23):

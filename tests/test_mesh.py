@@ -5,10 +5,10 @@ import pytest
 import trimesh
 from numpy.testing import assert_allclose, assert_array_equal
 
-from authoring.mesh import (MeshRepairWarning, inside_length, load_mesh, mesh_to_shapemap,
+from shapemaps.authoring.mesh import (MeshRepairWarning, inside_length, load_mesh, mesh_to_shapemap,
                             view_rotation)
-from authoring.mesh._shapes import BOTTLE, torus_knot, wine_bottle
-from render import ShapemapError
+from shapemaps.authoring.mesh._shapes import BOTTLE, torus_knot, wine_bottle
+from shapemaps.render import ShapemapError
 
 
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import trimesh
 
-import render
-from authoring.cli.mesh2shapemap import main, parse_size
+import shapemaps.render as render
+from shapemaps.tools.mesh2shapemap import main, parse_size
+from shapemaps.tools.preview import preview
 from test_mesh import open_cup
 
 
@@ -17,7 +18,7 @@ def sphere_ply(tmp_path):
 
 
 def test_writes_a_16_bit_map_like_the_library(sphere_ply, tmp_path):
-    from authoring.mesh import mesh_to_shapemap
+    from shapemaps.authoring.mesh import mesh_to_shapemap
 
     out = tmp_path / "ball.png"
     assert main([str(sphere_ply), "-o", str(out), "--size", "64x48", "--view", "left", "-q"]) == 0
@@ -54,7 +55,7 @@ def test_preview_is_a_composite_over_the_shipped_background(sphere_ply, tmp_path
     img = render.read_image(prev)
     assert img.shape == (64, 64, 3)
     sm = render.read_shapemap(out)
-    assert np.abs(img - render.preview(sm)).max() <= 1 / 255 + 1e-6  # 8-bit PNG of the same
+    assert np.abs(img - preview(sm)).max() <= 1 / 255 + 1e-6  # 8-bit PNG of the same
     # outside the object the preview is the shipped background, scaled to cover the map
     # (640x427 -> 96x64) and centre-cropped to 64x64
     import cv2

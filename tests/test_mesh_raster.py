@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from authoring.mesh import MeshRepairWarning, available_backends, mesh_to_shapemap
-from authoring.mesh._shapes import torus_knot, wine_bottle
+from shapemaps.authoring.mesh import MeshRepairWarning, available_backends, mesh_to_shapemap
+from shapemaps.authoring.mesh._shapes import torus_knot, wine_bottle
 from test_mesh import open_cup, pixel_grid
 
 

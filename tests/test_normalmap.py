@@ -7,10 +7,10 @@ import pytest
 from PIL import Image
 
 import _photo_scenes as scenes
-import render
-from authoring.cli.normal2shapemap import main
-from authoring.normalmap import NormalMapWarning, decode_normals, normalmap_to_shapemap
-from authoring.sketch import inflate
+import shapemaps.render as render
+from shapemaps.tools.normal2shapemap import main
+from shapemaps.authoring.normalmap import NormalMapWarning, decode_normals, normalmap_to_shapemap
+from shapemaps.authoring.sketch import inflate
 
 
 def sphere_normals(n=96, radius=0.9):
@@ -55,7 +55,7 @@ def test_mesh2shapemap_normals_round_trip(tmp_path, bits):
     # coverage as alpha, reads back within 1/255 (16-bit) or 1.5/127 (8-bit codes).
     import trimesh
 
-    from authoring.mesh import mesh_to_shapemap
+    from shapemaps.authoring.mesh import mesh_to_shapemap
 
     sm = mesh_to_shapemap(trimesh.creation.icosphere(subdivisions=4), size=(96, 80),
                           thickness="normal-z")

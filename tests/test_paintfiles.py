@@ -1,4 +1,4 @@
-"""Render passes as files, OpenRaster in and out, Photoshop in (render.paintfiles via shapecomp)."""
+"""Render passes as files, OpenRaster in and out, Photoshop in (shapemaps.tools.paintfiles via shapecomp)."""
 
 import io
 import xml.etree.ElementTree as ET
@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import render
-from render.cli import main
-from render.paintfiles import PASS_ORDER, read_psd
+import shapemaps.render as render
+from shapemaps.tools.shapecomp import main
+from shapemaps.tools import paintfiles
+from shapemaps.tools.paintfiles import PASS_ORDER, read_psd
 
 H, W = 48, 64  # canvas (background)
 h, w = 24, 32  # shape layer
@@ -163,7 +164,7 @@ def test_an_ora_painting_composites_by_layer_roles(painting):
     assert (tmp_path / "out.png").read_bytes() == (tmp_path / "want.png").read_bytes()
     # and it comes back out as a layered file
     assert main([str(ora), "-o", str(tmp_path / "result.ora"), "-q"]) == 0
-    back = render.paintfiles.read_ora(tmp_path / "result.ora")
+    back = paintfiles.read_ora(tmp_path / "result.ora")
     assert [layer.name for layer in back.layers] == list(PASS_ORDER)
     assert np.array_equal(back.layers[0].image, np.rint(render.read_image(tmp_path / "out.png") * 255))
 
@@ -177,7 +178,7 @@ def test_a_toml_sidecar_sets_parameters_and_flags_win(painting):
     assert main([str(ora), "-o", str(out), "-q"]) == 0
     assert render.image_bits(out) == 16
     base = dict(at=(20, 10), env_center=(0.1, 0.2), alpha_g=1.0)
-    lay = render.paintfiles.painting_inputs(render.paintfiles.read_ora(ora))
+    lay = paintfiles.painting_inputs(paintfiles.read_ora(ora))
     args = (lay["shape"], lay["background"], lay["environment"], lay["foreground"])
     want = render.composite(*args, a=-0.3, **base)
     assert np.abs(render.read_image(out) - want).max() <= 0.5 / 65535 + 1e-7  # 16-bit rounding

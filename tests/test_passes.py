@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-import render
+import shapemaps.render as render
 
 
 def inputs(seed=0):

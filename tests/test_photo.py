@@ -10,9 +10,9 @@ import pytest
 from scipy import ndimage
 
 import _photo_scenes as scenes
-import render
-from authoring.cli.photo2shapemap import main
-from authoring.photo import dome_thickness, photo_to_shapemap, srgb_to_linear
+import shapemaps.render as render
+from shapemaps.tools.photo2shapemap import main
+from shapemaps.authoring.photo import dome_thickness, photo_to_shapemap, srgb_to_linear
 
 SHAPE = (192, 256)
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-import render
-from render.cli import main
+import shapemaps.render as render
+from shapemaps.tools.shapecomp import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SPHERE = ROOT / "samples" / "sphere" / "shape.png"
@@ -205,9 +205,9 @@ def test_bad_input_is_one_line_and_status_2(files, argv, message, capsys):
 
 
 def test_console_script_help_and_error():
-    res = subprocess.run([sys.executable, "-m", "render.cli", "--help"], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-m", "shapemaps.tools.shapecomp", "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and "--fresnel-hi" in res.stdout and "examples:" in res.stdout
-    res = subprocess.run([sys.executable, "-m", "render.cli", "nothere.png", "-o", "x.png"],
+    res = subprocess.run([sys.executable, "-m", "shapemaps.tools.shapecomp", "nothere.png", "-o", "x.png"],
                          capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
 

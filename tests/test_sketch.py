@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import render
-from authoring.sketch import (
+import shapemaps.render as render
+from shapemaps.authoring.sketch import (
     harmonic_normals,
     read_sketch,
     sketch_from_image,
     sketch_to_shapemap,
 )
-from render import ShapemapError
+from shapemaps.render import ShapemapError
 
 
 def grid(n, centre=None):
@@ -280,7 +280,7 @@ def test_flat_thickness_and_edge_strength():
 
 
 def test_geometric_multigrid_matches_the_direct_solve(monkeypatch):
-    import authoring.sketch._fields as fields
+    import shapemaps.authoring.sketch._fields as fields
 
     # force two geometric levels (and creases, which have their own system) at 192²
     monkeypatch.setattr(fields, "CASCADE_MIN", 2_000)

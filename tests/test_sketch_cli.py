@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import render
-from authoring.cli.sketch2shapemap import main
-from authoring.sketch import read_sketch, sketch_to_shapemap
+import shapemaps.render as render
+from shapemaps.tools.sketch2shapemap import main
+from shapemaps.authoring.sketch import read_sketch, sketch_to_shapemap
 
 HALF_CODE = 0.5 / 32767 + 1e-7
 

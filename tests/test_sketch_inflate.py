@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from authoring.sketch import inflate
-from render import ShapemapError
+from shapemaps.authoring.sketch import inflate
+from shapemaps.render import ShapemapError
 
 
 def disk_coverage(n, radius, *, centre=None, ss=4):

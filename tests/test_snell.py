@@ -15,8 +15,8 @@ docs/snell.md quotes.
 import numpy as np
 import pytest
 
-from render import ShapemapError
-from render._snell import snell_lookup, suggest_a
+from shapemaps.render import ShapemapError
+from shapemaps.render._snell import snell_lookup, suggest_a
 
 N = 256  # the resolution for the ball
 
@@ -300,7 +300,7 @@ CLEAR = dict(no_reflection=True, adaptive_blur=0, translucency=0, w=1.0)
 
 
 def test_composite_samples_the_exact_ball_positions():
-    import render
+    import shapemaps.render as render
 
     n, H, W, at = 128, 640, 640, (256, 256)
     sm, inside = ball_layer(n)
@@ -320,7 +320,7 @@ def test_composite_samples_the_exact_ball_positions():
 
 @pytest.mark.parametrize("params", [dict(ior=1.0), dict(ior=1.5, object_depth=0.0)])
 def test_composite_without_an_interface_is_the_background(params):
-    import render
+    import shapemaps.render as render
 
     sm, _ = ball_layer(64)
     bg = coordinate_background(96, 96)
@@ -329,7 +329,7 @@ def test_composite_without_an_interface_is_the_background(params):
 
 
 def test_total_internal_reflection_shows_the_environment_or_is_dark():
-    import render
+    import shapemaps.render as render
 
     n = 96
     sm, inside = ball_layer(n)
@@ -351,7 +351,7 @@ def test_total_internal_reflection_shows_the_environment_or_is_dark():
 
 
 def test_snell_parameters_are_checked():
-    import render
+    import shapemaps.render as render
 
     sm, _ = ball_layer(16)
     bg = np.zeros((16, 16, 3), np.float32)
@@ -364,8 +364,8 @@ def test_snell_parameters_are_checked():
 
 
 def test_shapecomp_snell_flags_and_suggest_a(tmp_path, capsys):
-    import render
-    from render.cli import main
+    import shapemaps.render as render
+    from shapemaps.tools.shapecomp import main
 
     sm, _ = ball_layer(64)
     render.write_shapemap(tmp_path / "ball.png", sm)
@@ -395,7 +395,7 @@ def test_shapecomp_snell_flags_and_suggest_a(tmp_path, capsys):
 
 
 def test_scene_layers_take_the_snell_parameters(tmp_path):
-    import render
+    import shapemaps.render as render
 
     sm, _ = ball_layer(32)
     render.write_shapemap(tmp_path / "ball.png", sm)

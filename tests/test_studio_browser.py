@@ -16,10 +16,10 @@ import pytest
 from numpy.testing import assert_array_equal
 from playwright.sync_api import sync_playwright
 
-import render
-import studio
-from render.cli import main as shapecomp
-from studio._inputs import quantize
+import shapemaps.render as render
+import shapemaps.studio as studio
+from shapemaps.tools.shapecomp import main as shapecomp
+from shapemaps.studio._inputs import quantize
 
 ROOT = Path(__file__).resolve().parents[1]
 BOTTLE = ROOT / "samples" / "bottle"

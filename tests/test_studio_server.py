@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-import render
-import studio
-from render.cli import main as shapecomp
-from studio import _inputs, _server, _session, _views
-from studio._inputs import encode_png, load_input, quantize
-from studio.cli import main as shapestudio
+import shapemaps.render as render
+import shapemaps.studio as studio
+from shapemaps.tools.shapecomp import main as shapecomp
+from shapemaps.studio import _inputs, _server, _session, _views
+from shapemaps.studio._inputs import encode_png, load_input, quantize
+from shapemaps.tools import shapestudio as shapestudio_cli
+from shapemaps.tools.shapestudio import main as shapestudio
 
 ROOT = Path(__file__).resolve().parents[1]
 BOTTLE = ROOT / "samples" / "bottle"
@@ -335,7 +336,7 @@ def test_cli_help_and_errors(capsys, tmp_path):
     assert code == 0
     help_text = capsys.readouterr().out
     assert "--host" in help_text and "127.0.0.1" in help_text and "examples:" in help_text
-    assert studio.cli.build_parser().parse_args([]).host == "127.0.0.1"
+    assert shapestudio_cli.build_parser().parse_args([]).host == "127.0.0.1"
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"not an image")
     code = shapestudio([str(bad), "--no-browser"])

@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 
-from render import ShapeMap, ShapemapError
+from ...render import ShapeMap, ShapemapError
 
 from ._hits import barycentric_2d
 from ._load import load_mesh

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 
 def load_mesh(mesh_or_path):

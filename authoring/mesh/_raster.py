@@ -16,7 +16,7 @@ import os
 
 import numpy as np
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 from ._hits import inside_length
 from ._rays import RayTrace

@@ -7,7 +7,7 @@ the object's front facing +z, so ``view='front'`` is the identity.
 
 import numpy as np
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 #: Named views as rotations (degrees about the view's x, y, z axes). The camera
 #: of 'left' stands at world -x looking along +x, which is the same as turning

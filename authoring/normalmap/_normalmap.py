@@ -5,7 +5,7 @@ import warnings
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
+from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 # Zero code and codes per unit (SPEC §2), per integer depth.
 _ZERO = {np.dtype(np.uint8): (128.0, 127.0), np.dtype(np.uint16): (32768.0, 32767.0)}
@@ -248,7 +248,7 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
         if thickness == "normal-z":
             d = np.clip(unit[:, :, 2], 0, 1)
         else:
-            from authoring.sketch import inflate
+            from ..sketch import inflate
 
             d = inflate(coverage if np.any((coverage > 0) & (coverage < 1)) else inside)
     else:

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-import render
+from ... import render
 
 
 def _png_bit_depth(path):

@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 MASK_METHODS = ("auto", "grabcut", "chroma")
 

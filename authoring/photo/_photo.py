@@ -12,7 +12,7 @@ import functools
 import cv2
 import numpy as np
 
-from render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
+from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 from ._mask import (
     clean_plate_mask,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from render import ShapemapError, as_float32
+from ...render import ShapemapError, as_float32
 
 from ._solve import AMG_TOL_POISSON
 

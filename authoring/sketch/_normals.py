@@ -3,7 +3,7 @@
 import numpy as np
 from scipy import ndimage
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 from ._outline import Outline
 from ._solve import DirichletSystem

@@ -3,7 +3,7 @@
 import numpy as np
 from scipy import ndimage
 
-from render import ShapemapError, as_float32
+from ...render import ShapemapError, as_float32
 
 # Gaussian sigmas (px) that turn a pixel mask into a smooth sub-pixel boundary:
 # the 0.5 level of the smoothed coverage is the boundary, the gradient of a

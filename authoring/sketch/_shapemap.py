@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
-import render
-from render import ShapemapError
+from ... import render
+from ...render import ShapemapError
 
 from ._fields import solve_fields
 from ._inflate import thickness_from_system

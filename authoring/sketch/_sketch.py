@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-import render
-from render import ShapemapError
+from ... import render
+from ...render import ShapemapError
 
 from ._options import FILL_RULES, MODES
 from ._outline import Outline

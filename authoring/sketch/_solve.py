@@ -15,7 +15,7 @@ converges at second order. Pixel spacing is 1.
 import numpy as np
 import scipy.sparse as sp
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 # The four grid directions as (drow, dcol).
 DIRECTIONS = ((0, 1), (0, -1), (1, 0), (-1, 0))

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from render import ShapemapError
+from ...render import ShapemapError
 
 # Supersampling per axis for the coverage (16 samples a pixel).
 SUPERSAMPLE = 4

@@ -17,9 +17,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 
-import render  # noqa: E402
-from render._sample import sample  # noqa: E402
-from render._snell import suggest_a  # noqa: E402
+import shapemaps.render as render  # noqa: E402
+from shapemaps.render._sample import sample  # noqa: E402
+from shapemaps.render._snell import suggest_a  # noqa: E402
 from test_snell import ball_exact, ball_map  # noqa: E402
 
 

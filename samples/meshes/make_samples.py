@@ -9,10 +9,10 @@ from pathlib import Path
 
 import trimesh
 
-import render
-from authoring.cli.mesh2shapemap import preview_image
-from authoring.mesh import mesh_to_shapemap
-from authoring.mesh._shapes import torus_knot, wine_bottle
+import shapemaps.render as render
+from shapemaps.tools.preview import preview as preview_image
+from shapemaps.authoring.mesh import mesh_to_shapemap
+from shapemaps.authoring.mesh._shapes import torus_knot, wine_bottle
 
 HERE = Path(__file__).resolve().parent
 

@@ -18,8 +18,8 @@ sys.path.insert(0, str(HERE.parents[1] / "tests"))
 
 import _photo_scenes as scenes  # noqa: E402
 
-import render  # noqa: E402
-from authoring.cli.normal2shapemap import main as normal2shapemap  # noqa: E402
+import shapemaps.render as render  # noqa: E402
+from shapemaps.tools.normal2shapemap import main as normal2shapemap  # noqa: E402
 
 N = 192
 

@@ -18,8 +18,8 @@ sys.path.insert(0, str(HERE.parents[1] / "tests"))
 
 import _photo_scenes as scenes  # noqa: E402
 
-import render  # noqa: E402
-from authoring.cli.photo2shapemap import main as photo2shapemap  # noqa: E402
+import shapemaps.render as render  # noqa: E402
+from shapemaps.tools.photo2shapemap import main as photo2shapemap  # noqa: E402
 
 SHAPE = (192, 256)
 

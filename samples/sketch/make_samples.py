@@ -12,8 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import render
-from authoring.cli.sketch2shapemap import main
+import shapemaps.render as render
+from shapemaps.tools.sketch2shapemap import main
 
 HERE = Path(__file__).resolve().parent
 

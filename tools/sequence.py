@@ -5,10 +5,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._composite import DEFAULTS
-from ._errors import ShapemapError
-from ._format import write_image
-from ._io import atomic_path
+from ..render._composite import DEFAULTS
+from ..render._errors import ShapemapError
+from ..render._format import write_image
+from ..render._io import atomic_path
+from .clitools import require
 
 _SWEEPABLE = tuple(k for k, v in DEFAULTS.items() if isinstance(v, float) or k == "ior")
 _SWEEP = re.compile(r"^\s*([a-z_-]+)\s*=\s*([^:]+):([^:]+):(\d+)\s*$")
@@ -76,6 +77,7 @@ def write_sequence(frames, output, *, fps=24, bits=8, count=None):
         if suffix == ".gif":
             writer = imageio.get_writer(tmp, mode="I", duration=1000 / fps, loop=0)
         else:
+            require("imageio_ffmpeg", "video")
             writer = imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=2,
                                         ffmpeg_log_level="error", pixelformat="yuv420p")
         with writer:

@@ -1,6 +1,6 @@
 """`shapestudio`: start the live compositing page on 127.0.0.1 and open it."""
 
-from render.clitools import make_parser, run_cli
+from .clitools import make_parser, run_cli
 
 EPILOG = """\
 examples:
@@ -47,10 +47,10 @@ def _run(args):
     import sys
     import webbrowser
 
-    from render import ShapemapError
+    from ..render import ShapemapError
 
-    from ._server import StudioServer
-    from ._session import studio_from_files
+    from ..studio._server import StudioServer
+    from ..studio._session import studio_from_files
 
     if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
         raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")

@@ -3,8 +3,9 @@
 import argparse
 from pathlib import Path
 
-from render.batch import add_batch_args, run_batch
-from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .batch import add_batch_args, run_batch
+from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .preview import preview as shape_preview
 
 EPILOG = """examples:
   photo2shapemap bottle.jpg -o bottle_shape.png
@@ -112,7 +113,7 @@ def build_parser():
 
 
 def _thickness(args, shape):
-    import render
+    from .. import render
 
     if args.blue is not None and args.thickness is not None:
         raise render.ShapemapError("give --blue or --thickness, not both")
@@ -134,8 +135,8 @@ def _thickness(args, shape):
 
 
 def _handle(args):
-    import render
-    from authoring.photo import photo_to_shapemap, read_codes
+    from .. import render
+    from ..authoring.photo import photo_to_shapemap, read_codes
 
     outputs = [o for o in (args.output, args.save_mask, args.preview) if o]
     inputs = [args.photo, args.mask, args.clean_plate, args.thickness]
@@ -160,7 +161,7 @@ def _handle(args):
             outside=args.outside, blue_hint=not args.no_blue_hint,
             max_grabcut_pixels=int(args.grabcut_megapixels * 1e6),
             on_step=lambda label: bar.update(1))
-        shown = render.preview(sm) if args.preview else None
+        shown = shape_preview(sm) if args.preview else None
     render.write_shapemap(args.output, sm, bits=args.bits)
     if args.save_mask:
         render.write_image(args.save_mask, sm.c, bits=8)

@@ -4,8 +4,9 @@ import sys
 import warnings
 from pathlib import Path
 
-from render.batch import add_batch_args, run_batch
-from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .batch import add_batch_args, run_batch
+from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .preview import preview as shape_preview
 
 EPILOG = """examples:
   normal2shapemap sprite_normal.png -o sprite_shape.png
@@ -47,7 +48,7 @@ def build_parser():
 
 
 def _thickness(text):
-    import render
+    from .. import render
 
     if text in ("normal-z", "inflate"):
         return text
@@ -63,9 +64,9 @@ def _thickness(text):
 
 
 def _handle(args):
-    import render
-    from authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
-    from authoring.photo import read_codes
+    from .. import render
+    from ..authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
+    from ..authoring.photo import read_codes
 
     outputs = [o for o in (args.output, args.preview) if o]
     for out in outputs:
@@ -88,7 +89,7 @@ def _handle(args):
                                        thickness=thickness, allow_non_unit=args.allow_non_unit,
                                        tolerance=10 / 127 if jpeg else None)
         bar.update(1)
-        shown = render.preview(sm) if args.preview else None
+        shown = shape_preview(sm) if args.preview else None
         bar.update(1)
     for w in caught:
         if not issubclass(w.category, NormalMapWarning):

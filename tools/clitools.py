@@ -9,7 +9,7 @@ its traceback.
 import argparse
 import sys
 
-from ._errors import ShapemapError
+from ..render._errors import ShapemapError
 
 
 def run_cli(parser, handler, argv=None):
@@ -66,7 +66,7 @@ def make_parser(prog, description, epilog=None):
 
 def add_shapemap_output_args(group):
     """The output flags every shape-map producer shares: ``--bits`` (default 16, SPEC §2)
-    and ``--preview PNG`` (:func:`render.preview`)."""
+    and ``--preview PNG`` (:func:`shapemaps.tools.preview.preview`)."""
     group.add_argument("--bits", type=int, choices=(8, 16), default=16,
                        help="bits per channel of the shape map (default %(default)s)")
     group.add_argument("--preview", metavar="PNG",
@@ -91,3 +91,30 @@ def progress(iterable=None, *, total=None, desc=None, quiet=False, **kwargs):
 
     return tqdm(iterable, total=total, desc=desc, disable=quiet or None, leave=False,
                 file=sys.stderr, **kwargs)
+
+
+def require(module, extra):
+    """Import an optional dependency, or fail in one line naming the extra that brings it.
+
+    Parameters
+    ----------
+    module : str
+        The import name, e.g. ``"psd_tools"``.
+    extra : str
+        The ``shapemaps`` extra that installs it (``"psd"``, ``"video"``, ``"dask"``).
+
+    Examples
+    --------
+    >>> require("json", "none").__name__
+    'json'
+    >>> require("no_such_module_here", "psd")
+    Traceback (most recent call last):
+    ...
+    shapemaps.render._errors.ShapemapError: this needs no_such_module_here: pip install 'shapemaps[psd]'
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ShapemapError(f"this needs {module}: pip install 'shapemaps[{extra}]'") from None

@@ -2,16 +2,16 @@
 
 from pathlib import Path
 
-from ._composite import DEFAULTS, REFLECTION_MODES, Compositor
-from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
-from ._errors import ShapemapError
-from ._format import image_bits, read_image
-from ._fresnel import FRESNEL_T_CHOICES
-from ._io import check_output_path
-from ._sample import EDGE_MODES
-from ._scene import gloss_from_map, load_scene, render_scene
-from ._sequence import parse_sweep, write_sequence
-from ._snell import BACK_MODES, OPTICS_MODES
+from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor
+from ..render._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
+from ..render._errors import ShapemapError
+from ..render._format import image_bits, read_image
+from ..render._fresnel import FRESNEL_T_CHOICES
+from ..render._io import check_output_path
+from ..render._sample import EDGE_MODES
+from ..render._scene import gloss_from_map, load_scene, render_scene
+from .sequence import parse_sweep, write_sequence
+from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
 from .paintfiles import is_paintfile, shapecomp_painting, write_passes
 from .clitools import make_parser, pair, progress, run_cli
@@ -132,8 +132,8 @@ def _params(args):
 
 def _suggested(shape, params):
     """--suggest-a: the artistic parameters closest to the Snell setup in `params` (printed)."""
-    from ._composite import resolve_params
-    from ._snell import suggest_a
+    from ..render._composite import resolve_params
+    from ..render._snell import suggest_a
 
     p = resolve_params({**params, "optics": "snell"})
     a = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
@@ -200,7 +200,7 @@ def _output(args, comp, params, bits, inputs):
 
 
 def _write(path, image, bits):
-    from ._format import write_image
+    from ..render._format import write_image
 
     if Path(path).suffix.lower() in (".jpg", ".jpeg", ".webp", ".bmp"):
         bits = 8

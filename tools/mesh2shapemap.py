@@ -2,9 +2,10 @@
 
 import warnings
 
-from render import ShapemapError
-from render.batch import add_batch_args, run_batch
-from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from ..render import ShapemapError
+from .batch import add_batch_args, run_batch
+from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .preview import preview as shape_preview
 
 EPILOG = """\
 examples:
@@ -22,7 +23,7 @@ open surface are repaired by ray parity and reported as a warning.
 
 
 def build_parser():
-    from authoring.mesh import BACKENDS, THICKNESS_MODES, VIEWS
+    from ..authoring.mesh import BACKENDS, THICKNESS_MODES, VIEWS
 
     p = make_parser("mesh2shapemap", "Render a shape map (x, y = view-space normal, d = thickness, "
                     "c = coverage; SPEC §2) of a mesh.", EPILOG)
@@ -86,8 +87,8 @@ def parse_size(text):
 
 
 def _run(args):
-    import render
-    from authoring.mesh import MeshRepairWarning, mesh_to_shapemap
+    from .. import render
+    from ..authoring.mesh import MeshRepairWarning, mesh_to_shapemap
 
     size = parse_size(args.size)
     rotate = _numbers(args.rotate, "--rotate", (3,)) if args.rotate else None
@@ -114,7 +115,7 @@ def _run(args):
     for w in caught:
         if not args.quiet:
             print(f"mesh2shapemap: warning: {w.message}", file=__import__("sys").stderr)
-    preview = render.preview(sm) if args.preview else None
+    preview = shape_preview(sm) if args.preview else None
     render.write_shapemap(args.output, sm, bits=args.bits)
     if preview is not None:
         render.write_image(args.preview, preview, bits=8)

@@ -35,7 +35,7 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._errors import ShapemapError
+from ..render._errors import ShapemapError
 from .clitools import progress
 
 #: Files a folder or a glob contributes unless a tool says otherwise: images, arrays, paintings.
@@ -394,8 +394,8 @@ def _local(handler, runs, jobs):
 def _dask(handler, runs, address):
     try:
         from distributed import Client, as_completed
-    except ImportError:  # pragma: no cover - it is a dependency
-        raise ShapemapError("--dask needs `pip install dask[distributed]`") from None
+    except ImportError:
+        raise ShapemapError("--dask needs distributed: pip install 'shapemaps[dask]'") from None
     try:
         client = Client(address, set_as_default=False)  # waits distributed.comm.timeouts.connect
     except (OSError, TimeoutError, ValueError) as exc:

@@ -3,9 +3,9 @@
 import cv2
 import numpy as np
 
-from ._composite import composite
-from ._data import default_background, default_environment
-from ._format import as_shapemap
+from ..render._composite import composite
+from ..render._data import default_background, default_environment
+from ..render._format import as_shapemap
 
 
 def cover(image, size):

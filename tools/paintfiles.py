@@ -30,11 +30,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ._composite import DEFAULTS, Compositor
-from ._dtype import as_float32
-from ._errors import ShapemapError
-from ._format import ShapeMap, decode_shapemap, image_bits, read_image, write_image
-from ._io import atomic_path, check_output_path
+from ..render._composite import DEFAULTS, Compositor
+from ..render._dtype import as_float32
+from ..render._errors import ShapemapError
+from ..render._format import ShapeMap, decode_shapemap, image_bits, read_image, write_image
+from ..render._io import atomic_path, check_output_path
+from .clitools import require
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -286,7 +287,7 @@ def read_psd(path):
     -------
     Painting
     """
-    from psd_tools import PSDImage
+    PSDImage = require("psd_tools", "psd").PSDImage
 
     path = Path(path)
     if not path.is_file():
@@ -430,7 +431,7 @@ def shapecomp_painting(args, params):
     win over the sidecar, which wins over the layers. ``-b``, ``-e`` and
     ``-f`` replace the painting's layer of that role.
     """
-    from ._scene import gloss_from_map
+    from ..render._scene import gloss_from_map
 
     path = Path(args.shape)
     extra = [args.background, args.environment, args.foreground, args.gloss_map]

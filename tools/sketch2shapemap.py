@@ -2,9 +2,10 @@
 
 import sys
 
-from render import ShapemapError
-from render.batch import IMAGE_SUFFIXES, add_batch_args, run_batch
-from render.clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from ..render import ShapemapError
+from .batch import IMAGE_SUFFIXES, add_batch_args, run_batch
+from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .preview import preview as shape_preview
 
 EPILOG = """\
 examples:
@@ -35,7 +36,7 @@ def _thickness(values):
 
 
 def build_parser():
-    from authoring.sketch._options import FILL_RULES, MODES, SOLVERS
+    from ..authoring.sketch._options import FILL_RULES, MODES, SOLVERS
 
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
                     "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
@@ -82,8 +83,8 @@ def build_parser():
 
 
 def handle(args):
-    import render
-    from authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
+    from .. import render
+    from ..authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
 
     inputs = [args.sketch, args.creases]
     render.check_output_path(args.output, inputs)
@@ -103,7 +104,7 @@ def handle(args):
                                 gamma=args.gamma, max_thickness=args.max_thickness, creases=creases,
                                 crease_sign=args.crease_sign, solver=args.solver,
                                 progress=lambda stage: bar.update())
-        preview = render.preview(sm) if args.preview else None
+        preview = shape_preview(sm) if args.preview else None
     # everything is computed before anything is written
     render.write_shapemap(args.output, sm, bits=args.bits)
     if preview is not None:
