@@ -25,6 +25,7 @@ from ._format import (
 )
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight, parse_curve
 from ._io import atomic_path, check_output_path
+from ._lights import LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, Light, as_lights
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES
@@ -42,7 +43,12 @@ __all__ = [
     "REFLECTION_MODES",
     "FRESNEL_HI",
     "FRESNEL_LO",
+    "LIGHT_KEYS",
+    "LIGHT_KINDS",
+    "LIGHT_SYNTAX",
     "Layer",
+    "Light",
+    "MAX_LIGHTS",
     "OPTICS_MODES",
     "Scene",
     "gloss_from_map",
@@ -59,6 +65,7 @@ __all__ = [
     "ShapeMap",
     "ShapemapError",
     "as_float32",
+    "as_lights",
     "as_level",
     "as_plane",
     "as_shapemap",
