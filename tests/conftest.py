@@ -1,14 +1,71 @@
-"""Test-wide set-up: the package is imported by its one installed name.
+"""Test-wide set-up.
 
-``python -m pytest`` puts the repository root on ``sys.path``, where the
-folders ``render/``, ``authoring/``, ``studio/`` and ``tools/`` would import as
-top-level packages that no user has. Dropping it makes a stray
-``import render`` fail here as it would after ``pip install``.
+The package is imported by its one installed name: ``python -m pytest`` puts
+the repository root on ``sys.path``, where the folders ``render/``,
+``authoring/``, ``studio/`` and ``tools/`` would import as top-level packages
+that no user has. Dropping it makes a stray ``import render`` fail here as it
+would after ``pip install``.
+
+Tests that need a system program carry a marker (``browser``, ``gl``,
+``krita``). On a developer's machine without it they skip, naming the command
+that installs it; under ``CI=true`` nothing skips (CI installs them all with
+``scripts/install-system-deps.sh``), so a missing component fails loudly.
 """
 
+import ctypes.util
 import os
+import shutil
 import sys
 from pathlib import Path
 
+import pytest
+
 _ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(os.path.abspath(p or os.curdir)) != _ROOT]
+
+IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+_APT = "bash scripts/install-system-deps.sh (or: sudo apt-get install {})"
+
+
+def chromium_path():
+    """Chromium for the browser tests: $SHAPEMAPS_CHROMIUM, else the first on PATH."""
+    env = os.environ.get("SHAPEMAPS_CHROMIUM")
+    if env:
+        return env
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _has_gl():
+    return ctypes.util.find_library("EGL") is not None
+
+
+def _has_krita():
+    return shutil.which("krita") is not None and shutil.which("xvfb-run") is not None
+
+
+#: marker -> (is it there?, what installs it)
+REQUIREMENTS = {
+    "browser": (lambda: chromium_path() is not None,
+                "Chromium: " + _APT.format("chromium") + ", or set SHAPEMAPS_CHROMIUM to a Chromium binary"),
+    "gl": (_has_gl, "Mesa's offscreen OpenGL (EGL): " + _APT.format("libegl1 libegl-mesa0 libgl1-mesa-dri")),
+    "krita": (_has_krita, "Krita under Xvfb: " + _APT.format("krita xvfb xauth")),
+}
+
+
+def pytest_configure(config):
+    for name, (_, what) in REQUIREMENTS.items():
+        config.addinivalue_line("markers", f"{name}: needs {what.split(':')[0]}")
+
+
+def pytest_collection_modifyitems(config, items):
+    if IN_CI:
+        return  # CI installs every component: a missing one must fail, not skip
+    missing = {name: what for name, (present, what) in REQUIREMENTS.items() if not present()}
+    for item in items:
+        for name, what in missing.items():
+            if item.get_closest_marker(name):
+                item.add_marker(pytest.mark.skip(reason=f"needs {what}"))

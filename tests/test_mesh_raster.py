@@ -14,6 +14,8 @@ from shapemaps.authoring.mesh import MeshRepairWarning, available_backends, mesh
 from shapemaps.authoring.mesh._shapes import torus_knot, wine_bottle
 from test_mesh import open_cup, pixel_grid
 
+pytestmark = pytest.mark.gl
+
 
 def test_raster_backend_is_available():
     assert {"embree", "triangle", "raster"} <= set(available_backends())

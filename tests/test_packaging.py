@@ -42,24 +42,29 @@ def test_wheel_has_one_top_level_name(wheel):
 
 def test_wheel_installs_beside_a_package_named_render(wheel, tmp_path):
     venv = tmp_path / "venv"
-    # system site-packages give the dependencies; the venv's own site-packages,
-    # searched first, hold the wheel and the throwaway `render`.
-    _run(sys.executable, "-m", "venv", "--system-site-packages", str(venv))
+    _run(sys.executable, "-m", "venv", "--without-pip", str(venv))
     py = venv / "bin" / "python"
+    site = Path(_run(py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").strip())
+    # The dependencies come from this interpreter's site-packages, added as plain
+    # paths (their .pth files, the editable install's among them, are not run);
+    # the venv's own site-packages, searched first, hold the wheel and `render`.
+    deps = [p for p in sys.path if p.endswith(("site-packages", "dist-packages"))]
+    (site / "_deps.pth").write_text("\n".join(deps) + "\n")
     other = tmp_path / "other"
     (other / "render").mkdir(parents=True)
     (other / "render" / "__init__.py").write_text("WHO = 'somebody else'\n")
     (other / "pyproject.toml").write_text(
         '[build-system]\nrequires = ["setuptools"]\nbuild-backend = "setuptools.build_meta"\n'
         '[project]\nname = "render"\nversion = "1.0"\n[tool.setuptools]\npackages = ["render"]\n')
-    _run(py, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", str(other))
-    _run(py, "-m", "pip", "install", "-q", "--no-deps", str(wheel))
+    for target in (other, wheel):
+        _run(sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+             "--target", str(site), str(target))
     code = ("import render, shapemaps.render as r, shapemaps.tools.shapecomp as sc, sys; "
             "assert render.WHO == 'somebody else'; "
             "assert r.ShapeMap.__module__ == 'shapemaps.render._format'; "
             "assert sys.prefix in r.__file__, r.__file__; print(sc.main(['--help']) if False else 'ok')")
     assert _run(py, "-c", code, cwd=tmp_path).strip() == "ok"
-    helped = _run(venv / "bin" / "shapecomp", "--help", cwd=tmp_path)
+    helped = _run(py, "-m", "shapemaps.tools.shapecomp", "--help", cwd=tmp_path)
     assert "usage: shapecomp" in helped
 
 

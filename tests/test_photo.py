@@ -14,6 +14,8 @@ import shapemaps.render as render
 from shapemaps.tools.photo2shapemap import main
 from shapemaps.authoring.photo import dome_thickness, photo_to_shapemap, srgb_to_linear
 
+pytestmark = pytest.mark.gl
+
 SHAPE = (192, 256)
 
 

@@ -20,11 +20,14 @@ import shapemaps.render as render
 import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
 from shapemaps.studio._inputs import quantize
+from conftest import chromium_path
+
+pytestmark = pytest.mark.browser
 
 ROOT = Path(__file__).resolve().parents[1]
 BOTTLE = ROOT / "samples" / "bottle"
 CHELSEA = ROOT / "samples" / "backgrounds" / "chelsea.png"
-CHROMIUM = "/usr/bin/chromium"
+CHROMIUM = chromium_path()
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
