@@ -1,11 +1,14 @@
 """The images shipped inside the package, for defaults and previews.
 
 background.png is scikit-image's ``rocket`` (SpaceX, public domain);
-environment.png is its ``coffee`` (Rachel Michetti, CC0), mirrored 2×2 so it
-tiles without seams, at half size.
+environment.png is a photographer's studio painted for glass by
+``samples/make_environment.py`` (a dark backdrop, two softboxes, a warm floor
+glow; it tiles without seams).
 """
 
 from pathlib import Path
+
+import numpy as np
 
 from ._format import read_image
 
@@ -26,5 +29,12 @@ def default_background():
 
 
 def default_environment():
-    """The shipped tileable environment, (400, 600, 3) float32 in [0, 1]."""
+    """The shipped tileable environment (a painted studio), (400, 600, 3) float32 in [0, 1].
+
+    Examples
+    --------
+    >>> env = default_environment()
+    >>> env.shape, float(env.max()) > 0.9, float(np.median(env)) < 0.2   # bright windows, dark room
+    ((400, 600, 3), True, True)
+    """
     return read_image(DEFAULT_ENVIRONMENT)

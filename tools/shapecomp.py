@@ -27,7 +27,7 @@ examples:
   shapecomp painting.ora -o result.ora --passes passes/
 
 Without -b and -e the shipped background (a rocket launch photograph) and
-environment (a tileable coffee photograph) are used. Units follow SPEC.md:
+environment (a painted photographer's studio, tileable: samples/make_environment.py) are used. Units follow SPEC.md:
 --gloss and --translucency are Gaussian sigmas in pixels, --scale is in
 layer shorter sides, --at is the layer's top-left corner in background pixels.
 """

@@ -9,7 +9,7 @@ examples:
   shapestudio --scene my_scene.toml
 
 Without arguments the shipped samples open (the bottle over the rocket launch,
-reflecting the coffee). Inputs can be swapped on the page (file pickers, or
+reflecting the painted studio). Inputs can be swapped on the page (file pickers, or
 drag and drop onto the canvas). The server listens on 127.0.0.1 only unless
 --host says otherwise; it reads only the files named here and keeps uploads in
 memory. Stop it with Ctrl-C.
