@@ -51,6 +51,8 @@ DEFAULTS = {
     "object_depth": 1.0,
     "bg_distance": 1.0,
     "back": "mirror",
+    "tint": (1.0, 1.0, 1.0),  # tinted glass: BI(T) times tint^(d·density), Beer–Lambert
+    "density": 1.0,
 }
 REFLECTION_MODES = ("sphere", "plane")
 #: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
@@ -121,6 +123,16 @@ def resolve_params(params):
         raise ShapemapError("`mirror` and `no_reflection` exclude each other")
     p["fresnel_lo"] = parse_curve(p["fresnel_lo"], name="fresnel_lo")
     p["fresnel_hi"] = parse_curve(p["fresnel_hi"], name="fresnel_hi")
+    try:
+        tint = tuple(float(v) for v in p["tint"])
+    except (TypeError, ValueError):
+        raise ShapemapError(f"`tint` must be three numbers R,G,B in (0, 1]; got {p['tint']!r}") from None
+    if len(tint) != 3 or not all(math.isfinite(v) and 0 < v <= 1 for v in tint):
+        raise ShapemapError(f"`tint` must be three numbers R,G,B in (0, 1]; got {p['tint']!r}")
+    p["tint"] = tint
+    p["density"] = float(p["density"]) if not isinstance(p["density"], bool) else math.nan
+    if not (math.isfinite(p["density"]) and 0 <= p["density"] <= 1e3):
+        raise ShapemapError(f"`density` must be a number in [0, 1000]; got {params.get('density')!r}")
     for name, kind in (("env_center", float), ("at", int)):
         try:
             a, b = p[name]
@@ -255,11 +267,23 @@ class Compositor:
         if p["adaptive_blur"] > 0 and k != 0:
             sigma = g.dlen * np.float32(p["adaptive_blur"] * abs(k)) + np.float32(p["translucency"])
         refraction = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+        refraction = self._tinted(lay, p, refraction)
         if p["no_reflection"]:
             return refraction, None, None
         reflection = self._reflection(lay, p)
         f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p)
         return refraction, reflection, f
+
+    def _tinted(self, lay, p, refraction):
+        """Tinted glass: the refracted light times tint^(d·density) per channel (Beer–Lambert).
+
+        d is the layer's thickness, so thick parts take the colour and thin rims stay clear.
+        """
+        if p["tint"] == (1.0, 1.0, 1.0) or p["density"] == 0:
+            return refraction
+        transmit = self._cached("transmittance", (p["at"], p["tile"], p["tint"], p["density"]),
+                                lambda: lay.transmittance(p["tint"], p["density"]))
+        return refraction * transmit
 
     def _refract_reflect(self, lay, p, bg):
         """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
@@ -478,6 +502,11 @@ class _Layout:
             t = 1 - self.normal(w)[2]
         return np.rint(np.clip(t, 0, 1) * (size - 1)).astype(np.uint16 if size <= 65536 else np.uint32)
 
+    def transmittance(self, tint, density):
+        """tint^(d·density) over the box, (h, w, 3) float32 (Beer–Lambert absorption)."""
+        log_tint = np.log(np.asarray(tint, np.float32)) * np.float32(density)
+        return np.exp(self.fields.d[:, :, None] * log_tint[None, None, :]).astype(np.float32)
+
     def sphere_uv(self):
         """R of sphere mode without the centre offset: (0.5x + 0.5, 0.5y + 0.5)."""
         g = self.fields
@@ -555,6 +584,14 @@ def composite(shape, background, environment=None, foreground=None, **params):
     back : {'mirror', 'flat'}
         Snell mode: the back surface is the front mirrored about the
         mid-plane, or a plane.
+    tint : (float, float, float), default (1, 1, 1)
+        Tinted glass: the refracted background is multiplied by
+        tint^(d·density) per channel (Beer–Lambert absorption through the
+        thickness d), so thick parts take the colour and thin rims stay clear.
+        Each channel in (0, 1]; it is what a thickness d = 1 lets through at
+        density 1.
+    density : float, default 1
+        How strongly the tint absorbs, in [0, 1000].
 
     Returns
     -------

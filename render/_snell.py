@@ -437,6 +437,7 @@ def snell_lookups(comp, lay, p):
     refraction = comp._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
     if tir.any():
         refraction[tir] = 0
+    refraction = comp._tinted(lay, p, refraction)
     if p["no_reflection"]:
         return refraction, None, None
     reflection = comp._reflection(lay, p)

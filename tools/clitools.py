@@ -84,6 +84,31 @@ def pair(text, *, kind=float, name="value"):
         raise argparse.ArgumentTypeError(f"{name} must be two numbers 'A,B'; got {text!r}") from None
 
 
+def colour(text, *, name="colour"):
+    """Parse ``'R,G,B'`` (each 0..1) or ``'#RRGGBB'`` into a tuple of three floats (for ``--tint``).
+
+    Examples
+    --------
+    >>> colour("#ff8000")
+    (1.0, 0.5019607843137255, 0.0)
+    >>> colour("0.9,0.2,0.2")
+    (0.9, 0.2, 0.2)
+    """
+    text = text.strip()
+    if len(text) == 7 and text.startswith("#"):
+        try:
+            return tuple(int(text[k:k + 2], 16) / 255 for k in (1, 3, 5))
+        except ValueError:
+            pass
+    parts = text.split(",")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        return tuple(float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name} must be R,G,B (0..1) or #RRGGBB; got {text!r}") from None
+
+
 def progress(iterable=None, *, total=None, desc=None, quiet=False, **kwargs):
     """A tqdm progress bar on stderr, silent when `quiet` or stderr is not a terminal
     and the work is short; ``leave=False`` so finished bars do not clutter logs."""

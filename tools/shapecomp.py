@@ -14,7 +14,7 @@ from .sequence import parse_sweep, write_sequence
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
 from .paintfiles import is_paintfile, shapecomp_painting, write_passes
-from .clitools import make_parser, pair, progress, run_cli
+from .clitools import colour, make_parser, pair, progress, run_cli
 
 EPILOG = """\
 examples:
@@ -35,7 +35,7 @@ layer shorter sides, --at is the layer's top-left corner in background pixels.
 # flag name -> composite() keyword, for the parameters passed through as they are
 _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
          "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center",
-         "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back")
+         "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back", "tint", "density")
 
 
 def build_parser():
@@ -68,6 +68,11 @@ def build_parser():
     g.add_argument("--edge", choices=sorted(EDGE_MODES), default=DEFAULTS["edge"],
                    help="background samples outside the image (default %(default)s)")
     g.add_argument("--allow-extreme", action="store_true", help="let --a leave [-1, 1]")
+    g.add_argument("--tint", type=lambda s: colour(s, name="--tint"), default=DEFAULTS["tint"], metavar="R,G,B",
+                   help="tinted glass: the refracted background times tint^(d x density), Beer-Lambert, so thick "
+                        "parts take the colour (R,G,B in (0, 1] or #RRGGBB; default white: clear)")
+    g.add_argument("--density", type=float, default=DEFAULTS["density"], metavar="K",
+                   help="how strongly --tint absorbs (default %(default)s)")
     g = p.add_argument_group("reflection")
     r = g.add_mutually_exclusive_group()
     r.add_argument("--mirror", action="store_true", help="reflection only (f = 1)")
