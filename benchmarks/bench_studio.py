@@ -14,9 +14,10 @@ RGBA, 4 MB) is read in full. Two figures per server setting:
 
 With ``--browser`` it also drags the page's `a` slider in Debian's Chromium for
 about three seconds and counts the previews the page drew (end to end: request,
-render, transfer, putImageData).
+render, encode, transfer, decode, draw), with the median of each stage, for
+JPEG previews (the page's default) and raw RGBA ones (``?preview=raw``).
 
-    python benchmarks/bench_studio.py [--count 60] [--browser]
+    python benchmarks/bench_studio.py [--count 60] [--browser] [--workers 2]
 """
 
 import argparse
@@ -74,11 +75,14 @@ def start_server(files, workers):
     raise RuntimeError("the server did not start")
 
 
-def render_request(conn, rid, a, client):
-    body = json.dumps({"id": rid, "client": client, "params": {"a": a}, "view": "composite", "size": "preview"})
+def render_request(conn, rid, a, client, fmt="raw", stages=None):
+    body = json.dumps({"id": rid, "client": client, "params": {"a": a}, "view": "composite", "size": "preview",
+                       "format": fmt})
     conn.request("POST", "/api/render", body=body, headers={"Content-Type": "application/json"})
     resp = conn.getresponse()
     data = resp.read()
+    if stages is not None and resp.status == 200:
+        stages.append((float(resp.getheader("X-Render-Ms")), float(resp.getheader("X-Encode-Ms")), len(data)))
     return resp.status, resp.getheader("X-Width"), resp.getheader("X-Height"), len(data)
 
 
@@ -88,14 +92,14 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def round_trips(port, count, client="seq"):
+def round_trips(port, count, client="seq", fmt="raw", stages=None):
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
     times = []
     for k, a in enumerate(np.linspace(-0.9, 0.9, count)):
         t = time.perf_counter()
-        status, w, h, n = render_request(conn, k + 1, float(a), client)
+        status, w, h, n = render_request(conn, k + 1, float(a), f"{client}-{fmt}", fmt, stages)
         times.append(time.perf_counter() - t)
-        assert status == 200 and n == int(w) * int(h) * 4
+        assert status == 200 and (fmt != "raw" or n == int(w) * int(h) * 4)
     return float(np.median(times)), f"{w}x{h}"
 
 
@@ -131,8 +135,16 @@ def pipelined(port, count, inflight=2):
     return shown["drawn"] / elapsed, shown
 
 
-def browser_drag(port, seconds=3.0, steps=90, inflight=2):
-    """Drag the `a` slider in Chromium; returns (previews drawn per second, median ms per preview, size)."""
+STAGES = ("render", "encode", "wait", "transfer", "decode", "draw")
+
+
+def browser_drag(port, seconds=3.0, steps=90, inflight=1, preview="jpeg", slider="#p-a"):
+    """Drag a slider in Chromium; returns (previews drawn per second, median ms per preview, size, stage medians).
+
+    The stages are the page's own timings of each preview drawn (S.history): the server's render and
+    encode (from its headers), the wait (request to headers, less render and encode: HTTP, queueing),
+    the body's transfer, the decode and the draw.
+    """
     from playwright.sync_api import sync_playwright
 
     args = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -141,9 +153,9 @@ def browser_drag(port, seconds=3.0, steps=90, inflight=2):
         ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
                                                    args=args, viewport={"width": 1700, "height": 1100})
         page = ctx.new_page()
-        page.goto(f"http://127.0.0.1:{port}/?inflight={inflight}")
+        page.goto(f"http://127.0.0.1:{port}/?inflight={inflight}&preview={preview}")
         page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()", timeout=60_000)
-        box = page.locator("#p-a").bounding_box()
+        box = page.locator(slider).bounding_box()
         y = box["y"] + box["height"] / 2
         page.mouse.move(box["x"] + 0.75 * box["width"], y)
         page.mouse.down()
@@ -157,35 +169,48 @@ def browser_drag(port, seconds=3.0, steps=90, inflight=2):
         drawn = [h for h in page.evaluate("window.studio.history") if h["size"] == "preview" and start <= h["t"] <= end]
         ctx.close()
     if not drawn:
-        return 0.0, float("nan"), "-"
+        return 0.0, float("nan"), "-", {}
+    split = {k: float(np.median([h[k] for h in drawn])) for k in STAGES}
     return (len(drawn) / ((end - start) / 1000), float(np.median([h["ms"] for h in drawn])),
-            f"{drawn[0]['w']}x{drawn[0]['h']}")
+            f"{drawn[0]['w']}x{drawn[0]['h']}", split)
+
+
+def print_browser(label, result):
+    rate, ms, size, split = result
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in split.items())
+    print(f"{label}: {rate:.1f} previews drawn/s at {size}, median {ms:.0f} ms from request to picture "
+          f"[median ms: {stages}] (load {os.getloadavg()[0]:.1f})")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=60, help="updates per measurement (default %(default)s)")
     parser.add_argument("--browser", action="store_true", help="also drag the slider in Chromium (end to end)")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="server settings to measure")
     args = parser.parse_args()
-    print(f"load average before: {os.getloadavg()[0]:.1f} (2 cores, shared with other developers)")
+    print(f"load average before: {os.getloadavg()} (2 cores, shared with other developers)")
     with tempfile.TemporaryDirectory() as tmp:
         files = make_inputs(Path(tmp))
-        for workers in (1, 2):
+        for workers in args.workers:
             proc, port = start_server(files, workers)
             try:
                 round_trips(port, 4, "warm-up")  # warm up: pyramids and caches
-                cpu0 = cpu_seconds(proc.pid)
-                median, size = round_trips(port, args.count)
-                cpu = (cpu_seconds(proc.pid) - cpu0) / args.count
+                for fmt in ("raw", "jpeg"):
+                    stages = []
+                    cpu0 = cpu_seconds(proc.pid)
+                    median, size = round_trips(port, args.count, fmt=fmt, stages=stages)
+                    cpu = (cpu_seconds(proc.pid) - cpu0) / args.count
+                    r, e, n = (float(np.median(v)) for v in zip(*stages))
+                    print(f"workers={workers} preview {size} as {fmt}: round trip median {median * 1e3:.1f} ms "
+                          f"({1 / median:.1f}/s one in flight; server render {r:.1f} ms + encode {e:.1f} ms, "
+                          f"{n / 1e3:.0f} kB), server CPU {cpu * 1e3:.0f} ms/update (load {os.getloadavg()[0]:.1f})")
                 rate, shown = pipelined(port, args.count)
-                print(f"workers={workers} preview {size}: round trip median {median * 1e3:.1f} ms "
-                      f"({1 / median:.1f}/s one in flight), server CPU {cpu * 1e3:.0f} ms/update; "
-                      f"pipelined (2 in flight): {rate:.1f} updates/s "
+                print(f"workers={workers} pipelined raw (2 in flight): {rate:.1f} updates/s "
                       f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
-                for inflight in (1, 2) if args.browser else ():
-                    rate, ms, size = browser_drag(port, inflight=inflight)
-                    print(f"workers={workers} Chromium ({inflight} in flight), dragging `a` for 3 s: {rate:.1f} "
-                          f"previews drawn/s at {size}, median {ms:.0f} ms from request to picture")
+                for preview in ("jpeg", "raw") if args.browser else ():
+                    for inflight in (1, 2):
+                        print_browser(f"workers={workers} Chromium, {preview} previews, {inflight} in flight, "
+                                      f"dragging `a` for 3 s", browser_drag(port, inflight=inflight, preview=preview))
             finally:
                 proc.terminate()
                 proc.wait()

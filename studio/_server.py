@@ -9,7 +9,8 @@ Endpoints (all answers ``Cache-Control: no-store``)::
     GET  /  /app.js  /style.css          the page
     GET  /api/state                      defaults, parameters, inputs, views (JSON)
     GET  /api/thumb/<slot>               PNG thumbnail of an input
-    POST /api/render   {id, client, params, view, size}   raw RGBA8 pixels; 409 if superseded
+    POST /api/render   {id, client, params, view, size, format}   RGBA8 pixels (format raw) or a JPEG
+                                                          preview (format jpeg); 409 if superseded
     POST /api/probe    {params, col, row}                 the map's values at a pixel (JSON)
     POST /api/upload?slot=S&name=N       body: the file's bytes -> state (JSON)
     POST /api/clear?slot=foreground
@@ -17,7 +18,9 @@ Endpoints (all answers ``Cache-Control: no-store``)::
 """
 
 import json
+import math
 import threading
+import time
 import traceback
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -26,8 +29,8 @@ from urllib.parse import parse_qs, urlsplit
 
 from .. import render
 
-from ._inputs import display_rgba
 from ._session import params_from_json
+from ._wire import FORMATS, encode_picture
 
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/index.html": ("index.html", "text/html; charset=utf-8"),
@@ -165,20 +168,31 @@ class _Handler(BaseHTTPRequestHandler):
             return
         params = params_from_json(req.get("params", {}))
         request_id = req.get("id")
+        if request_id is not None:
+            if isinstance(request_id, bool) or not isinstance(request_id, (int, float)) \
+                    or not math.isfinite(request_id):
+                raise render.ShapemapError(f"`id` must be a number; got {request_id!r:.40}")
+            request_id = float(request_id)
+        fmt = req.get("format", "raw")
+        if fmt not in FORMATS:
+            raise render.ShapemapError(f"`format` must be one of {', '.join(FORMATS)}; got {fmt!r}")
+        t0 = time.perf_counter()
         result = self.server.studio.render(params, view=req.get("view", "composite"), size=req.get("size", "full"),
-                                           client=str(req.get("client", "")),
-                                           request_id=float(request_id) if request_id is not None else None)
+                                           client=str(req.get("client", "")), request_id=request_id)
         if result is None:
             self._json({"superseded": True, "id": request_id}, HTTPStatus.CONFLICT)
             return
         image, value_range = result
+        t1 = time.perf_counter()
+        body, ctype = encode_picture(image, fmt)
+        t2 = time.perf_counter()
         h, w = image.shape[:2]
-        rgba = display_rgba(image)
         headers = {"X-Request-Id": str(request_id), "X-Width": str(w), "X-Height": str(h),
-                   "X-Size": req.get("size", "full")}
+                   "X-Size": req.get("size", "full"), "X-Format": fmt,
+                   "X-Render-Ms": f"{(t1 - t0) * 1e3:.2f}", "X-Encode-Ms": f"{(t2 - t1) * 1e3:.2f}"}
         if value_range is not None:
             headers["X-Range"] = f"{value_range[0]!r},{value_range[1]!r}"
-        self._send(HTTPStatus.OK, rgba.tobytes(), "application/octet-stream", headers)
+        self._send(HTTPStatus.OK, body, ctype, headers)
 
     def _probe(self, query):
         req = self._json_body()

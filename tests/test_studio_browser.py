@@ -20,6 +20,7 @@ import shapemaps.render as render
 import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
 from shapemaps.studio._inputs import quantize
+from shapemaps.studio._wire import JPEG_MEAN_ERROR, JPEG_MIN_PSNR
 from conftest import chromium_path
 
 pytestmark = pytest.mark.browser
@@ -116,14 +117,38 @@ def test_a_slider_previews_while_dragging_then_renders_full_size(page):
     assert -0.6 < a < -0.2
     history = page.evaluate("window.studio.history")
     previews = [h for h in history if h["size"] == "preview"]
-    assert previews and all(h["w"] < 640 for h in previews)  # reduced size while dragging
-    assert history[-1]["size"] == "full" and history[-1]["w"] == 640
+    assert previews and all(h["w"] < 640 and h["format"] == "jpeg" for h in previews)  # reduced, JPEG
+    assert history[-1]["size"] == "full" and history[-1]["w"] == 640 and history[-1]["format"] == "raw"
     ids = [h["id"] for h in history]
     assert ids == sorted(ids)  # never a stale picture after a newer one
     after = canvas_rgb(page)
     assert np.mean(np.any(after != before, axis=2)) > 0.05  # the glass changed visibly
     assert_array_equal(after, quantize(sample_composite(page_params(page)), 8))
     assert f"{2 ** a:.4f}" in page.inner_text("#refraction")  # the matching ior is shown
+
+
+def test_a_preview_is_a_jpeg_within_its_stated_error(page, server):
+    box = page.locator("#p-a").bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 0.75 * box["width"], y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.4 * box["width"], y, steps=6)
+    # held still, not released: the picture on screen is the preview of the current parameters
+    page.wait_for_function("window.studio.shownSize === 'preview' && window.studio.shownId === window.studio.seq "
+                           "&& window.studio.inflight === 0")
+    shown = canvas_rgb(page).astype(int)
+    last = page.evaluate("window.studio.history.at(-1)")
+    params = page_params(page)
+    page.mouse.up()
+    settle(page)
+    assert last["format"] == "jpeg" and last["size"] == "preview"
+    assert all(last[k] >= 0 for k in ("render", "encode", "transfer", "decode", "draw"))  # the stages are timed
+    exact = quantize(server.studio.render(params, size="preview")[0], 8).astype(int)
+    assert shown.shape == exact.shape and shown.shape[1] < 640
+    err = np.abs(shown - exact)
+    psnr = 10 * np.log10(255 ** 2 / np.mean(err ** 2))
+    # measured: mean 1.41 codes, PSNR 40.7 dB, max 20 codes on this 300x200 preview
+    assert err.mean() <= JPEG_MEAN_ERROR and psnr >= JPEG_MIN_PSNR, (err.mean(), psnr)
 
 
 def test_exported_png_equals_render_composite(page, tmp_path):

@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import shapemaps.render as render
 import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
-from shapemaps.studio import _inputs, _server, _session, _views
+from shapemaps.studio import _inputs, _server, _session, _views, _wire
 from shapemaps.studio._inputs import encode_png, load_input, quantize
 from shapemaps.tools import shapestudio as shapestudio_cli
 from shapemaps.tools.shapestudio import main as shapestudio
@@ -75,7 +75,7 @@ def png_header(width, height):
         chunk(b"IEND", b"")
 
 
-@pytest.mark.parametrize("module", [_inputs, _server, _session, _views])
+@pytest.mark.parametrize("module", [_inputs, _server, _session, _views, _wire])
 def test_doctests(module):
     assert doctest.testmod(module).failed == 0
 

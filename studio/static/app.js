@@ -5,7 +5,10 @@
   const $ = (id) => document.getElementById(id);
   // Previews in flight while dragging. One gives the lowest latency on a 2-core machine (the browser
   // needs the CPU too; see docs/shapestudio.md); ?inflight=2 lets a bigger machine pipeline.
-  const MAX_INFLIGHT = Math.max(1, +new URLSearchParams(location.search).get("inflight") || 1);
+  const query = new URLSearchParams(location.search);
+  const MAX_INFLIGHT = Math.max(1, +query.get("inflight") || 1);
+  // ?preview=raw sends previews as exact RGBA too (for measuring; see benchmarks/bench_studio.py)
+  const PREVIEW_FORMAT = query.get("preview") === "raw" ? "raw" : "jpeg";
   const client = Math.random().toString(36).slice(2);
   const S = {                       // the page's state, exposed as window.studio for tests
     params: {}, defaults: {}, state: null, view: "composite",
@@ -42,28 +45,51 @@
   }
 
   // ---------- rendering ----------
+  // A preview (size "preview", while dragging) comes as a JPEG, decoded off the main thread by
+  // createImageBitmap; the release (size "full") as the exact RGBA8 codes. A request stops counting as
+  // in flight once its body has arrived, so the server renders the next one while this one decodes.
+  // Every stage is timed into S.history (render and encode from the server's headers).
   function request(size) {
     const id = ++S.seq, t0 = performance.now(), view = S.view;
+    const format = size === "preview" && PREVIEW_FORMAT === "jpeg" ? "jpeg" : "raw";
     S.inflight += 1;
-    const body = { id, client, params: S.params, view, size };
+    let counted = true;
+    const done = () => {
+      if (!counted) return;
+      counted = false; S.inflight -= 1;
+      if (S.pending && S.inflight < MAX_INFLIGHT) { S.pending = false; request(S.dragging ? "preview" : "full"); }
+    };
+    const body = { id, client, params: S.params, view, size, format };
     postJSON("/api/render", body).then(async (resp) => {
       if (resp.status === 409) return;                     // superseded on the server: a newer one runs
       if (!resp.ok) { showError(await errorOf(resp)); return; }
-      const buf = await resp.arrayBuffer();
-      if (id <= S.shownId) return;                         // stale: a newer picture is already shown
+      const tHead = performance.now();
       const w = +resp.headers.get("X-Width"), h = +resp.headers.get("X-Height");
+      let picture;
+      if (format === "jpeg") picture = await resp.blob(); else picture = await resp.arrayBuffer();
+      const tBody = performance.now();
+      done();
+      if (id <= S.shownId) return;                         // stale: a newer picture is already shown
+      if (format === "jpeg") {
+        picture = await createImageBitmap(picture, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+      }
+      const tDecoded = performance.now();
+      if (id <= S.shownId) { if (picture.close) picture.close(); return; }  // a newer one won while decoding
       const cv = $("canvas");
       if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
-      cv.getContext("2d").putImageData(new ImageData(new Uint8ClampedArray(buf), w, h), 0, 0);
+      const g = cv.getContext("2d");
+      if (format === "jpeg") { g.drawImage(picture, 0, 0); picture.close(); }
+      else g.putImageData(new ImageData(new Uint8ClampedArray(picture), w, h), 0, 0);
+      const t = performance.now();
       S.shownId = id; S.shownSize = size; S.renders += 1;
-      S.history.push({ id, size, w, h, t: performance.now(), ms: performance.now() - t0 });
+      const render = +resp.headers.get("X-Render-Ms"), encode = +resp.headers.get("X-Encode-Ms");
+      S.history.push({ id, size, format, w, h, t, ms: t - t0, render, encode,
+        wait: tHead - t0 - render - encode, transfer: tBody - tHead, decode: tDecoded - tBody, draw: t - tDecoded });
+      if (S.history.length > 2000) S.history.splice(0, 1000);
       clearError("render");
       legend(view, resp.headers.get("X-Range"));
-      $("status").textContent = `${size} ${w}×${h} · ${Math.round(performance.now() - t0)} ms`;
-    }).catch((e) => showError(`the server did not answer (${e.message})`)).finally(() => {
-      S.inflight -= 1;
-      if (S.pending && S.inflight < MAX_INFLIGHT) { S.pending = false; request(S.dragging ? "preview" : "full"); }
-    });
+      $("status").textContent = `${size} ${w}×${h} · ${Math.round(t - t0)} ms`;
+    }).catch((e) => showError(`the server did not answer (${e.message})`)).finally(done);
   }
   // A parameter changed: preview while dragging, the full size otherwise (and on release).
   function update(live) {
