@@ -17,19 +17,26 @@ Endpoints (all answers ``Cache-Control: no-store``)::
     POST /api/export   {params, bits, kind: png|bundle}   the file, as an attachment
 """
 
+import errno
+import hmac
 import json
 import math
+import secrets
+import socket
 import threading
 import time
 import traceback
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from http.cookies import CookieError, SimpleCookie
+from http.server import BaseHTTPRequestHandler
 from importlib import resources
 from urllib.parse import parse_qs, urlsplit
 
 from .. import render
 
-from ._session import params_from_json
+from ._net import IO_TIMEOUT, PooledHTTPServer, buffered
+from ._session import SIZES, params_from_json
+from ._views import VIEWS
 from ._wire import FORMATS, encode_picture
 
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
@@ -37,6 +44,10 @@ _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/app.js": ("app.js", "text/javascript; charset=utf-8"),
            "/style.css": ("style.css", "text/css; charset=utf-8")}
 _MAX_JSON = 1 << 20
+#: Addresses that only this machine can reach; anything else needs the token.
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+#: Longest client token the server keeps state for (the page's are 11 characters).
+MAX_CLIENT = 64
 
 
 def load_static():
@@ -45,9 +56,33 @@ def load_static():
     return {path: ((folder / name).read_bytes(), ctype) for path, (name, ctype) in _STATIC.items()}
 
 
+def _choice(req, key, choices, default):
+    value = req.get(key, default)
+    if not isinstance(value, str) or value not in choices:
+        raise render.ShapemapError(f"`{key}` must be one of {', '.join(choices)}; got {_short(value)}")
+    return value
+
+
+def _short(value):
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 class _Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
     server_version = "shapestudio"
+    timeout = IO_TIMEOUT
+
+    def handle(self):
+        """One request, and more only if the client already sent them; the server parks the rest."""
+        self.close_connection = True
+        self.handle_one_request()
+        while not self.close_connection and buffered(self):
+            self.handle_one_request()
+
+    def log_error(self, format, *args):  # noqa: A002 - timeouts and bad request lines: only with -v
+        if self.server.verbose:
+            super().log_error(format, *args)
 
     # -- plumbing ----------------------------------------------------------------
     def log_message(self, format, *args):  # noqa: A002 - the base class's name
@@ -62,6 +97,9 @@ class _Handler(BaseHTTPRequestHandler):
         self.send_header("X-Content-Type-Options", "nosniff")
         for key, value in (headers or {}).items():
             self.send_header(key, value)
+        for key, value in getattr(self, "_extra_headers", ()):
+            self.send_header(key, value)
+        self._extra_headers = []
         if self.close_connection:
             self.send_header("Connection", "close")
         self.end_headers()
@@ -72,10 +110,38 @@ class _Handler(BaseHTTPRequestHandler):
         self._send(status, json.dumps(obj).encode(), "application/json")
 
     def _error(self, message, status=HTTPStatus.BAD_REQUEST):
-        self._json({"error": message}, status)
+        self._json({"error": (str(message).splitlines() or [""])[0][:500]}, status)
+
+    def _token_ok(self):
+        """Off loopback: the request carries the server's token (query, cookie or X-Shapestudio-Token header)."""
+        token = self.server.token
+        if token is None:
+            return True
+        url = urlsplit(self.path)
+        given = parse_qs(url.query).get("token", [None])[-1]
+        if given is not None:
+            if hmac.compare_digest(given.encode(), token.encode()):
+                # the page's own requests then carry it as a cookie, as Jupyter's do
+                self._extra_headers = [("Set-Cookie", f"{self.server.cookie}={token}; Path=/; HttpOnly; "
+                                                      "SameSite=Strict")]
+                return True
+            return False
+        given = self.headers.get("X-Shapestudio-Token")
+        if given is None:
+            try:
+                morsel = SimpleCookie(self.headers.get("Cookie", "")).get(self.server.cookie)
+            except CookieError:
+                morsel = None
+            given = morsel.value if morsel is not None else ""
+        return hmac.compare_digest(given.encode(), token.encode())
 
     def _allowed(self):
-        """Refuse other sites' pages (Origin) and DNS-rebinding names (Host)."""
+        """Refuse requests without the token (off loopback), other sites' pages (Origin) and DNS-rebinding names (Host)."""
+        if not self._token_ok():
+            self.close_connection = True
+            self._error("this studio needs its token: open the address shapestudio printed (it ends in ?token=...)",
+                        HTTPStatus.FORBIDDEN)
+            return False
         host = self.headers.get("Host", "")
         if self.server.allowed_hosts and host not in self.server.allowed_hosts:
             self._error(f"unexpected Host {host!r}", HTTPStatus.FORBIDDEN)
@@ -98,7 +164,16 @@ class _Handler(BaseHTTPRequestHandler):
             self._error(f"the upload is {length / 2**20:.1f} MB; the limit is {limit / 2**20:.0f} MB",
                         HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
             return None
-        return self.rfile.read(length) if length > 0 else b""
+        if length < 0:
+            self.close_connection = True
+            self._error("the Content-Length must not be negative")
+            return None
+        data = self.rfile.read(length) if length > 0 else b""
+        if len(data) != length:  # the client stopped sending: refuse, never decode part of a file
+            self.close_connection = True
+            self._error(f"the body ended after {len(data)} of {length} bytes")
+            return None
+        return data
 
     def _json_body(self):
         data = self._body(_MAX_JSON)
@@ -106,6 +181,9 @@ class _Handler(BaseHTTPRequestHandler):
             return None
         try:
             obj = json.loads(data or b"{}")
+        except RecursionError:
+            self._error("the request body is nested too deeply")
+            return None
         except (ValueError, UnicodeDecodeError):
             self._error("the request body is not JSON")
             return None
@@ -119,8 +197,10 @@ class _Handler(BaseHTTPRequestHandler):
             work()
         except render.ShapemapError as exc:
             self._error(str(exc))
-        except (BrokenPipeError, ConnectionResetError):
-            pass
+        except OSError:  # the client went away (broken pipe, reset, timeout): nothing to answer
+            self.close_connection = True
+        except RecursionError:
+            self._error("the request is nested too deeply")
         except Exception as exc:  # a bug: say so on the page, keep the server up
             traceback.print_exc()
             self._error(f"internal error: {exc.__class__.__name__}: {exc}", HTTPStatus.INTERNAL_SERVER_ERROR)
@@ -173,12 +253,13 @@ class _Handler(BaseHTTPRequestHandler):
                     or not math.isfinite(request_id):
                 raise render.ShapemapError(f"`id` must be a number; got {request_id!r:.40}")
             request_id = float(request_id)
-        fmt = req.get("format", "raw")
-        if fmt not in FORMATS:
-            raise render.ShapemapError(f"`format` must be one of {', '.join(FORMATS)}; got {fmt!r}")
+        fmt = _choice(req, "format", FORMATS, "raw")
+        view, size = _choice(req, "view", tuple(VIEWS), "composite"), _choice(req, "size", SIZES, "full")
+        client = req.get("client", "")
+        if not isinstance(client, str) or len(client) > MAX_CLIENT:
+            raise render.ShapemapError(f"`client` must be a text of at most {MAX_CLIENT} characters")
         t0 = time.perf_counter()
-        result = self.server.studio.render(params, view=req.get("view", "composite"), size=req.get("size", "full"),
-                                           client=str(req.get("client", "")), request_id=request_id)
+        result = self.server.studio.render(params, view=view, size=size, client=client, request_id=request_id)
         if result is None:
             self._json({"superseded": True, "id": request_id}, HTTPStatus.CONFLICT)
             return
@@ -188,7 +269,7 @@ class _Handler(BaseHTTPRequestHandler):
         t2 = time.perf_counter()
         h, w = image.shape[:2]
         headers = {"X-Request-Id": str(request_id), "X-Width": str(w), "X-Height": str(h),
-                   "X-Size": req.get("size", "full"), "X-Format": fmt,
+                   "X-Size": size, "X-Format": fmt,
                    "X-Render-Ms": f"{(t1 - t0) * 1e3:.2f}", "X-Encode-Ms": f"{(t2 - t1) * 1e3:.2f}"}
         if value_range is not None:
             headers["X-Range"] = f"{value_range[0]!r},{value_range[1]!r}"
@@ -199,10 +280,9 @@ class _Handler(BaseHTTPRequestHandler):
         if req is None:
             return
         params = params_from_json(req.get("params", {}))
-        try:
-            col, row = int(req["col"]), int(req["row"])
-        except (KeyError, TypeError, ValueError):
-            raise render.ShapemapError("`col` and `row` must be integers") from None
+        col, row = req.get("col"), req.get("row")
+        if not all(isinstance(v, int) and not isinstance(v, bool) and abs(v) < 1 << 31 for v in (col, row)):
+            raise render.ShapemapError("`col` and `row` must be integers")
         self._json(self.server.studio.probe(params, col, row))
 
     def _upload(self, query):
@@ -228,34 +308,70 @@ class _Handler(BaseHTTPRequestHandler):
         studio = self.server.studio
         params = params_from_json(req.get("params", {}))
         bits = req.get("bits")
-        bits = int(bits) if bits not in (None, "") else None
-        if req.get("kind", "png") == "bundle":
+        if isinstance(bits, str) and bits.strip().isdigit():
+            bits = int(bits)
+        if bits in ("", None):
+            bits = None
+        elif isinstance(bits, bool) or bits not in (8, 16):
+            raise render.ShapemapError(f"`bits` must be 8 or 16; got {_short(bits)}")
+        if _choice(req, "kind", ("png", "bundle"), "png") == "bundle":
             body, ctype, name = studio.export_bundle(params, bits), "application/zip", "shapestudio-scene.zip"
         else:
             body, ctype, name = studio.export_png(params, bits), "image/png", "shapestudio.png"
         self._send(HTTPStatus.OK, body, ctype, {"Content-Disposition": f'attachment; filename="{name}"'})
 
 
-class StudioServer(ThreadingHTTPServer):
-    """A ThreadingHTTPServer that knows its :class:`studio.Studio`."""
+class StudioServer(PooledHTTPServer):
+    """The studio's HTTP server (see studio/_net.py) around a :class:`studio.Studio`.
 
-    daemon_threads = True
-    allow_reuse_address = True
+    On a loopback address (127.0.0.1, localhost, ::1) only this machine's names
+    are served. On any other address every request must carry a random token,
+    which :attr:`url` holds (the page keeps it as a cookie), and :attr:`warning`
+    says so.
+    """
 
-    def __init__(self, studio, host="127.0.0.1", port=0, *, verbose=False):
-        super().__init__((host, port), _Handler)
+    def __init__(self, studio, host="127.0.0.1", port=0, *, verbose=False, token=None):
+        if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
+            raise render.ShapemapError(f"--port {port}: a port is 0 to 65535 (--port 0 picks a free one)")
+        try:
+            family = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0][0]
+        except (socket.gaierror, UnicodeError):
+            raise render.ShapemapError(f"--host {host}: not an address of this machine") from None
+        try:
+            super().__init__((host, port), _Handler, family=family)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise render.ShapemapError(f"--port {port}: the port is in use (another shapestudio?); "
+                                           "--port 0 picks a free one") from None
+            if exc.errno == errno.EACCES:
+                raise render.ShapemapError(f"--port {port}: not allowed to listen there; "
+                                           "--port 0 picks a free one") from None
+            if exc.errno == errno.EADDRNOTAVAIL:
+                raise render.ShapemapError(f"--host {host}: not an address of this machine") from None
+            raise
         self.studio = studio
         self.verbose = verbose
         self.static = load_static()
+        self.host = host
         port = self.server_address[1]
+        self.cookie = f"shapestudio-token-{port}"
         self.allowed_hosts = None
-        if host in ("127.0.0.1", "localhost", "::1"):
+        self.token = None
+        self.warning = None
+        if host in LOOPBACK:
             self.allowed_hosts = {f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"}
+        else:
+            self.token = token or secrets.token_urlsafe(24)
+            self.warning = (f"shapestudio: warning: listening on {host}, which other machines may reach; "
+                            "only requests with the token in the address below are served")
 
     @property
     def url(self):
         host, port = self.server_address[:2]
-        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{port}/"
+        host = {"0.0.0.0": "127.0.0.1", "": "127.0.0.1", "::": "::1"}.get(host, host)
+        if ":" in host:
+            host = f"[{host}]"
+        return f"http://{host}:{port}/" + (f"?token={self.token}" if self.token else "")
 
 
 def serve_in_thread(studio, host="127.0.0.1", port=0):

@@ -8,6 +8,7 @@ when the image is larger than the preview, the full-size compositor is shared
 by the workers (one full-size cache in memory, renders of it take turns).
 """
 
+import collections
 import io
 import math
 import queue
@@ -24,6 +25,8 @@ from ._views import COLORMAPS, VIEWS, false_colour
 
 #: Pixels of the preview rendered while the artist drags (the full size when smaller).
 PREVIEW_PIXELS = 1_000_000
+#: Clients whose latest request id is remembered (least recently seen forgotten first).
+MAX_CLIENTS = 256
 SIZES = ("preview", "full")
 _THUMB = 256
 
@@ -143,7 +146,7 @@ class Studio:
         self.notes = []
         self._lock = threading.Lock()
         self._generation = 0
-        self._latest = {}
+        self._latest = collections.OrderedDict()  # client token -> latest request id, at most MAX_CLIENTS
         self._thumbs = {}
         for slot in SLOTS:
             self._inputs[slot] = inputs.get(slot)
@@ -271,6 +274,9 @@ class Studio:
                     if request_id < self._latest.get(client, -math.inf):
                         return None
                     self._latest[client] = request_id
+                    self._latest.move_to_end(client)
+                    while len(self._latest) > MAX_CLIENTS:
+                        self._latest.popitem(last=False)
             inputs, generation = self.inputs()
             preview = self.preview_factor()
             if size == "full" and preview < 1:

@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import shapemaps.render as render
 import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
-from shapemaps.studio import _inputs, _server, _session, _views, _wire
+from shapemaps.studio import _inputs, _net, _server, _session, _views, _wire
 from shapemaps.studio._inputs import encode_png, load_input, quantize
 from shapemaps.tools import shapestudio as shapestudio_cli
 from shapemaps.tools.shapestudio import main as shapestudio
@@ -75,7 +75,7 @@ def png_header(width, height):
         chunk(b"IEND", b"")
 
 
-@pytest.mark.parametrize("module", [_inputs, _server, _session, _views, _wire])
+@pytest.mark.parametrize("module", [_inputs, _net, _server, _session, _views, _wire])
 def test_doctests(module):
     assert doctest.testmod(module).failed == 0
 
@@ -344,3 +344,148 @@ def test_cli_help_and_errors(capsys, tmp_path):
     assert "bad.png: not an image" in capsys.readouterr().err
     code = shapestudio([str(tmp_path / "missing.png"), "--no-browser"])
     assert code == 2
+
+
+# -- under load, off loopback (issue 15 items 5 and 6) ----------------------------------------------------
+
+def raw_exchange(srv, data, *, shut=True):
+    """Send bytes on a fresh connection (optionally closing our side), return all the server answers."""
+    import socket
+
+    host, port = srv.server_address[:2]
+    with socket.create_connection((host, port), timeout=20) as s:
+        s.sendall(data)
+        if shut:
+            s.shutdown(socket.SHUT_WR)
+        chunks = []
+        while chunk := s.recv(65536):
+            chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def test_bad_requests_get_400_and_one_line(served, capfd):
+    render_req = {"id": 1, "client": "t", "params": {}, "view": "composite", "size": "preview"}
+    cases = [("/api/render", {**render_req, "id": "abc"}, "`id` must be a number"),
+             ("/api/render", {**render_req, "view": []}, "`view` must be one of"),
+             ("/api/render", {**render_req, "size": {"a": 1}}, "`size` must be one of"),
+             ("/api/render", {**render_req, "format": "gif"}, "`format` must be one of"),
+             ("/api/render", {**render_req, "client": "x" * 100_000}, "`client` must be a text of at most 64"),
+             ("/api/export", {"params": {}, "bits": "abc"}, "`bits` must be 8 or 16; got 'abc'"),
+             ("/api/export", {"params": {}, "bits": True}, "`bits` must be 8 or 16"),
+             ("/api/export", {"params": {}, "kind": 3}, "`kind` must be one of png, bundle"),
+             ("/api/probe", {"params": {}, "col": "1", "row": 2}, "`col` and `row` must be integers"),
+             ("/api/render", b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+             ("/api/render", b"{\"id\": ", "not JSON"),
+             ("/api/render", b"[1, 2]", "must be a JSON object")]
+    for path, body, message in cases:
+        resp, data = request(served, "POST", path, body, headers={"Content-Type": "application/json"})
+        error = json.loads(data)["error"]
+        assert resp.status == 400 and message in error and "\n" not in error, (path, error)
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err
+
+
+def test_a_truncated_upload_is_refused_and_an_aborted_one_is_quiet(served, small_studio, capfd):
+    before = small_studio.inputs()[0]["background"]
+    png = encode_png(quantize(np.random.default_rng(5).random((72, 96, 3)), 8))
+    head = (f"POST /api/upload?slot=background&name=cut.png HTTP/1.1\r\nHost: 127.0.0.1:{served.server_address[1]}"
+            f"\r\nContent-Length: {len(png)}\r\n\r\n").encode()
+    answer = raw_exchange(served, head + png[: len(png) // 2])  # half the file, then our side closes
+    assert answer.startswith(b"HTTP/1.1 400") and f"ended after {len(png) // 2} of {len(png)} bytes".encode() in answer
+    assert small_studio.inputs()[0]["background"] is before  # nothing was decoded
+    # a client that goes away before the answer: no traceback
+    import socket
+
+    host, port = served.server_address[:2]
+    for _ in range(5):
+        s = socket.create_connection((host, port))
+        s.sendall(b"POST /api/render HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 2\r\n\r\n{}")
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))  # reset, not a clean close
+        s.close()
+    assert request(served, "GET", "/api/state")[0].status == 200
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err and "BrokenPipe" not in out + err
+
+
+def test_idle_connections_do_not_lock_others_out_and_client_state_is_bounded(served, small_studio):
+    import socket
+    from concurrent.futures import ThreadPoolExecutor
+
+    host, port = served.server_address[:2]
+    idle = [socket.create_connection((host, port)) for _ in range(3 * _net.HTTP_WORKERS)]
+    try:  # more idle connections than HTTP workers: the others are still served
+        with ThreadPoolExecutor(20) as pool:
+            statuses = list(pool.map(lambda _: request(served, "GET", "/api/state")[0].status, range(60)))
+        assert statuses == [200] * 60
+    finally:
+        for s in idle:
+            s.close()
+    for k in range(_session.MAX_CLIENTS + 50):  # random tokens: the server remembers the latest few only
+        small_studio.render({}, size="preview", client=f"c{k}", request_id=1)
+    assert len(small_studio._latest) == _session.MAX_CLIENTS
+    assert served.request_queue_size >= 128
+
+
+def test_off_loopback_a_token_is_required(small_studio):
+    srv = _server.StudioServer(small_studio, "127.0.0.2", 0)
+    import threading
+
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    try:
+        assert srv.token and len(srv.token) >= 24 and "warning" in srv.warning and "127.0.0.2" in srv.warning
+        assert srv.url.startswith("http://127.0.0.2:") and srv.url.endswith(f"/?token={srv.token}")
+        for path in ("/", "/api/state", "/api/state?token=wrong"):
+            resp, data = request(srv, "GET", path)
+            assert resp.status == 403 and "token" in json.loads(data)["error"]
+        resp, data = request(srv, "GET", f"/?token={srv.token}")
+        assert resp.status == 200 and b"shapestudio" in data
+        cookie = resp.getheader("Set-Cookie").split(";", 1)[0]
+        assert "HttpOnly" in resp.getheader("Set-Cookie") and cookie.endswith(srv.token)
+        assert request(srv, "GET", "/api/state", headers={"Cookie": cookie})[0].status == 200  # the page's fetches
+        assert request(srv, "GET", "/api/state", headers={"X-Shapestudio-Token": srv.token})[0].status == 200
+        resp, _ = request(srv, "POST", "/api/export", {"params": {}}, headers={"Cookie": cookie[:-1] + "x"})
+        assert resp.status == 403
+    finally:
+        srv.shutdown()
+        srv.server_close()
+
+
+def test_ipv6_loopback_serves():
+    import socket
+
+    if not socket.has_ipv6:
+        pytest.skip("no IPv6 on this machine")
+    try:
+        with socket.socket(socket.AF_INET6) as s:
+            s.bind(("::1", 0))
+    except OSError:
+        pytest.skip("no IPv6 loopback on this machine")
+    st = studio.Studio(small_inputs(np.random.default_rng(1)), preview_pixels=1500)
+    srv = _server.StudioServer(st, "::1", 0)
+    import threading
+
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    try:
+        assert srv.token is None and srv.url.startswith("http://[::1]:")
+        conn = http.client.HTTPConnection("::1", srv.server_address[1], timeout=20)
+        conn.request("GET", "/api/state")
+        assert conn.getresponse().status == 200
+        conn.close()
+    finally:
+        srv.shutdown()
+        srv.server_close()
+
+
+def test_cli_port_errors_name_the_port(capsys):
+    import socket
+
+    assert shapestudio(["--port", "99999", "--no-browser"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--port 99999" in err and "--port 0" in err
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert shapestudio(["--port", str(port), "--no-browser"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"--port {port}: the port is in use" in err and "--port 0" in err

@@ -11,8 +11,10 @@ examples:
 Without arguments the shipped samples open (the bottle over the rocket launch,
 reflecting the painted studio). Inputs can be swapped on the page (file pickers, or
 drag and drop onto the canvas). The server listens on 127.0.0.1 only unless
---host says otherwise; it reads only the files named here and keeps uploads in
-memory. Stop it with Ctrl-C.
+--host says otherwise (::1 works too); on any other address (0.0.0.0, a network
+card's address, 127.0.0.2) it warns, and serves only requests carrying a random
+token, printed in the address to open (as Jupyter does). It reads only the files
+named here and keeps uploads in memory. Stop it with Ctrl-C.
 """
 
 
@@ -28,7 +30,8 @@ def build_parser():
     p.add_argument("--scene", metavar="TOML", help="open a scene file: its top layer is edited, the layers "
                    "below are baked into the background")
     p.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default %(default)s: this machine only)")
+                   help="address to listen on (default %(default)s: this machine only; any other address "
+                   "needs the token printed in the page's address)")
     p.add_argument("--port", type=int, default=8765, help="port (default %(default)s; 0 picks a free one)")
     p.add_argument("--no-browser", action="store_true", help="print the address instead of opening a browser")
     p.add_argument("--preview-pixels", type=int, default=1_000_000, metavar="N",
@@ -59,6 +62,8 @@ def _run(args):
                                preview_pixels=args.preview_pixels, workers=args.workers,
                                max_upload=int(args.max_upload_mb * 2**20), max_pixels=args.max_pixels)
     server = StudioServer(studio, args.host, args.port, verbose=args.verbose)
+    if server.warning:
+        print(server.warning, file=sys.stderr, flush=True)
     print(f"shapestudio: serving on {server.url} (Ctrl-C stops it)", file=sys.stderr, flush=True)
     if not args.no_browser:
         webbrowser.open(server.url)
