@@ -311,7 +311,7 @@ class Compositor:
             ``composite`` (H, W, 3), as :meth:`render` gives it; ``background``
             BI, ``refraction`` BI(T) (BI where c = 0), ``reflection`` EI(R) (0 where
             c = 0 or without reflection), ``foreground`` FI (0 outside it), all
-            (H, W, 3); ``fresnel`` f, ``coverage`` c and ``alpha`` α = α_G·α_FI,
+            (H, W, 3); ``fresnel`` f (0 where c = 0), ``coverage`` c and ``alpha`` α = α_G·α_FI,
             (H, W). With ``linear=True`` every pass but ``composite`` is in linear
             light. They recombine by SPEC §4::
 
@@ -337,7 +337,7 @@ class Compositor:
             passes["coverage"][lay.box] = lay.fields.c
             if reflection is not None:
                 passes["reflection"][lay.box] = reflection
-                passes["fresnel"][lay.box] = f
+                passes["fresnel"][lay.box] = np.where(lay.fields.c > 0, f, 0)  # 0 off the object, like EI
         if self.foreground is not None and lay.fg_box is not None:
             fg, fg_alpha = lay.crop(self._colors("foreground", p["linear"]), lay.fg_box, self.foreground_alpha)
             passes["foreground"][lay.fg_box] = fg

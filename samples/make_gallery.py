@@ -1,22 +1,53 @@
-"""Render the README's gallery from the shipped samples.
+"""Render the README's gallery from the shipped samples, by running its commands.
 
-    python samples/make_gallery.py          # writes docs/gallery/*.png
+    python samples/make_gallery.py          # updates docs/gallery/*.png
 
-Each picture is what the ``shapecomp`` command printed under it in the
-README gives (the same library call), so the gallery cannot drift from the code.
+Every picture is made by the exact ``shapecomp`` command(s) the README prints
+under it (:data:`GALLERY`), run in-process; ``tests/test_gallery.py`` runs them
+again and compares with the tracked files, and checks that the README prints
+each command. A file is rewritten only where the new render differs from it by
+more than 1/255 (the last bit of a remap can differ between machines), so
+regenerating on another machine leaves the repository alone.
 """
 
+import shlex
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-import shapemaps.render as render
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "gallery"
 
-HERE = Path(__file__).parent
-OUT = HERE.parent / "docs" / "gallery"
-
-def _sm(name):
-    return render.read_shapemap(HERE / name / "shape.png")
+#: name -> (the commands, as typed from the repository's root, each writing out/NAME.png;
+#: how to assemble their outputs; the README's caption). "pass:NAME" takes that render pass
+#: from --passes out/NAME_passes instead of the composite; "strip:r0,r1,c0,c1" crops each
+#: command's output and sets them side by side.
+GALLERY = {
+    "bottle": (["shapecomp samples/bottle/shape.png -o out/bottle.png"], None,
+               "the README's first command: the shipped bottle over the shipped photograph, "
+               "reflecting the shipped studio environment"),
+    "bottle_label": (["shapecomp samples/bottle/shape.png -f samples/bottle/foreground.png -o out/bottle_label.png"],
+                     None, "with a painted foreground (the label) over the glass"),
+    "bottle_frosted": (["shapecomp samples/bottle/shape.png --gloss 6 --translucency 3 -o out/bottle_frosted.png"],
+                       None, "frosted: gloss and translucency"),
+    "bottle_fresnel": (["shapecomp samples/bottle/shape.png --passes out/bottle_fresnel_passes "
+                        "-o out/bottle_fresnel.png"], "pass:fresnel",
+                       "the Fresnel weight f alone (the `fresnel` render pass)"),
+    "impossible": (["shapecomp samples/impossible/shape.png -b samples/backgrounds/chelsea.png --at 97,22 "
+                    "--gloss 2 --scale 0.35 -o out/impossible.png"], None,
+                   "an impossible object, a rotating field no height field has"),
+    "sphere_a": ([f"shapecomp samples/sphere/shape.png -b samples/backgrounds/astronaut.png --no-reflection "
+                  f"--scale 0.5 --at 128,128 --a {a} -o out/ball_{a}.png" for a in ("-0.6", "0.3", "1.0")],
+                 "strip:96,416,96,416",
+                 "a glass ball with `--a -0.6` (shrinks), `0.3` (magnifies), `1.0` (inverts), cropped"),
+    "shower_door": (["shapecomp samples/tile/shape.png -b samples/backgrounds/astronaut.png --tile "
+                     "--no-reflection --a 0.8 -o out/shower_door.png"], None, 'a painterly "shower door"'),
+    "wine": (["shapecomp samples/meshes/wine_bottle_shape.png --tint 0.55,0.05,0.1 --density 3 --scale 0.6 "
+              "--at 200,0 -o out/wine.png"], None,
+             "tinted glass: the mesh wine bottle, red where it is thick (Beer–Lambert)"),
+}
 
 
 def _strip(images, gap=4):
@@ -28,33 +59,61 @@ def _strip(images, gap=4):
     return np.hstack(parts[:-1])
 
 
+def render_entry(name):
+    """Run one gallery entry's commands in a scratch folder; return its picture, float32 (H, W, 3)."""
+    import shapemaps.render as render
+    from shapemaps.tools.shapecomp import main as shapecomp
+
+    commands, assemble, _ = GALLERY[name]
+    images = []
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "out").mkdir()
+        for command in commands:
+            argv = shlex.split(command)[1:]
+            argv = [str(ROOT / a) if a.startswith("samples/") else
+                    str(Path(tmp) / a) if a.startswith("out/") else a for a in argv]
+            if shapecomp(argv + ["-q"]) != 0:
+                raise RuntimeError(f"gallery command failed: {command}")
+            output = Path(argv[argv.index("-o") + 1])
+            if assemble and assemble.startswith("pass:"):
+                passes = Path(argv[argv.index("--passes") + 1])
+                output = passes / f"{assemble[5:]}.png"
+            images.append(render.read_image(output))
+    if assemble and assemble.startswith("strip:"):
+        r0, r1, c0, c1 = map(int, assemble[6:].split(","))
+        return _strip([im[r0:r1, c0:c1] for im in images])
+    image = images[0]
+    return np.repeat(image[..., None], 3, -1) if image.ndim == 2 else image[..., :3]
+
+
+def readme_table():
+    """The README's gallery table (markdown), two pictures a row, each with its commands."""
+    rows = ["| | |", "|---|---|"]
+    names = list(GALLERY)
+    for k in range(0, len(names), 2):
+        pair = names[k:k + 2]
+        rows.append("| " + " | ".join(f"![{n}](docs/gallery/{n}.png)" for n in pair) + " |")
+        rows.append("| " + " | ".join(GALLERY[n][2] + ": " + "<br>".join(f"`{c}`" for c in GALLERY[n][0])
+                                      for n in pair) + " |")
+    return "\n".join(rows)
+
+
 def main():
+    import shapemaps.render as render
+
     OUT.mkdir(parents=True, exist_ok=True)
-    bg, env = render.default_background(), render.default_environment()
-    astronaut = render.read_image(HERE / "backgrounds" / "astronaut.png")
-    chelsea = render.read_image(HERE / "backgrounds" / "chelsea.png")
-    bottle, fg = _sm("bottle"), render.read_image(HERE / "bottle" / "foreground.png")
-    shots = {
-        # shapecomp samples/bottle/shape.png -f samples/bottle/foreground.png -o bottle.png
-        "bottle": render.composite(bottle, bg, env, fg),
-        # shapecomp samples/bottle/shape.png --gloss 6 --translucency 3 -o frosted.png
-        "bottle_frosted": render.composite(bottle, bg, env, gloss=6, translucency=3),
-        # the Fresnel term alone: black background, white environment (the paper's Fig. 1g)
-        "bottle_fresnel": render.composite(bottle, np.zeros_like(bg), np.ones_like(env), a=0.5),
-    }
-    # shapecomp samples/sphere/shape.png -b samples/backgrounds/astronaut.png --no-reflection --a A --at 128,128
-    sphere = _sm("sphere")
-    shots["sphere_a"] = _strip([
-        render.composite(sphere, astronaut, no_reflection=True, a=a, scale=0.5, at=(128, 128))[96:416, 96:416]
-        for a in (-0.6, 0.3, 1.0)
-    ])
-    # shapecomp samples/impossible/shape.png -b samples/backgrounds/chelsea.png --at 97,22 --gloss 2
-    shots["impossible"] = render.composite(_sm("impossible"), chelsea, env, at=(97, 22), gloss=2, scale=0.35)
-    # shapecomp samples/tile/shape.png -b samples/backgrounds/astronaut.png --tile --no-reflection --a 0.8
-    shots["shower_door"] = render.composite(_sm("tile"), astronaut, no_reflection=True, tile=True, a=0.8)
-    for name, image in shots.items():
-        render.write_image(OUT / f"{name}.png", image)
-        print(OUT / f"{name}.png")
+    for name in GALLERY:
+        image = render_entry(name)
+        path = OUT / f"{name}.png"
+        if path.is_file():
+            old = render.read_image(path)
+            if old.shape == image.shape and np.abs(old - image).max() <= 1 / 255 + 1e-6:
+                print(f"{path}: unchanged")
+                continue
+        render.write_image(path, image, bits=8)
+        print(f"{path}: written")
+    if "--table" in sys.argv:
+        print(readme_table())
 
 
 if __name__ == "__main__":
