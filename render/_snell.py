@@ -350,7 +350,8 @@ def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
     return np.maximum(s - h0, 0) * (h0 > 0)
 
 
-def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.5, back="mirror"):
+def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.5, back="mirror",
+              return_error=False):
     """The artistic index control a that best matches the Snell mode on a shape map.
 
     The artistic mode moves the background by a·s·m·d·(−x, +y) pixels (SPEC §4);
@@ -368,10 +369,18 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
         The artistic displacement scale s; only the product a·s is fitted, so a
         result outside [−1, 1] means: raise `scale` (or pass allow_extreme).
 
+    return_error : bool, default False
+        Also return how far the suggestion lands from the Snell lookups.
+
     Returns
     -------
     a : float
         0.0 for a map that does not refract in either mode.
+    error : dict, with `return_error`
+        Endpoint error |a·artistic − Snell| in background pixels over the pixels
+        the fit uses (c > 0, no total internal reflection): ``median``, ``p90``,
+        ``rms``, and ``snell_median``, the median length of the Snell
+        displacement itself, to compare them with; NaN where no pixel is used.
 
     Examples
     --------
@@ -399,9 +408,16 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
     ay = (d * y).astype(np.float64) * scale * m
     wt = np.clip(c, 0, 1).astype(np.float64) * weight * ~tir
     den = float((wt * (ax * ax + ay * ay)).sum())
-    if den <= 0:
-        return 0.0
-    return float((wt * (ax * (cols - jj) + ay * (rows - ii))).sum() / den)
+    a = float((wt * (ax * (cols - jj) + ay * (rows - ii))).sum() / den) if den > 0 else 0.0
+    if not return_error:
+        return a
+    used = wt > 0
+    miss = np.hypot(a * ax - (cols - jj), a * ay - (rows - ii))[used]
+    moved = np.hypot(cols - jj, rows - ii)[used]
+    if miss.size == 0:
+        return a, dict.fromkeys(("median", "p90", "rms", "snell_median"), float("nan"))
+    return a, {"median": float(np.median(miss)), "p90": float(np.percentile(miss, 90)),
+               "rms": float(np.sqrt(np.mean(miss * miss))), "snell_median": float(np.median(moved))}
 
 
 def _default_curves(p):

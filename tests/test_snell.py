@@ -281,6 +281,14 @@ def test_suggest_a_is_the_weighted_least_squares_fit():
     assert suggest_a(sm, scale=0.25, **kw) == pytest.approx(expected, rel=1e-5)  # float32 fields
     # only a·s is fitted
     assert suggest_a(sm, scale=1.0, **kw) == pytest.approx(expected / 4, rel=1e-5)
+    # the endpoint error it reports is the residual of that fit, in pixels
+    a, err = suggest_a(sm, scale=0.25, return_error=True, **kw)
+    used = (weight * inside * ~tir) > 0
+    miss = np.hypot(a * -s_m * d * x - dc, a * s_m * d * y - dr)[used]
+    assert err["median"] == pytest.approx(np.median(miss), rel=1e-4, abs=1e-4)
+    assert err["rms"] == pytest.approx(np.sqrt(np.mean(miss ** 2)), rel=1e-4, abs=1e-4)
+    assert err["snell_median"] == pytest.approx(np.median(np.hypot(dc, dr)[used]), rel=1e-4)
+    assert err["median"] < err["snell_median"]  # the fit explains most of the Snell displacement
 
 
 # -- through render.composite, shapecomp and scene files (the integration) -------------------
@@ -382,8 +390,12 @@ def test_shapecomp_snell_flags_and_suggest_a(tmp_path, capsys):
     assert main([*argv, "--suggest-a", "-o", str(tmp_path / "artistic.png")]) == 0
     printed = capsys.readouterr().out
     a = suggest_a(render.read_shapemap(tmp_path / "ball.png"), ior=1.5, object_depth=1, bg_distance=0.5, w=1.0)
-    assert f"{a:.4f}" in printed
-    assert (tmp_path / "artistic.png").is_file()
+    assert f"{a:.4f}" in printed and "endpoint error" in printed
+    # rendered as it was fitted: the displacement only, no adaptive blur (none was asked for)
+    a_s = dict(a=a, scale=0.25) if abs(a) <= 1 else dict(a=np.sign(a), scale=abs(a) * 0.25)  # the same a·s
+    fitted = render.composite(render.read_shapemap(tmp_path / "ball.png"), render.read_image(tmp_path / "bg.png"),
+                              w=1.0, at=(16, 16), adaptive_blur=0, **a_s)
+    np.testing.assert_allclose(render.read_image(tmp_path / "artistic.png"), fitted, atol=1 / 65535 + 1e-6)
     for bad in (["--optics", "lens"], ["--optics", "snell", "--object-depth", "-1"], ["--back", "round"]):
         try:  # status 2 (returned, or argparse's SystemExit), one line on stderr, nothing written
             status = main([*argv, *bad, "-o", str(tmp_path / "x.png")])

@@ -63,8 +63,8 @@ def build_parser():
                    help="normal flattening in (0, 1] for plane reflection and --fresnel-t nz (default %(default)s)")
     g.add_argument("--translucency", type=float, default=DEFAULTS["translucency"], metavar="T",
                    help="background blur sigma in pixels (default %(default)s)")
-    g.add_argument("--adaptive-blur", type=float, default=DEFAULTS["adaptive_blur"], metavar="K",
-                   help="extra blur sigma per pixel of displacement (default %(default)s)")
+    g.add_argument("--adaptive-blur", type=float, metavar="K",
+                   help=f"extra blur sigma per pixel of displacement (default {DEFAULTS['adaptive_blur']})")
     g.add_argument("--edge", choices=sorted(EDGE_MODES), default=DEFAULTS["edge"],
                    help="background samples outside the image (default %(default)s)")
     g.add_argument("--allow-extreme", action="store_true", help="let --a leave [-1, 1]")
@@ -130,22 +130,33 @@ def build_parser():
 
 def _params(args):
     params = {k: getattr(args, k) for k in _PASS}
-    if args.ior is None:
-        params.pop("ior")
+    for name in ("ior", "adaptive_blur"):  # None: not given (the library's default applies)
+        if params[name] is None:
+            params.pop(name)
     return params
 
 
-def _suggested(shape, params):
-    """--suggest-a: the artistic parameters closest to the Snell setup in `params` (printed)."""
+def _suggested(shape, params, blur_given):
+    """--suggest-a: the artistic parameters closest to the Snell setup in `params` (printed).
+
+    The fit matches displacements only, so the suggestion is rendered as it was
+    fitted: without the adaptive blur unless --adaptive-blur was given (a blur
+    that grows with a large displacement washes the comparison out).
+    """
     from ..render._composite import resolve_params
     from ..render._snell import suggest_a
 
     p = resolve_params({**params, "optics": "snell"})
-    a = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
-                  scale=p["scale"], w=p["w"], back=p["back"])
+    a, err = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
+                       scale=p["scale"], w=p["w"], back=p["back"], return_error=True)
     print(f"suggested a = {a:.4f} at --scale {p['scale']:g} (a*s = {a * p['scale']:.4f})")
+    print(f"endpoint error against the Snell lookups: median {err['median']:.2f} px, p90 {err['p90']:.2f} px, "
+          f"RMS {err['rms']:.2f} px (the Snell displacement itself: median {err['snell_median']:.2f} px)")
     params = {**params, "optics": "artistic", "a": a}
     params.pop("ior", None)
+    if not blur_given:
+        params["adaptive_blur"] = 0.0
+        print("rendering it as it was fitted: --adaptive-blur 0 (give --adaptive-blur to blur)")
     if abs(a) > 1 and not p["allow_extreme"]:
         params["a"], params["scale"] = (1.0 if a > 0 else -1.0), abs(a) * p["scale"]
         print(f"outside [-1, 1]: rendering with --a {params['a']:g} --scale {params['scale']:.4f} (the same a*s)")
@@ -180,7 +191,7 @@ def _run(args):
     comp = Compositor(args.shape, background, environment, args.foreground)
     params = _params(args)
     if args.suggest_a:
-        params = _suggested(comp.shape, params)
+        params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None)
     if args.gloss_map:
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
     bits = args.bits or image_bits(background)
