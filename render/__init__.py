@@ -29,6 +29,7 @@ from ._lights import LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, Light, a
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES
+from . import _validate as validate
 from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "parse_curve",
     "resolve_params",
     "srgb_to_linear",
+    "validate",
     "ShapeMap",
     "ShapemapError",
     "as_float32",

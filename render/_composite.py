@@ -23,6 +23,7 @@ from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, pa
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
+from . import _validate as V
 
 #: Every parameter of :func:`composite` with its default (SPEC §5).
 DEFAULTS = {
@@ -61,84 +62,88 @@ RZ_MIN = 0.1
 _LUT_SIZE = 65536
 
 
-def resolve_params(params):
+#: Ranges of the numeric parameters: (low, high, low end open). Every number has an upper
+#: bound, so that 1e308 is refused in one line before it becomes an array size or a blur.
+RANGES = {
+    "alpha_g": (0.0, 1.0, False),
+    "scale": (0.0, 1e3, False),             # layer shorter sides (the paper's 1)
+    "w": (0.0, 1.0, True),
+    "gloss": (0.0, 1e4, False),             # environment pixels (sigma)
+    "translucency": (0.0, 1e4, False),      # background pixels (sigma)
+    "adaptive_blur": (0.0, 1e3, False),
+    "env_distance": (0.0, 1e6, False),
+    "object_depth": (0.0, 1e6, False),
+    "bg_distance": (0.0, 1e6, False),
+    "density": (0.0, 1e3, False),           # Beer-Lambert exponent per unit thickness
+}
+#: |a| with ``allow_extreme`` (eta = 2^64 is far past any material).
+A_EXTREME = 64.0
+_BOOLS = ("mirror", "no_reflection", "tile", "linear", "allow_extreme")
+
+
+def resolve_params(params, *, names=None):
     """Check the parameters of :func:`composite` and fill in the defaults.
 
     Returns a dict with every key of :data:`DEFAULTS`; ``a`` is set from
     ``ior`` when given (a = log2 η). Raises :class:`ShapemapError` naming the
-    parameter for a bad value.
+    parameter for a bad value (render/_validate.py: finite numbers within
+    :data:`RANGES`, real booleans, pairs, choices).
+
+    Parameters
+    ----------
+    params : dict
+    names : {"key", "flag"} or callable, optional
+        How messages spell a key: ```env_center``` (default: Python, TOML and
+        JSON keys), ``--env-center`` (flags), or any function key -> text.
 
     Examples
     --------
     >>> round(resolve_params({"ior": 1.5})["a"], 3)
     0.585
+    >>> resolve_params({"env_center": ("nan", 0)}, names="flag")
+    Traceback (most recent call last):
+    ...
+    shapemaps.render._errors.ShapemapError: --env-center must be a finite number; got 'nan'
     """
+    name = V.spell(names)
     unknown = set(params) - set(DEFAULTS)
     if unknown:
         raise ShapemapError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
     p = {**DEFAULTS, **params}
-    if p["ior"] is not None:
-        if not (np.isfinite(p["ior"]) and p["ior"] > 0):
-            raise ShapemapError(f"`ior` must be a positive number; got {p['ior']!r}")
-        p["a"] = math.log2(p["ior"])
-    for name in ("a", "alpha_g", "scale", "w", "translucency", "adaptive_blur", "env_distance",
-                 "object_depth", "bg_distance"):
-        try:
-            p[name] = float(p[name])
-        except (TypeError, ValueError):
-            raise ShapemapError(f"`{name}` must be a number; got {p[name]!r}") from None
-        if not math.isfinite(p[name]):
-            raise ShapemapError(f"`{name}` must be finite; got {p[name]!r}")
-    if p["optics"] not in OPTICS_MODES:
-        raise ShapemapError(f"`optics` must be one of {', '.join(OPTICS_MODES)}; got {p['optics']!r}")
-    if p["back"] not in BACK_MODES:
-        raise ShapemapError(f"`back` must be one of {', '.join(BACK_MODES)}; got {p['back']!r}")
+    for key in _BOOLS:
+        p[key] = V.boolean(p[key], name(key))
+    p["optics"] = V.choice(p["optics"], name("optics"), OPTICS_MODES)
+    p["back"] = V.choice(p["back"], name("back"), BACK_MODES)
+    p["fresnel_t"] = V.choice(p["fresnel_t"], name("fresnel_t"), FRESNEL_T_CHOICES)
+    p["reflection"] = V.choice(p["reflection"], name("reflection"), REFLECTION_MODES)
+    p["edge"] = V.choice(p["edge"], name("edge"), tuple(EDGE_MODES))
     lim = 2 if p["optics"] == "snell" else 1  # Snell mode: real indices from 1/4 to 4 (diamond: 2.42)
+    top = A_EXTREME if p["allow_extreme"] else lim
+    if p["ior"] is not None:
+        ior = V.number(p["ior"], name("ior"), lo=2.0 ** -top, hi=2.0 ** top)
+        p["a"] = math.log2(ior)
+    p["a"] = V.number(p["a"], name("a"))
     if not p["allow_extreme"] and not -lim <= p["a"] <= lim:
-        raise ShapemapError(f"`a` must lie in [-{lim}, {lim}] (got {p['a']:g}); pass allow_extreme=True (--allow-extreme) to go beyond")
-    if not 0 <= p["alpha_g"] <= 1:
-        raise ShapemapError(f"`alpha_g` must lie in [0, 1]; got {p['alpha_g']:g}")
-    if not 0 < p["w"] <= 1:
-        raise ShapemapError(f"`w` must lie in (0, 1]; got {p['w']:g}")
-    for name in ("scale", "translucency", "adaptive_blur", "env_distance", "object_depth", "bg_distance"):
-        if p[name] < 0:
-            raise ShapemapError(f"`{name}` must not be negative; got {p[name]:g}")
-    gloss = p["gloss"]
-    if np.ndim(gloss) == 0:
-        p["gloss"] = float(gloss)
-        if not (math.isfinite(p["gloss"]) and p["gloss"] >= 0):
-            raise ShapemapError(f"`gloss` must be a non-negative number; got {gloss!r}")
-    else:
-        gloss = np.asarray(gloss, np.float32)
-        if gloss.ndim != 2 or not np.isfinite(gloss).all() or gloss.min() < 0:
-            raise ShapemapError("a per-pixel `gloss` must be a finite, non-negative (H, W) array")
+        raise ShapemapError(f"{name('a')} must lie in [-{lim}, {lim}] (got {p['a']:g}); "
+                            f"{name('allow_extreme')} goes beyond")
+    V.number(p["a"], name("a"), lo=-top, hi=top)
+    for key, (lo, hi, lo_open) in RANGES.items():
+        if key == "gloss" and np.ndim(p[key]) != 0:
+            continue
+        p[key] = V.number(p[key], name(key), lo=lo, hi=hi, lo_open=lo_open)
+    if np.ndim(p["gloss"]) != 0:
+        gloss = np.asarray(p["gloss"], np.float32)
+        if gloss.ndim != 2 or not np.isfinite(gloss).all() or gloss.min() < 0 or gloss.max() > RANGES["gloss"][1]:
+            raise ShapemapError(f"a per-pixel {name('gloss')} must be a finite (H, W) array in "
+                                f"[0, {RANGES['gloss'][1]:g}]")
         p["gloss"] = gloss
-    if p["fresnel_t"] not in FRESNEL_T_CHOICES:
-        raise ShapemapError(f"`fresnel_t` must be one of {', '.join(FRESNEL_T_CHOICES)}; got {p['fresnel_t']!r}")
-    if p["reflection"] not in REFLECTION_MODES:
-        raise ShapemapError(f"`reflection` must be 'sphere' or 'plane'; got {p['reflection']!r}")
-    if p["edge"] not in EDGE_MODES:
-        raise ShapemapError(f"`edge` must be one of {', '.join(EDGE_MODES)}; got {p['edge']!r}")
     if p["mirror"] and p["no_reflection"]:
-        raise ShapemapError("`mirror` and `no_reflection` exclude each other")
-    p["fresnel_lo"] = parse_curve(p["fresnel_lo"], name="fresnel_lo")
-    p["fresnel_hi"] = parse_curve(p["fresnel_hi"], name="fresnel_hi")
-    try:
-        tint = tuple(float(v) for v in p["tint"])
-    except (TypeError, ValueError):
-        raise ShapemapError(f"`tint` must be three numbers R,G,B in (0, 1]; got {p['tint']!r}") from None
-    if len(tint) != 3 or not all(math.isfinite(v) and 0 < v <= 1 for v in tint):
-        raise ShapemapError(f"`tint` must be three numbers R,G,B in (0, 1]; got {p['tint']!r}")
-    p["tint"] = tint
-    p["density"] = float(p["density"]) if not isinstance(p["density"], bool) else math.nan
-    if not (math.isfinite(p["density"]) and 0 <= p["density"] <= 1e3):
-        raise ShapemapError(f"`density` must be a number in [0, 1000]; got {params.get('density')!r}")
-    for name, kind in (("env_center", float), ("at", int)):
-        try:
-            a, b = p[name]
-            p[name] = (kind(a), kind(b))
-        except (TypeError, ValueError):
-            raise ShapemapError(f"`{name}` must be a pair of numbers; got {p[name]!r}") from None
+        raise ShapemapError(f"{name('mirror')} and {name('no_reflection')} exclude each other")
+    p["fresnel_lo"] = parse_curve(p["fresnel_lo"], name=name("fresnel_lo"))
+    p["fresnel_hi"] = parse_curve(p["fresnel_hi"], name=name("fresnel_hi"))
+    p["tint"] = V.vector(p["tint"], name("tint"), 3, lo=0, hi=1, lo_open=True, what="R,G,B")
+    p["env_center"] = V.pair(p["env_center"], name("env_center"), lo=-V.MAX_COORD, hi=V.MAX_COORD)
+    p["at"] = V.pair(p["at"], name("at"), kind=int, lo=-V.MAX_COORD, hi=V.MAX_COORD)
     return p
 
 

@@ -12,7 +12,7 @@ FRESNEL_LO = "0:0.111,0.3:0.111,0.4:0.120,0.45:0.162,0.48:0.283,0.5:1,1:1"
 FRESNEL_T_CHOICES = ("euclid", "linf", "nz")
 
 
-def parse_curve(curve, *, name="curve"):
+def parse_curve(curve, *, name="`curve`"):
     """Parse a Fresnel curve ``'t:f,t:f,...'`` into control points.
 
     Parameters
@@ -20,7 +20,7 @@ def parse_curve(curve, *, name="curve"):
     curve : str or (K, 2) array_like
         Control points with t strictly increasing from 0 to 1 and f in [0, 1].
     name : str
-        Used in error messages (e.g. ``'fresnel_hi'``).
+        Used in error messages as it is (e.g. ``'`fresnel_hi`'`` or ``'--fresnel-hi'``).
 
     Returns
     -------
@@ -38,21 +38,24 @@ def parse_curve(curve, *, name="curve"):
         except ValueError:
             pts = None
         if pts is None or any(len(p) != 2 for p in pts):
-            raise ShapemapError(f"`{name}` must look like 't:f,t:f,...' (e.g. '0:0.1,1:1'); got {curve!r}")
+            raise ShapemapError(f"{name} must look like 't:f,t:f,...' (e.g. '0:0.1,1:1'); got {curve!r}")
         points = np.array(pts, dtype=np.float64)
     else:
-        points = np.asarray(curve, dtype=np.float64)
+        try:
+            points = np.asarray(curve, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ShapemapError(f"{name} must be 't:f,t:f,...' or (K, 2) control points; got {curve!r}"[:200]) from None
         if points.ndim != 2 or points.shape[1] != 2:
-            raise ShapemapError(f"`{name}` must be (K, 2) control points; got shape {points.shape}")
+            raise ShapemapError(f"{name} must be (K, 2) control points; got shape {points.shape}")
     t, f = points[:, 0], points[:, 1]
     if len(t) < 2 or not np.isfinite(points).all():
-        raise ShapemapError(f"`{name}` needs at least two finite control points")
+        raise ShapemapError(f"{name} needs at least two finite control points")
     if np.any(np.diff(t) <= 0):
-        raise ShapemapError(f"`{name}`: t must be strictly increasing; got {t.tolist()}")
+        raise ShapemapError(f"{name}: t must be strictly increasing; got {t.tolist()}")
     if t[0] != 0 or t[-1] != 1:
-        raise ShapemapError(f"`{name}`: t must run from 0 to 1; got {t[0]:g} to {t[-1]:g}")
+        raise ShapemapError(f"{name}: t must run from 0 to 1; got {t[0]:g} to {t[-1]:g}")
     if f.min() < 0 or f.max() > 1:
-        raise ShapemapError(f"`{name}`: f must lie in [0, 1]")
+        raise ShapemapError(f"{name}: f must lie in [0, 1]")
     return points
 
 
@@ -68,7 +71,7 @@ def blend_curves(lo, hi, a):
     array([[0. , 0.5],
            [1. , 1. ]])
     """
-    lo, hi = parse_curve(lo, name="fresnel_lo"), parse_curve(hi, name="fresnel_hi")
+    lo, hi = parse_curve(lo, name="`fresnel_lo`"), parse_curve(hi, name="`fresnel_hi`")
     t = np.union1d(lo[:, 0], hi[:, 0])
     f = (1 - a) / 2 * np.interp(t, lo[:, 0], lo[:, 1]) + (1 + a) / 2 * np.interp(t, hi[:, 0], hi[:, 1])
     return np.column_stack([t, np.clip(f, 0, 1)])

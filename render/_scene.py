@@ -27,6 +27,7 @@ from pathlib import Path
 from ._composite import DEFAULTS, Compositor, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
 from ._errors import ShapemapError
+from . import _validate as V
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -78,6 +79,8 @@ def load_scene(path):
         raise ShapemapError(f"{path}: no such file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ShapemapError(f"{path}: not a valid TOML file ({exc})") from None
+    except RecursionError:
+        raise ShapemapError(f"{path}: not a valid TOML file (nested too deeply)") from None
     base = path.parent
 
     def file(value, what):
@@ -90,9 +93,13 @@ def load_scene(path):
     extra = set(doc) - known
     if extra:
         raise ShapemapError(f"{path}: unknown key(s) {', '.join(sorted(extra))}; expected {', '.join(sorted(known))}")
-    defaults = doc.get("params", {})
+    defaults = V.table(doc.get("params", {}), f"{path}: `params`")
+    entries = doc.get("layers", [])
+    if not isinstance(entries, list):
+        raise ShapemapError(f"{path}: `layers` must be [[layers]] tables; got {entries!r}"[:200])
     layers = []
-    for i, entry in enumerate(doc.get("layers", [])):
+    for i, entry in enumerate(entries):
+        V.table(entry, f"{path}: layer {i + 1} ([[layers]])")
         if "shape" not in entry:
             raise ShapemapError(f"{path}: layer {i + 1} has no `shape`")
         files = {k: file(entry[k], f"layers[{i}].{k}") for k in _LAYER_FILES if k in entry}
@@ -100,15 +107,13 @@ def load_scene(path):
         bad = set(params) - set(DEFAULTS)
         if bad:
             raise ShapemapError(f"{path}: layer {i + 1}: unknown parameter(s) {', '.join(sorted(bad))}")
-        for key in ("at", "env_center"):
-            if key in params:
-                params[key] = tuple(params[key])
-        resolve_params(params)  # fail now, naming the file, not half-way through a render
-        layers.append(Layer(params=params, **files))
+        # fail now, naming the file and the key, not half-way through a render
+        resolved = resolve_params(params, names=lambda k, i=i: f"{path}: layer {i + 1}: `{k}`")
+        layers.append(Layer(params={k: resolved[k] for k in params}, **files))
     if not layers:
         raise ShapemapError(f"{path}: the scene has no [[layers]]")
     bits = doc.get("bits")
-    if bits not in (None, 8, 16):
+    if bits is not None and (type(bits) is not int or bits not in (8, 16)):
         raise ShapemapError(f"{path}: `bits` must be 8 or 16")
     return Scene(
         background=file(doc["background"], "background") if "background" in doc else DEFAULT_BACKGROUND,

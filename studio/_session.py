@@ -58,15 +58,11 @@ def params_from_json(data):
     if not isinstance(data, dict):
         raise render.ShapemapError("`params` must be an object")
     params = {k: v for k, v in data.items() if k in render.DEFAULTS and k != "ior" and v is not None}
-    try:
-        if "at" in params:
-            params["at"] = tuple(int(round(float(v))) for v in params["at"])
-        if "env_center" in params:
-            params["env_center"] = tuple(float(v) for v in params["env_center"])
-    except (TypeError, ValueError):
-        raise render.ShapemapError("`at` and `env_center` must be pairs of numbers") from None
-    render.resolve_params(params)  # a bad value fails here, naming the parameter
-    return params
+    if "at" in params:  # the page's drag gives fractional pixels
+        at = render.validate.pair(params["at"], "`at`", lo=-render.validate.MAX_COORD, hi=render.validate.MAX_COORD)
+        params["at"] = tuple(int(round(v)) for v in at)
+    resolved = render.resolve_params(params)  # a bad value fails here, naming the key (render/_validate.py)
+    return {k: resolved[k] if k in ("at", "env_center") else v for k, v in params.items()}
 
 
 class _Prepared:

@@ -183,7 +183,7 @@ BAD = [
     (["{shape}", "--a", "1.5", "-o", "{out}"], "allow-extreme"),
     (["{shape}", "-b", "{bg}", "-o", "{bg}"], "overwrite"),
     (["{shape}", "--sweep", "q=0:1:3", "-o", "{out}"], "cannot sweep"),
-    (["{shape}", "--alpha-g", "2", "-o", "{out}"], "alpha_g"),
+    (["{shape}", "--alpha-g", "2", "-o", "{out}"], "--alpha-g"),
     (["{garbage}", "-o", "{out}"], "garbage.png"),
 ]
 

@@ -3,6 +3,7 @@
 import warnings
 
 from ..render import ShapemapError
+from ..render import _validate as V
 from .batch import add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
 from .preview import preview as shape_preview
@@ -69,7 +70,7 @@ def _numbers(text, name, counts):
     if len(vals) not in counts:
         want = " or ".join(str(c) for c in counts)
         raise ShapemapError(f"{name} must be {want} comma-separated numbers; got {text!r}")
-    return vals
+    return tuple(V.number(v, name, lo=-1e12, hi=1e12) for v in vals)
 
 
 def parse_size(text):
@@ -81,8 +82,8 @@ def parse_size(text):
         vals = [int(p) for p in parts]
     except ValueError:
         raise ShapemapError(f"--size must be W or WxH in pixels; got {text!r}") from None
-    if min(vals) < 1:
-        raise ShapemapError(f"--size must be at least 1 pixel; got {text!r}")
+    for v in vals:
+        V.integer(v, "--size", lo=1, hi=V.MAX_SIDE)
     return (vals[0], vals[-1])
 
 
@@ -96,6 +97,11 @@ def _run(args):
     if args.extent:
         extent = _numbers(args.extent, "--extent", (1, 4))
         extent = extent[0] if len(extent) == 1 else extent
+    V.number(args.margin, "--margin", lo=0, hi=0.5, hi_open=True)
+    V.integer(args.samples, "--samples", lo=1, hi=16)
+    V.number(args.crease, "--crease", lo=0, hi=180)
+    if args.thickness_scale is not None:
+        V.number(args.thickness_scale, "--thickness-scale", lo=0, hi=1e12, lo_open=True)
     render.check_output_path(args.output, [args.mesh])
     if args.preview:
         render.check_output_path(args.preview, [args.mesh, args.output])

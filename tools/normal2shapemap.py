@@ -53,9 +53,11 @@ def _thickness(text):
     if text in ("normal-z", "inflate"):
         return text
     try:
-        return float(text)
+        float(text)
     except ValueError:
         pass
+    else:
+        return render.validate.number(text, "--thickness", lo=0, hi=1)
     if not Path(text).is_file():
         raise render.ShapemapError(
             f"--thickness: {text} is not normal-z, inflate, a number or an image file")
@@ -73,12 +75,12 @@ def _handle(args):
         render.check_output_path(out, [args.normalmap, args.mask, args.thickness])
     if args.preview and Path(args.preview).resolve() == Path(args.output).resolve():
         raise render.ShapemapError("--output and --preview must be different files")
+    thickness = _thickness(args.thickness)  # a bad constant fails before the map is read
     codes = read_codes(args.normalmap)
     if codes.shape[2] < 3:
         raise render.ShapemapError(f"{args.normalmap}: a normal map must be an RGB or RGBA "
                                    f"image; this one has {codes.shape[2]} channel(s)")
     mask = render.read_image(args.mask) if args.mask else None
-    thickness = _thickness(args.thickness)
     with progress(total=2, desc="normal2shapemap", quiet=args.quiet) as bar:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

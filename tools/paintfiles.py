@@ -30,7 +30,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..render._composite import DEFAULTS, Compositor
+from ..render._composite import DEFAULTS, Compositor, resolve_params
 from ..render._dtype import as_float32
 from ..render._errors import ShapemapError
 from ..render._format import ShapeMap, decode_shapemap, image_bits, read_image, write_image
@@ -411,17 +411,20 @@ def read_sidecar(path):
         doc = tomllib.loads(toml.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ShapemapError(f"{toml}: not a valid TOML file ({exc})") from None
+    except RecursionError:
+        raise ShapemapError(f"{toml}: not a valid TOML file (nested too deeply)") from None
+    spelt = {k.replace("-", "_"): k for k in doc}
     doc = {k.replace("-", "_"): v for k, v in doc.items()}
     unknown = set(doc) - set(DEFAULTS) - {"bits"}
     if unknown:
         raise ShapemapError(f"{toml}: unknown key(s) {', '.join(sorted(unknown))}; expected "
                             f"composite() parameters ({', '.join(DEFAULTS)}) or bits")
-    if doc.get("bits", 8) not in (8, 16):
+    bits = doc.get("bits", 8)
+    if type(bits) is not int or bits not in (8, 16):
         raise ShapemapError(f"{toml}: `bits` must be 8 or 16")
-    for key in ("at", "env_center"):
-        if key in doc and isinstance(doc[key], list):
-            doc[key] = tuple(doc[key])
-    return doc
+    params = {k: v for k, v in doc.items() if k != "bits"}
+    resolved = resolve_params(params, names=lambda k: f"{toml}: `{spelt.get(k, k)}`")
+    return {**{k: resolved[k] for k in params}, **({"bits": doc["bits"]} if "bits" in doc else {})}
 
 
 def shapecomp_painting(args, params):

@@ -3,6 +3,7 @@
 import argparse
 from pathlib import Path
 
+from ..render import _validate as V
 from .batch import add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
 from .preview import preview as shape_preview
@@ -134,6 +135,27 @@ def _thickness(args, shape):
     return img[:, :, :3].mean(axis=2) if img.shape[2] >= 3 else img[:, :, 0]
 
 
+def _check_flags(args):
+    """Every number flag in range, in the flag's own words, before any file is read."""
+    V.number(args.grabcut_megapixels, "--grabcut-megapixels", lo=0.01, hi=1)
+    V.number(args.feather, "--feather", lo=0, hi=1000)
+    V.integer(args.denoise_radius, "--denoise-radius", lo=1, hi=100)
+    V.number(args.denoise_eps, "--denoise-eps", lo=0, hi=1, lo_open=True)
+    if args.threshold is not None:
+        V.number(args.threshold, "--threshold", lo=0, hi=1)
+    if args.blue is not None:
+        V.number(args.blue, "--blue", lo=0, hi=1)
+    if isinstance(args.levels, list):
+        for v in args.levels:
+            V.number(v, "--levels", lo=-1e6, hi=1e6)
+    try:
+        constant = float(args.thickness) if args.thickness not in (None, "dome") else None
+    except ValueError:
+        constant = None
+    if constant is not None:
+        V.number(args.thickness, "--thickness", lo=0, hi=1)
+
+
 def _handle(args):
     from .. import render
     from ..authoring.photo import photo_to_shapemap, read_codes
@@ -144,9 +166,7 @@ def _handle(args):
         render.check_output_path(out, inputs)
     if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
         raise render.ShapemapError("--output, --save-mask and --preview must be different files")
-    if not 0.01 <= args.grabcut_megapixels <= 1:
-        raise render.ShapemapError(
-            f"--grabcut-megapixels must be in [0.01, 1]; got {args.grabcut_megapixels}")
+    _check_flags(args)
     photo = read_codes(args.photo)
     mask = render.read_image(args.mask) if args.mask else None
     plate = render.read_image(args.clean_plate) if args.clean_plate else None

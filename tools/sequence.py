@@ -9,11 +9,16 @@ from ..render._composite import DEFAULTS
 from ..render._errors import ShapemapError
 from ..render._format import write_image
 from ..render._io import atomic_path
+from ..render import _validate as V
 from .clitools import require
 
 _SWEEPABLE = tuple(k for k, v in DEFAULTS.items() if isinstance(v, float) or k == "ior")
 _SWEEP = re.compile(r"^\s*([a-z_-]+)\s*=\s*([^:]+):([^:]+):(\d+)\s*$")
 MOVIE_SUFFIXES = (".gif", ".mp4")
+#: Most frames a sweep may have (checked before anything is allocated).
+MAX_FRAMES = 10000
+#: Highest frame rate of a swept movie.
+MAX_FPS = 1000.0
 
 
 def parse_sweep(text):
@@ -33,13 +38,9 @@ def parse_sweep(text):
     name = m.group(1).replace("-", "_")
     if name not in _SWEEPABLE:
         raise ShapemapError(f"cannot sweep {name!r}; numeric parameters are {', '.join(_SWEEPABLE)}")
-    try:
-        start, stop = float(m.group(2)), float(m.group(3))
-    except ValueError:
-        raise ShapemapError(f"sweep bounds must be numbers; got {m.group(2)!r} and {m.group(3)!r}") from None
-    count = int(m.group(4))
-    if count < 1:
-        raise ShapemapError("a sweep needs at least one frame")
+    start = V.number(m.group(2).strip(), f"--sweep {name}'s START")
+    stop = V.number(m.group(3).strip(), f"--sweep {name}'s STOP")
+    count = V.integer(m.group(4), "--sweep's COUNT", lo=1, hi=MAX_FRAMES)
     return name, np.linspace(start, stop, count)
 
 
@@ -61,8 +62,7 @@ def write_sequence(frames, output, *, fps=24, bits=8, count=None):
     A movie is written to a temporary file and renamed when complete.
     """
     output = Path(output)
-    if fps <= 0:
-        raise ShapemapError(f"`fps` must be positive; got {fps}")
+    fps = V.number(fps, "`fps`", lo=0, hi=MAX_FPS, lo_open=True)
     suffix = output.suffix.lower()
     if suffix not in MOVIE_SUFFIXES:
         if output.suffix:

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor
+from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor, resolve_params
 from ..render._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
 from ..render._errors import ShapemapError
 from ..render._format import image_bits, read_image
@@ -10,7 +10,8 @@ from ..render._fresnel import FRESNEL_T_CHOICES
 from ..render._io import check_output_path
 from ..render._sample import EDGE_MODES
 from ..render._scene import gloss_from_map, load_scene, render_scene
-from .sequence import parse_sweep, write_sequence
+from .sequence import MAX_FPS, parse_sweep, write_sequence
+from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
 from .paintfiles import is_paintfile, shapecomp_painting, write_passes
@@ -143,10 +144,9 @@ def _suggested(shape, params, blur_given):
     fitted: without the adaptive blur unless --adaptive-blur was given (a blur
     that grows with a large displacement washes the comparison out).
     """
-    from ..render._composite import resolve_params
     from ..render._snell import suggest_a
 
-    p = resolve_params({**params, "optics": "snell"})
+    p = resolve_params({**params, "optics": "snell"}, names="flag")
     a, err = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
                        scale=p["scale"], w=p["w"], back=p["back"], return_error=True)
     print(f"suggested a = {a:.4f} at --scale {p['scale']:g} (a*s = {a * p['scale']:.4f})")
@@ -164,6 +164,10 @@ def _suggested(shape, params, blur_given):
 
 
 def _run(args):
+    resolve_params(_params(args), names="flag")  # every flag checked, in its own words, before any file is read
+    V.number(args.fps, "--fps", lo=0, hi=MAX_FPS, lo_open=True)
+    if args.sweep:
+        parse_sweep(args.sweep)
     if args.passes and (args.scene or args.sweep):
         raise ShapemapError("--passes writes the passes of one layer and one frame; not with --scene or --sweep")
     if args.scene:
@@ -204,7 +208,10 @@ def _output(args, comp, params, bits, inputs):
         name, values = parse_sweep(args.sweep)
         if name == "a":
             params.pop("ior", None)
-        comp.render(**{**params, name: float(values[0])})  # a bad value fails before anything is written
+        flag = V.spell("flag")
+        for end in (values[0], values[-1]):  # both ends in range: every frame is (a bad value fails before
+            resolve_params({**params, name: float(end)},  # anything is written)
+                           names=lambda k: f"--sweep {k}" if k == name else flag(k))
         frames = (comp.render(**{**params, name: float(v)}) for v in values)
         bar = progress(frames, total=len(values), desc="frames", quiet=args.quiet)
         write_sequence(bar, args.output, fps=args.fps, bits=bits)

@@ -3,6 +3,7 @@
 import sys
 
 from ..render import ShapemapError
+from ..render import _validate as V
 from .batch import IMAGE_SUFFIXES, add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
 from .preview import preview as shape_preview
@@ -82,15 +83,35 @@ def build_parser():
     return p
 
 
+def check_flags(args):
+    """Every number flag in range, in the flag's own words, before any file is read."""
+    if args.size is not None:
+        V.integer(args.size, "--size", lo=4, hi=V.MAX_SIDE)
+    margin = 0 if args.margin is None else V.integer(args.margin, "--margin", lo=0, hi=V.MAX_SIDE)
+    if args.size is not None and args.size - 2 * margin < 4:
+        raise ShapemapError(f"--size {args.size} leaves no room inside --margin {margin} (2 x margin + 4 at least)")
+    V.integer(args.close_gaps, "--close-gaps", lo=0, hi=1000)
+    V.number(args.edge_strength, "--edge-strength", lo=0, hi=1, lo_open=True)
+    V.number(args.gamma, "--gamma", lo=0, hi=100, lo_open=True)
+    V.number(args.max_thickness, "--max-thickness", lo=0, hi=1)
+    sign = V.number(args.crease_sign, "--crease-sign", lo=-1, hi=1)
+    if sign == 0:
+        raise ShapemapError("--crease-sign must not be 0 (+1 ridge, -1 valley)")
+    thickness = _thickness(args.thickness)
+    if thickness != "inflate":
+        V.number(thickness, "--thickness flat K", lo=0, hi=1)
+    return thickness
+
+
 def handle(args):
     from .. import render
     from ..authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
 
+    thickness = check_flags(args)
     inputs = [args.sketch, args.creases]
     render.check_output_path(args.output, inputs)
     if args.preview:
         render.check_output_path(args.preview, inputs + [args.output])
-    thickness = _thickness(args.thickness)
     with progress(total=4, desc="sketch2shapemap", quiet=args.quiet) as bar:
         sketch = read_sketch(args.sketch, mode=args.mode, invert=args.invert, close_gaps=args.close_gaps,
                              size=args.size, margin=args.margin, fill_rule=args.fill_rule)

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from ...render import ShapemapError
+from ...render._validate import MAX_SIDE
 
 # Supersampling per axis for the coverage (16 samples a pixel).
 SUPERSAMPLE = 4
@@ -29,7 +30,10 @@ def load_svg(path):
 
 def _canvas(svg):
     vb = svg.viewbox
-    width, height = svg.width, svg.height
+    # svgelements makes an SVG without width/height 1000x1000 ("100%" of a default viewport):
+    # only sizes the file itself states count
+    width = svg.width if "width" in svg.values else None
+    height = svg.height if "height" in svg.values else None
     if not (width and height) and vb is not None:
         width, height = vb.width, vb.height
     return float(width or 0), float(height or 0)
@@ -72,6 +76,8 @@ def svg_outlines(svg, *, scale=1.0, closed_only=True, filled_only=True):
                 stats["open"] += 1
                 continue
             poly = _flatten(segments, scale)
+            if not np.isfinite(poly).all() or np.abs(poly).max(initial=0) > 1e12:
+                raise ShapemapError("the SVG's coordinates overflow (a transform or a number too large)")
             if len(poly) >= (3 if closed_only else 2):
                 polys.append(poly)
         if polys:
@@ -198,6 +204,11 @@ def fit_transform(svg_size, *, size=None, margin=0):
         raise ShapemapError("the SVG has no size (no width/height and no viewBox)")
     if margin < 0:
         raise ShapemapError(f"`margin` must be >= 0; got {margin!r}")
+    if not (np.isfinite(sw) and np.isfinite(sh)) or (size is None and max(sw, sh) > MAX_SIDE):
+        raise ShapemapError(f"the SVG's own size {sw:g}x{sh:g} px is larger than {MAX_SIDE} px; "
+                            f"give --size (at most {MAX_SIDE})")
+    if size is not None and not 4 <= size <= MAX_SIDE:
+        raise ShapemapError(f"`size` must be in [4, {MAX_SIDE}] px; got {size!r}")
     inner = max(sw, sh) if size is None else size - 2 * margin
     if inner < 4:
         raise ShapemapError(f"`size` {size} leaves no room inside a margin of {margin} px")
