@@ -24,6 +24,8 @@ from ._format import (
     write_shapemap,
 )
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight, parse_curve
+from ._heights import field_curl, field_slopes, height_from_field
+from ._shadows import ambient_occlusion, background_shadow, light_visibility, relief_height
 from ._io import atomic_path, check_output_path
 from ._lights import LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, Light, as_lights
 from ._pyramid import BlurPyramid
@@ -58,7 +60,14 @@ __all__ = [
     "composite",
     "default_background",
     "default_environment",
+    "ambient_occlusion",
+    "background_shadow",
+    "field_curl",
+    "field_slopes",
     "fresnel_weight",
+    "height_from_field",
+    "light_visibility",
+    "relief_height",
     "linear_to_srgb",
     "parse_curve",
     "resolve_params",

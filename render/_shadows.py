@@ -1,0 +1,421 @@
+"""Shadows through a shape map (SPEC §8, issue 13): cast shadows, ambient occlusion,
+and the layer's shadow on the background plane.
+
+Heights are in layer pixels (the units of columns and rows), z towards the
+viewer. The relief is the front surface z = d·L·m/2 of the Snell mode (L the
+object depth, m the layer's shorter side; :func:`relief_height`), or the
+height integrated from the field (:func:`render.height_from_field`), for maps
+whose d is flat or missing.
+
+Cast shadows (:func:`light_visibility`) are a visibility in [0, 1] per pixel
+and light, the shadowᵢ that multiplies the light's bright weight:
+
+- **Directional light**: a sweep. The height is resampled (bilinear) onto a
+  grid turned so that the light lies towards column 0 of every row; along a
+  row, with k the distance in pixels and tan θ the light's slope, a pixel is
+  in shadow where max over k' < k of H(k') + k'·tan θ exceeds H(k) + k·tan θ:
+  one running maximum per row, O(pixels). The result is turned back.
+- **Point light**: the same sweep along rays from the light, on a polar grid
+  centred under it (radial step 1 px, so every pixel between a point and the
+  light is visited: the "march" has as many steps as the point is pixels
+  from the light; the angular step, the cone each ray stands for, is
+  1 px at the farthest point of the layer). A pixel is in shadow where the
+  running maximum of (H − z_light)/r over the radii before it exceeds its own.
+- **Soft shadows** (a light radius ρ > 0): the sweep runs for the lowest
+  point of the light (a directional light: the lowest edge of a disk of
+  angular radius atan ρ; a point light: ρ below its centre), keeping where the
+  running maximum was taken, the occluder. The elevation a ray needs to clear
+  that occluder, against the light's disk, gives the visible fraction of the
+  disk ((acos s − s·√(1 − s²))/π); the penumbra is therefore as wide as the
+  distance to the occluder times the light's angular size.
+- Nothing leaks: points outside the layer never occlude, so a pixel whose
+  path to the light leaves the layer is lit. A light below the relief's
+  horizon shadows what it should: no special case.
+
+Ambient occlusion (:func:`ambient_occlusion`) is horizon based: in 8
+directions, the highest elevation of the relief seen within a radius (4
+samples per direction), averaged as 1 − strength·mean(sin h⁺). It is 1 on a
+flat map.
+
+The background shadow (:func:`background_shadow`) is the layer's coverage
+cast onto the background plane D = bg_distance shorter sides behind the
+layer, offset by the light's direction (a point light: scaled from under it),
+blurred by the distance times the light's angular radius.
+"""
+
+import math
+
+import cv2
+import numpy as np
+
+from ._errors import ShapemapError
+
+#: Height excess (pixels) below which an occluder does not count (bilinear resampling noise).
+BIAS = 0.05
+#: Point lights over layers larger than this many pixels are swept at half resolution.
+POINT_FULL_RES = 1 << 20
+#: Ambient occlusion: directions and samples per direction.
+AO_DIRECTIONS = 8
+AO_STEPS = 4
+#: A directional light lower than this (z of the unit direction) casts its background shadow this far.
+_LZ_MIN = 0.05
+#: Softness floor of the background shadow (σ, pixels), so its edge is never aliased.
+_BG_SIGMA_MIN = 0.7
+_FAR = np.float32(-1e30)
+
+
+def relief_height(d, c, *, object_depth, m):
+    """The front surface z = d·L·m/2 (pixels) where c > 0, else 0.
+
+    Examples
+    --------
+    >>> relief_height(np.array([[1.0, 0.5]], np.float32), np.array([[1.0, 0.0]], np.float32), object_depth=1, m=10)
+    array([[5., 0.]], dtype=float32)
+    """
+    d = np.asarray(d, np.float32)
+    return np.where(np.asarray(c) > 0, d * np.float32(object_depth * m / 2), np.float32(0)).astype(np.float32)
+
+
+def _disk_above(s):
+    """The fraction of a unit disk above the chord at height s (1 for s ≤ −1, 0 for s ≥ 1)."""
+    s = np.clip(s, -1, 1)
+    return ((np.arccos(s) - s * np.sqrt(1 - s * s)) / np.float32(np.pi)).astype(np.float32)
+
+
+def _check_height(height):
+    height = np.asarray(height, np.float32)
+    if height.ndim != 2 or 0 in height.shape:
+        raise ShapemapError(f"`height` must be an (h, w) array; got shape {height.shape}")
+    if not np.isfinite(height).all():
+        raise ShapemapError("`height` contains NaN or infinite values")
+    return height
+
+
+def directional_visibility(height, direction, *, radius=0.0, bias=BIAS):
+    """Cast shadows of a height field from a directional light, by a sweep.
+
+    Parameters
+    ----------
+    height : (h, w) float32
+        Pixels, z towards the viewer.
+    direction : (3,) float
+        Towards the light: x right, y up, z to the viewer.
+    radius : float, default 0
+        The light's radius at unit distance: the light is a disk of angular
+        radius atan(radius) (0: hard shadows).
+    bias : float
+        Occluders must rise this many pixels above the ray.
+
+    Returns
+    -------
+    visibility : (h, w) float32 in [0, 1]
+        1 lit, 0 in full shadow.
+
+    Examples
+    --------
+    >>> h = np.zeros((5, 9), np.float32); h[:, 4] = 3      # a wall 3 px high
+    >>> v = directional_visibility(h, (1, 0, 1))           # light from the right, 45°
+    >>> v[2].tolist()                                      # 2 px of shadow; at 3 px the ray grazes it
+    [1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    """
+    height = _check_height(height)
+    lx, ly, lz = (float(v) for v in direction)
+    norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if norm == 0:
+        raise ShapemapError("a light direction must not be (0, 0, 0)")
+    flat = math.hypot(lx, ly)
+    h, w = height.shape
+    if flat < 1e-6 * norm:  # straight overhead: nothing casts a shadow
+        return np.ones((h, w), np.float32)
+    theta = math.atan2(lz, flat)
+    alpha = math.atan(max(0.0, float(radius)))
+    slope = math.tan(max(theta - alpha, -1.55)) if alpha > 0 else math.tan(theta)
+    # the sweep runs along the rows of a turned grid: k (columns) away from the light, s across
+    ac, ar = -lx / flat, ly / flat  # away from the light in (col, row); rows grow downwards, y up
+    pc, pr = -ar, ac
+    K = int(math.ceil(abs(w * ac) + abs(h * ar))) + 4
+    S = int(math.ceil(abs(w * pc) + abs(h * pr))) + 4
+    cx, cy = (w - 1) / 2, (h - 1) / 2
+    kc, sc = (K - 1) / 2, (S - 1) / 2
+    # whole-pixel offsets, so that a light along an axis resamples nothing
+    tx, ty = round(cx - kc * ac - sc * pc), round(cy - kc * ar - sc * pr)
+    to_src = np.array([[ac, pc, tx], [ar, pr, ty]], np.float64)  # (k, s) -> (col, row)
+    # G = H + k·slope, built on the layer (k is affine in col and row), then turned
+    g = height + (np.float32(slope * ac) * (np.arange(w, dtype=np.float32) - np.float32(tx)))[None, :]
+    g += (np.float32(slope * ar) * (np.arange(h, dtype=np.float32) - np.float32(ty)))[:, None]
+    rot = cv2.warpAffine(g, to_src, (K, S), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                         borderMode=cv2.BORDER_REPLICATE)
+    across = np.arange(S, dtype=np.float64)
+    _before_entry(rot, tx + across * pc, ty + across * pr, ac, ar, w, h)
+    vis, track = _sweep(rot, bias, track=alpha > 0)
+    if track is not None:
+        ss, kk, excess, dist = track
+        need = np.float32(slope) + excess / dist  # the slope that clears the occluder
+        vis = np.ones(rot.shape, np.float32)
+        vis[ss, kk] = _disk_above((np.arctan(need) - np.float32(theta)) / np.float32(alpha))
+    out = cv2.warpAffine(vis, to_src, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out if out.dtype == np.float32 else out.astype(np.float32) * np.float32(1 / 255)
+
+
+def _before_entry(g, oc, orow, dc, dr, w, h):
+    """Set each row of `g` to −∞ before its line enters the layer (outside points never occlude).
+
+    Row s of `g` samples the layer along (oc[s] + k·dc, orow[s] + k·dr), k = 0, 1, …
+    (a scalar or per-row direction); the layer is [−½, w − ½] × [−½, h − ½].
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lows = []
+        for o, d, size in ((oc, dc, w), (orow, dr, h)):
+            d = np.broadcast_to(np.asarray(d, np.float64), o.shape)
+            a, b = (-0.5 - o) / d, (size - 0.5 - o) / d
+            lo = np.where(d == 0, np.where((o >= -0.5) & (o <= size - 0.5), -np.inf, np.inf), np.minimum(a, b))
+            lows.append(lo)
+    entry = np.ceil(np.maximum(lows[0], lows[1]) - 1e-9)
+    entry = np.clip(np.nan_to_num(entry, nan=g.shape[1], posinf=g.shape[1], neginf=0), 0, g.shape[1])
+    mask = np.arange(g.shape[1])[None, :] < entry[:, None]
+    np.copyto(g, _FAR, where=mask)
+
+
+def _sweep(g, bias, *, lift=None, track=False):
+    """The running-maximum test along the rows of `g` (see the module docstring).
+
+    Samples before a row enters the layer are −∞ (:func:`_before_entry`).
+    `lift` (1, n), if given, turns the excess of `g` into pixels for the bias
+    test (point lights). Returns ``lit`` (uint8, 255 = lit) and, with
+    `track`, the shadowed samples' (rows, columns, excess of g over them,
+    distance in samples to their occluder).
+    """
+    run = np.maximum.accumulate(g, axis=1)  # along rows: 3x quicker than down columns
+    excess = np.empty_like(g)
+    excess[:, 0] = _FAR
+    cv2.subtract(run[:, :-1], g[:, 1:], dst=excess[:, 1:])
+    lit = cv2.compare(excess if lift is None else excess * lift, float(bias), cv2.CMP_LE)
+    if not track:
+        return lit, None
+    # where the running maximum was last taken: the occluder of each pixel
+    k = np.arange(g.shape[1], dtype=np.int32)[None, :]
+    where = np.where(g >= run, k, np.int32(0))
+    np.maximum.accumulate(where, axis=1, out=where)
+    ss, kk = np.nonzero(lit == 0)
+    dist = (kk - where[ss, kk - 1]).astype(np.float32)
+    return lit, (ss, kk, excess[ss, kk], np.maximum(dist, 1))
+
+
+def point_visibility(height, position, *, radius=0.0, bias=BIAS):
+    """Cast shadows of a height field from a point light, by a sweep along rays from it.
+
+    Parameters
+    ----------
+    height : (h, w) float32
+        Pixels.
+    position : (col, row, z)
+        The light in the layer's pixel coordinates (pixel (i, j)'s centre is
+        col = j, row = i) and its height in pixels above z = 0.
+    radius : float, default 0
+        The light's radius in pixels (a sphere; 0: hard shadows).
+
+    Returns
+    -------
+    visibility : (h, w) float32 in [0, 1]
+
+    Examples
+    --------
+    >>> h = np.zeros((5, 9), np.float32); h[:, 4] = 3
+    >>> v = point_visibility(h, (8, 2, 4))        # over the right edge, 4 px up
+    >>> v[2].round(2).tolist()
+    [0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    """
+    height = _check_height(height)
+    lc, lr, lz = (float(v) for v in position)
+    rho = max(0.0, float(radius))
+    h, w = height.shape
+    if h * w > POINT_FULL_RES:  # half resolution: a quarter of the rays and radii
+        half = cv2.resize(height, ((w + 1) // 2, (h + 1) // 2), interpolation=cv2.INTER_AREA) / np.float32(2)
+        vis = point_visibility(half, ((lc - 0.5) / 2, (lr - 0.5) / 2, lz / 2), radius=rho / 2, bias=bias / 2)
+        return cv2.resize(vis, (w, h), interpolation=cv2.INTER_LINEAR)
+    corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [-0.5, h - 0.5], [w - 0.5, h - 0.5]])
+    rel = corners - [lc, lr]
+    r_max = float(np.hypot(rel[:, 0], rel[:, 1]).max()) + 1
+    above = -0.5 <= lc <= w - 0.5 and -0.5 <= lr <= h - 0.5
+    if above:
+        phi0, span, r_min = -math.pi, 2 * math.pi, 0.0
+    else:
+        centre = math.atan2((h - 1) / 2 - lr, (w - 1) / 2 - lc)
+        rel_ang = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - centre)))
+        phi0, span = centre + rel_ang.min(), float(np.ptp(rel_ang))
+        nc = min(max(lc, -0.5), w - 0.5)
+        nr = min(max(lr, -0.5), h - 0.5)
+        r_min = max(0.0, math.hypot(nc - lc, nr - lr) - 1)
+    # Polar grid: rows are rays (angle), columns radii (1 px steps). Angular step: 1 px at
+    # the farthest point, but at most h + w rays (about one per two pixels of the layer's rim).
+    n_r = int(math.ceil(r_max - r_min)) + 2
+    n_a = max(8, min(int(math.ceil(span * r_max)), h + w))
+    d_phi = span / n_a
+    phis = phi0 + (np.arange(n_a, dtype=np.float64) + 0.5) * d_phi
+    r0 = math.floor(r_min)
+    radii = r0 + np.arange(n_r, dtype=np.float64)
+    cos_p, sin_p = np.cos(phis)[:, None], np.sin(phis)[:, None]
+    map_c = (lc + radii[None, :] * cos_p).astype(np.float32)
+    map_r = (lr + radii[None, :] * sin_p).astype(np.float32)
+    polar = cv2.remap(height, map_c, map_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    inv_r = (1 / np.maximum(radii, 0.5)).astype(np.float32)[None, :]
+    g = cv2.multiply(cv2.subtract(polar, float(lz - rho)), np.broadcast_to(inv_r, polar.shape).copy())
+    _before_entry(g, lc + r0 * cos_p[:, 0], lr + r0 * sin_p[:, 0], cos_p[:, 0], sin_p[:, 0], w, h)
+    r_row = np.maximum(radii, 0.5).astype(np.float32)[None, :]
+    vis, track = _sweep(g, bias, lift=r_row, track=rho > 0)
+    if track is not None:
+        # the ray from the point (r_p) over its occluder (r_b) meets the light's axis at
+        # z_need = z_low + r_p·r_b·excess/(r_p − r_b), excess in g = (H − z_low)/r
+        aa, kk, excess, dist = track
+        r_p = r_row[0, kk]
+        r_b = np.maximum(r_p - dist, np.float32(0.5))
+        z_need = np.float32(lz - rho) + r_p * r_b * excess / dist
+        vis = np.ones(g.shape, np.float32)
+        vis[aa, kk] = _disk_above((z_need - np.float32(lz)) / np.float32(rho))
+    # back to the layer: each pixel's angle and radius on the polar grid
+    jj = np.arange(w, dtype=np.float32)[None, :] - np.float32(lc)
+    ii = np.arange(h, dtype=np.float32)[:, None] - np.float32(lr)
+    ang = cv2.phase(np.broadcast_to(jj, (h, w)).copy(), np.broadcast_to(ii, (h, w)).copy())  # [0, 2π)
+    ang -= np.float32(phi0)
+    if above:
+        ang = np.mod(ang, np.float32(2 * math.pi))
+        vis = np.vstack([vis[-1:], vis, vis[:1]])  # the seam at ±π
+        rows = ang / np.float32(d_phi) + np.float32(0.5)
+    else:
+        ang = np.mod(ang + np.float32(math.pi), np.float32(2 * math.pi)) - np.float32(math.pi)
+        rows = ang / np.float32(d_phi) - np.float32(0.5)
+    cols = cv2.magnitude(np.broadcast_to(jj, (h, w)).copy(), np.broadcast_to(ii, (h, w)).copy()) - np.float32(r0)
+    out = cv2.remap(vis, cols, rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out if out.dtype == np.float32 else out.astype(np.float32) * np.float32(1 / 255)
+
+
+def light_visibility(height, light, *, at, layer_hw):
+    """The visibility of `light` (a :class:`render.Light`) over a layer's height (pixels).
+
+    `at` is the layer's placement and `layer_hw` its (h, w); the light's
+    radius is in layer shorter sides (SPEC §8).
+    """
+    h, w = layer_hw
+    m = min(h, w)
+    if light.kind == "directional":
+        return directional_visibility(height, light.unit_direction(), radius=light.radius)
+    x, y, z = light.position(at, layer_hw)
+    return point_visibility(height, (x * m - 0.5, h - y * m - 0.5, z * m), radius=light.radius * m)
+
+
+def ambient_occlusion(height, *, radius, strength=1.0, directions=AO_DIRECTIONS, steps=AO_STEPS):
+    """Horizon-based ambient occlusion of a height field, a multiplier in [0, 1].
+
+    Parameters
+    ----------
+    height : (h, w) float32
+        Pixels.
+    radius : float
+        How far (pixels) the horizon is searched.
+    strength : float, default 1
+        AO = 1 − strength·mean over directions of sin(h⁺), h⁺ the horizon's
+        elevation (0 when it lies below the pixel).
+
+    Returns
+    -------
+    ao : (h, w) float32 in [0, 1]
+        1 on a flat map.
+
+    Examples
+    --------
+    >>> ambient_occlusion(np.zeros((4, 4), np.float32), radius=2).min()
+    np.float32(1.0)
+    """
+    height = _check_height(height)
+    if not (math.isfinite(radius) and radius >= 0):
+        raise ShapemapError(f"`ao_radius` must be a non-negative number; got {radius!r}")
+    h, w = height.shape
+    if radius < 1 or strength == 0:
+        return np.ones((h, w), np.float32)
+    scale = 1
+    if radius > 16:  # occlusion is smooth: work at half resolution
+        scale = 2
+        small = cv2.resize(height, ((w + 1) // 2, (h + 1) // 2), interpolation=cv2.INTER_AREA) / np.float32(2)
+    else:
+        small = height
+    sh, sw = small.shape
+    rad = radius / scale
+    pad = int(math.ceil(rad)) + 1
+    padded = cv2.copyMakeBorder(small, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=float(_FAR))
+    total = np.zeros((sh, sw), np.float32)
+    for k in range(directions):
+        ang = 2 * math.pi * (k + 0.5) / directions
+        best = np.zeros((sh, sw), np.float32)
+        for s in range(1, steps + 1):
+            t = rad * s / steps
+            dc, dr = int(round(t * math.cos(ang))), int(round(-t * math.sin(ang)))
+            dist = math.hypot(dc, dr)
+            if dist == 0:
+                continue
+            view = padded[pad + dr:pad + dr + sh, pad + dc:pad + dc + sw]
+            rise = cv2.subtract(view, small)
+            cv2.max(best, cv2.multiply(rise, float(1 / dist)), dst=best)
+        # sin(atan(t)) = t / sqrt(1 + t²)
+        total += best / np.sqrt(1 + best * best)
+    ao = 1 - np.float32(strength / directions) * total
+    np.clip(ao, 0, 1, out=ao)
+    if scale != 1:
+        ao = cv2.resize(ao, (w, h), interpolation=cv2.INTER_LINEAR)
+    return ao
+
+
+def background_shadow(coverage, light, *, at, bg_shape, bg_distance, m=None):
+    """The layer's coverage cast by `light` onto the background plane, in background pixels.
+
+    Parameters
+    ----------
+    coverage : (h, w) float32
+        The layer's c.
+    light : render.Light
+    at : (int, int)
+        The layer's placement (x0, y0) on the background.
+    bg_shape : (H, W)
+    bg_distance : float
+        The plane's distance behind the layer, layer shorter sides.
+    m : int, optional
+        The layer's shorter side (default min(h, w)).
+
+    Returns
+    -------
+    shadow : (H, W) float32 in [0, 1]
+        1 where the background is fully in the layer's shadow. A point light
+        at or below the layer plane casts none.
+
+    Examples
+    --------
+    >>> from shapemaps.render import Light
+    >>> c = np.zeros((4, 4), np.float32); c[1:3, 1:3] = 1
+    >>> s = background_shadow(c, Light(kind="dir", direction=(1, 0, 1)), at=(0, 0), bg_shape=(4, 8), bg_distance=0.5)
+    >>> int(s[1].argmax())                             # moved 2 px away from the light (to the left)
+    0
+    """
+    c = np.asarray(coverage, np.float32)
+    h, w = c.shape
+    m = min(h, w) if m is None else m
+    H, W = bg_shape
+    D = float(bg_distance) * m
+    x0, y0 = at
+    if light.kind == "directional":
+        lx, ly, lz = light.unit_direction()
+        lz = max(lz, _LZ_MIN)
+        shift_c, shift_r = -lx / lz * D, ly / lz * D
+        affine = np.array([[1, 0, x0 + shift_c], [0, 1, y0 + shift_r]], np.float64)
+        sigma = D * light.radius / max(lz, _LZ_MIN)
+    else:
+        zl = light.height * m
+        if zl <= 0:
+            return np.zeros((H, W), np.float32)
+        k = (zl + D) / zl
+        lc, lr = light.at  # the light's pixel centre, in pixel-index coordinates like the layer's
+        # layer pixel (j, i) sits at background (j + x0, i + y0); scaled by k about the light
+        affine = np.array([[k, 0, (1 - k) * lc + k * x0], [0, k, (1 - k) * lr + k * y0]], np.float64)
+        sigma = light.radius * m * D / zl
+    out = cv2.warpAffine(c, affine, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    sigma = max(float(sigma), _BG_SIGMA_MIN)
+    out = cv2.GaussianBlur(out, (0, 0), sigma, borderType=cv2.BORDER_CONSTANT)
+    return np.clip(out, 0, 1)
