@@ -22,6 +22,7 @@ from ._format import as_shapemap, read_image
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
+from . import _shading
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
 from . import _validate as V
 
@@ -54,6 +55,14 @@ DEFAULTS = {
     "back": "mirror",
     "tint": (1.0, 1.0, 1.0),  # tinted glass: BI(T) times tint^(d·density), Beer–Lambert
     "density": 1.0,
+    # painted shading, SPEC §8 (render/_shading.py, docs/shading.md)
+    "lights": (),
+    "style": (0.0, 1.0),
+    "alpha_rgb": (1.0, 1.0, 1.0),
+    "specular": False,
+    "shininess": 200.0,
+    "env_follows_light": 0.0,
+    "lights_only": False,
 }
 REFLECTION_MODES = ("sphere", "plane")
 #: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
@@ -75,10 +84,12 @@ RANGES = {
     "object_depth": (0.0, 1e6, False),
     "bg_distance": (0.0, 1e6, False),
     "density": (0.0, 1e3, False),           # Beer-Lambert exponent per unit thickness
+    "shininess": (0.0, 1e4, True),          # the Phong exponent p of SPEC §8
+    "env_follows_light": (-1e3, 1e3, False),  # the gain g of SPEC §8
 }
 #: |a| with ``allow_extreme`` (eta = 2^64 is far past any material).
 A_EXTREME = 64.0
-_BOOLS = ("mirror", "no_reflection", "tile", "linear", "allow_extreme")
+_BOOLS = ("mirror", "no_reflection", "tile", "linear", "allow_extreme", "specular", "lights_only")
 
 
 def resolve_params(params, *, names=None):
@@ -144,6 +155,7 @@ def resolve_params(params, *, names=None):
     p["tint"] = V.vector(p["tint"], name("tint"), 3, lo=0, hi=1, lo_open=True, what="R,G,B")
     p["env_center"] = V.pair(p["env_center"], name("env_center"), lo=-V.MAX_COORD, hi=V.MAX_COORD)
     p["at"] = V.pair(p["at"], name("at"), kind=int, lo=-V.MAX_COORD, hi=V.MAX_COORD)
+    _shading.check_shading_params(p, name)
     return p
 
 
@@ -167,6 +179,13 @@ class Compositor:
     foreground : (h, w[, C]) array or path, optional
         Painted over the layer with its alpha (1 where it has none); same
         size as the shape map.
+    dark, bright : (h, w[, C]) array or path, optional
+        The painted shading of SPEC §8: the object unlit and fully lit, the
+        size of the shape map; the `lights` blend them into the foreground
+        (so not together with `foreground`). One alone: the other is black
+        (dark) or white (bright) with the given one's alpha.
+    alpha_control : (h, w[, C]) array or path, optional
+        Region image whose r, g, b take the opacities `alpha_rgb` (SPEC §8).
 
     Examples
     --------
@@ -176,7 +195,8 @@ class Compositor:
     0.5
     """
 
-    def __init__(self, shape, background, environment=None, foreground=None):
+    def __init__(self, shape, background, environment=None, foreground=None, *, dark=None, bright=None,
+                 alpha_control=None):
         self.shape = as_shapemap(shape)
         self.background, _ = split_alpha(_load(background, "background"))
         if environment is None:
@@ -194,7 +214,30 @@ class Compositor:
             rgb, alpha = split_alpha(fg)
             self.foreground = rgb
             self.foreground_alpha = np.ones(rgb.shape[:2], np.float32) if alpha is None else alpha
+        if foreground is not None and (dark is not None or bright is not None):
+            raise ShapemapError("give either a foreground or dark/bright paintings, not both "
+                                "(dark and bright are blended into the foreground)")
+        self.dark = self.bright = self.alpha_control = None
+        if dark is not None or bright is not None:
+            self.dark, self.bright = _paintings(self._layer_image(dark, "dark"), self._layer_image(bright, "bright"))
+            self.foreground_alpha = np.maximum(self.dark[1], self.bright[1])  # where it may paint
+        if alpha_control is not None:
+            control = self._layer_image(alpha_control, "alpha_control")
+            rgb, _ = split_alpha(control)
+            self.alpha_control = rgb if rgb.ndim == 3 else np.repeat(rgb[:, :, None], 3, axis=2)
         self._cache = {}
+
+    def _layer_image(self, image, name):
+        """An image the size of the shape map (or None), as float32."""
+        if image is None:
+            return None
+        image = _load(image, name)
+        if image.shape[:2] != self.shape.shape:
+            raise ShapemapError(
+                f"the {name} image is {image.shape[1]}x{image.shape[0]} but the shape map is "
+                f"{self.shape.shape[1]}x{self.shape.shape[0]}; they must match"
+            )
+        return image
 
     # -- caches --------------------------------------------------------------
     def _cached(self, kind, key, build):
@@ -237,10 +280,12 @@ class Compositor:
         out : (H, W, 3) float32 in [0, 1]
         """
         p = resolve_params(params)
+        if p["lights_only"]:
+            return self._lights_only(p)
         linear = p["linear"]
         out = self.background.copy()
         lay = self._layout(p["at"], p["tile"])
-        fg_box = lay.fg_box if self.foreground is not None and p["alpha_g"] > 0 else None
+        fg_box = lay.fg_box if self.foreground_alpha is not None and p["alpha_g"] > 0 else None
         region = lay.region(fg_box)
         if region is None:
             return out
@@ -249,9 +294,7 @@ class Compositor:
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:
-            fg, fg_alpha = self._cached("foreground", (p["at"], p["tile"], linear),
-                                        lambda: lay.crop(self._colors("foreground", linear), fg_box,
-                                                         self.foreground_alpha))
+            fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
             sub = lay.within(fg_box, region)
             work[sub] = _blend(fg, work[sub], fg_alpha * np.float32(p["alpha_g"]))
         if linear:
@@ -260,10 +303,86 @@ class Compositor:
         out[region] = work
         return out
 
+    def _foreground_layer(self, lay, p, fg_box):
+        """FI and α_FI under `fg_box`: the foreground, or the shaded painting S (SPEC §8)."""
+        linear = p["linear"]
+        if self.dark is None:
+            return self._cached("foreground", (p["at"], p["tile"], linear),
+                                lambda: lay.crop(self._colors("foreground", linear), fg_box, self.foreground_alpha))
+        shading = self._shading(lay, p)
+        sub = lay.within(fg_box, shading.region)
+        return shading.rgb[sub], shading.alpha[sub]
+
+    def _shading_inputs(self, lay, p):
+        """Normals, P and the paintings' crops over the layer's region (cached per placement)."""
+        region = lay.region(lay.fg_box if self.dark is not None else None)
+        linear = p["linear"]
+
+        def build():
+            paint = [(None, None), (None, None)]
+            if self.dark is not None:
+                paint = [(self._cached(f"linear-{which}", True, lambda rgb=rgb: srgb_to_linear(rgb)) if linear
+                          else rgb, alpha) for which, (rgb, alpha) in (("dark", self.dark), ("bright", self.bright))]
+            inputs = _shading.ShadingInputs(lay, region, self.shape, p["w"], *paint, self.alpha_control)
+            inputs.region = region
+            return inputs
+
+        return self._cached("shading-inputs", (p["at"], p["tile"], p["w"], linear), build)
+
+    def _light_multipliers(self, lay, p, inputs):
+        """Per-light multipliers shadowᵢ of SPEC §8 over the shading region, and their cache key.
+
+        None (every light unshadowed) here; cast shadows fill it in.
+        """
+        return None, None
+
+    def _shading(self, lay, p):
+        """T, S, α_FI and the specular highlight over the shading region (SPEC §8), cached per lights."""
+        inputs = self._shading_inputs(lay, p)
+        shadows, shadow_key = self._light_multipliers(lay, p, inputs)
+        key = (p["at"], p["tile"], p["w"], p["linear"], p["lights"], p["style"], p["alpha_rgb"],
+               p["specular"], p["shininess"] if p["specular"] else None, shadow_key)
+
+        def build():
+            T, spec = _shading.bright_weight(inputs, p["lights"], at=p["at"], layer_hw=lay.hw, style=p["style"],
+                                             shininess=p["shininess"], specular=p["specular"], shadows=shadows)
+            if spec is not None:
+                spec[inputs.c <= 0] = 0  # a highlight only where there is an object
+            result = _Shading(inputs.region, T, spec)
+            if self.dark is not None:
+                result.rgb, result.alpha = _shading.shaded_painting(inputs, T, p["alpha_rgb"])
+            return result
+
+        return self._cached("shading", key, build)
+
+    def _lights_only(self, p):
+        """The bright weight T alone, times c, over black (Mock3D's "show lights only")."""
+        out = np.zeros(self.background.shape[:2] + (3,), np.float32)
+        lay = self._layout(p["at"], p["tile"])
+        if lay.box is None:
+            return out
+        shading = self._shading(lay, p)
+        inputs = self._shading_inputs(lay, p)
+        sub = lay.within(lay.box, shading.region)
+        out[lay.box] = np.clip(shading.T[sub] * inputs.c[sub][:, :, None], 0, 1)
+        return out
+
     def _lookups(self, lay, p):
         """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection."""
         if p["optics"] == "snell":
             return snell_lookups(self, lay, p)
+        refraction = self._cached("refraction", (p["at"], p["tile"], p["a"], p["scale"], p["translucency"],
+                                                 p["adaptive_blur"], p["edge"], p["linear"], p["tint"], p["density"]),
+                                  lambda: self._refraction(lay, p))
+        g = lay.fields
+        if p["no_reflection"]:
+            return refraction, None, None
+        reflection = self._reflection(lay, p)
+        f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p)
+        return refraction, reflection, f
+
+    def _refraction(self, lay, p):
+        """BI(T) over the coverage box (artistic mode); cached, so a light drag does not redo it."""
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
         cols = cv2.scaleAdd(g.dx, -k, g.cols)
@@ -272,12 +391,7 @@ class Compositor:
         if p["adaptive_blur"] > 0 and k != 0:
             sigma = g.dlen * np.float32(p["adaptive_blur"] * abs(k)) + np.float32(p["translucency"])
         refraction = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
-        refraction = self._tinted(lay, p, refraction)
-        if p["no_reflection"]:
-            return refraction, None, None
-        reflection = self._reflection(lay, p)
-        f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p)
-        return refraction, reflection, f
+        return self._tinted(lay, p, refraction)
 
     def _tinted(self, lay, p, refraction):
         """Tinted glass: the refracted light times tint^(d·density) per channel (Beer–Lambert).
@@ -321,6 +435,11 @@ class Compositor:
             light. They recombine by SPEC §4::
 
                 CI = α·FI + (1 − α)·(c·(f·EI + (1 − f)·BI(T)) + (1 − c)·BI)
+
+            With dark/bright paintings or lights (SPEC §8) also ``diffuse`` S
+            (= ``foreground`` there), ``bright_weight`` T and ``specular`` (0
+            without it; ``reflection`` includes it), all (H, W, 3):
+            S = D·(1 − T) + B·T.
         """
         p = resolve_params(params)
         bg = self._colors("background", p["linear"])
@@ -343,10 +462,12 @@ class Compositor:
             if reflection is not None:
                 passes["reflection"][lay.box] = reflection
                 passes["fresnel"][lay.box] = np.where(lay.fields.c > 0, f, 0)  # 0 off the object, like EI
-        if self.foreground is not None and lay.fg_box is not None:
-            fg, fg_alpha = lay.crop(self._colors("foreground", p["linear"]), lay.fg_box, self.foreground_alpha)
+        if self.foreground_alpha is not None and lay.fg_box is not None:
+            fg, fg_alpha = self._foreground_layer(lay, p, lay.fg_box)
             passes["foreground"][lay.fg_box] = fg
             passes["alpha"][lay.fg_box] = fg_alpha * np.float32(p["alpha_g"])
+        if self.dark is not None or p["lights"]:
+            passes.update(_shading_passes(self, lay, p, (H, W)))
         return passes
 
     def _fresnel(self, lay, p):
@@ -365,10 +486,22 @@ class Compositor:
             gloss_key = hashlib.blake2b(np.ascontiguousarray(gloss, np.float32).tobytes(), digest_size=16).digest()
         else:
             gloss_key = gloss
+        if p["env_follows_light"] and p["lights"]:
+            sx, sy = _shading.light_centre_shift(p["lights"], p["env_follows_light"], p["at"], lay.hw)
+            p = {**p, "env_center": (p["env_center"][0] + sx, p["env_center"][1] + sy)}
         key = (p["at"], p["tile"], p["reflection"], p["env_center"], gloss_key, p["linear"])
         if p["reflection"] == "plane":
             key += (p["w"], p["env_distance"])
-        return self._cached("reflection", key, lambda: self._lookup_environment(lay, p))
+        reflection = self._cached("reflection", key, lambda: self._lookup_environment(lay, p))
+        spec = self._specular(lay, p)
+        return reflection if spec is None else reflection + spec
+
+    def _specular(self, lay, p):
+        """The highlight Σ colourᵢ·Iᵢ·max(Rᵢ_z, 0)^p over the coverage box, or None (SPEC §8)."""
+        if not (p["specular"] and any(light.specular for light in p["lights"])):
+            return None
+        shading = self._shading(lay, p)
+        return shading.spec[lay.within(lay.box, shading.region)]
 
     def _lookup_environment(self, lay, p):
         he, we = self.environment.shape[:2]
@@ -383,6 +516,46 @@ class Compositor:
         if np.ndim(gloss) == 2:
             gloss = lay.crop_box(gloss)
         return self._pyramid("environment", "wrap", p["linear"]).sample(cols, rows, gloss)
+
+
+def _shading_passes(comp, lay, p, size):
+    """The §8 passes: diffuse S, bright weight T and specular, full size (zeros outside)."""
+    out = {name: np.zeros(size + (3,), np.float32) for name in ("diffuse", "bright_weight", "specular")}
+    if lay.box is None and lay.fg_box is None:
+        return out
+    shading = comp._shading(lay, p)
+    out["bright_weight"][shading.region] = shading.T
+    if shading.rgb is not None and lay.fg_box is not None:
+        out["diffuse"][lay.fg_box] = shading.rgb[lay.within(lay.fg_box, shading.region)]
+    spec = comp._specular(lay, p) if lay.box is not None else None
+    if spec is not None:
+        out["specular"][lay.box] = spec
+    return out
+
+
+class _Shading:
+    """The shading of one set of lights over a background region (see Compositor._shading)."""
+
+    def __init__(self, region, T, spec):
+        self.region, self.T, self.spec = region, T, spec
+        self.rgb = self.alpha = None
+
+
+def _paintings(dark, bright):
+    """(rgb, alpha) of the dark and bright paintings; a missing one is black/white with the other's alpha."""
+    def split(image):
+        rgb, alpha = split_alpha(image)
+        if rgb.ndim == 2:
+            rgb = np.repeat(rgb[:, :, None], 3, axis=2)
+        return np.ascontiguousarray(rgb[:, :, :3]), (np.ones(rgb.shape[:2], np.float32) if alpha is None else alpha)
+
+    d = split(dark) if dark is not None else None
+    b = split(bright) if bright is not None else None
+    if d is None:
+        d = (np.zeros_like(b[0]), b[1])
+    if b is None:
+        b = (np.ones_like(d[0]), d[1])
+    return d, b
 
 
 def _blend(top, bottom, weight):
@@ -430,6 +603,7 @@ class _Layout:
         x0, y0 = at
         self.m = min(h, w)
         self.hw = (h, w)
+        self.at = (x0, y0)
         if tile:
             r0, r1, c0, c1 = 0, H, 0, W
             self.rows = np.mod(np.arange(H) - y0, h)
@@ -529,7 +703,8 @@ class _Layout:
         return u_hit.astype(np.float32), v_hit.astype(np.float32)
 
 
-def composite(shape, background, environment=None, foreground=None, **params):
+def composite(shape, background, environment=None, foreground=None, *, dark=None, bright=None,
+              alpha_control=None, **params):
     """Composite a shape-mapped layer over a background (SPEC §4).
 
     Parameters
@@ -540,6 +715,10 @@ def composite(shape, background, environment=None, foreground=None, **params):
         Reflected image; defaults to the background.
     foreground : (h, w[, C]) array or path, optional
         Painted over the layer with opacity α = alpha_g·α_FI.
+    dark, bright, alpha_control : (h, w[, C]) arrays or paths, optional
+        Painted shading (SPEC §8, docs/shading.md): the dark and bright
+        paintings blended by `lights` into the foreground (not with
+        `foreground`), and the region image of `alpha_rgb`.
     a : float, default 0.5
         Index control in [−1, 1] (a = log2 η); set `ior` instead to give η.
     ior : float, optional
@@ -597,6 +776,19 @@ def composite(shape, background, environment=None, foreground=None, **params):
         density 1.
     density : float, default 1
         How strongly the tint absorbs, in [0, 1000].
+    lights : sequence of Light (or dicts, or ``--light`` strings), default ()
+        Up to 16 point or directional lights (:class:`render.Light`).
+    style : (lo, hi), default (0, 1)
+        Bright weight per light clamp((n·l − lo)/(hi − lo), 0, 1); (0, 1) is Lambert.
+    alpha_rgb : (float, float, float), default (1, 1, 1)
+        Opacities of the alpha-control image's red, green and blue regions.
+    specular : bool, default False
+        Add each light's Phong highlight colour·I·max(R_z, 0)^shininess to EI(R).
+    shininess : float, default 200
+    env_follows_light : float, default 0
+        Gain g: the environment centre moves by −g·(light 0 − layer centre).
+    lights_only : bool
+        Return the bright weight T times c over black (the lights alone).
 
     Returns
     -------
@@ -617,4 +809,5 @@ def composite(shape, background, environment=None, foreground=None, **params):
     >>> round(float(out[0, 4, 0] - bg[0, 4]), 4)   # moved −a·d·s·m·x = −0.5 px
     -0.0333
     """
-    return Compositor(shape, background, environment, foreground).render(**params)
+    return Compositor(shape, background, environment, foreground, dark=dark, bright=bright,
+                      alpha_control=alpha_control).render(**params)

@@ -1,0 +1,328 @@
+"""Painted shading (SPEC §8): dark and bright paintings blended by lights.
+
+The artist paints the object twice, *dark* (D, as if unlit) and *bright*
+(B, fully lit). Lights blend the two through the shape map's normal:
+
+- n from SPEC §3 with the layer's flattening w (flat, (0, 0, 1), where c = 0);
+- per light i: l = normalize(light − P) (or its direction), cᵢ = n·l (not
+  clamped), bᵢ = clamp((cᵢ − lo)/(hi − lo), 0, 1);
+- bright weight per channel T = Σᵢ bᵢ·colourᵢ·Iᵢ·attenᵢ·shadowᵢ, with
+  attenᵢ = 1/(1 + kᵢ·distᵢ) for a point light (1 for a directional one) and
+  shadowᵢ a per-light multiplier (1 unless a shadow pass supplies one);
+- S = D·(1 − T) + B·T per channel; alpha(S) blends D's alpha to B's by
+  clamp(mean T, 0, 1); with the alpha control A = Π (1 − r + α_r·r) over
+  its channels, FI = S and α_FI = alpha(S)·A go into SPEC §4 unchanged;
+- specular (optional): colourᵢ·Iᵢ·shadowᵢ·max(Rᵢ_z, 0)^p with
+  Rᵢ = 2(n·l)n − l, added to EI(R) so that the Fresnel weight carries it.
+
+Everything is float32 and evaluated in bands of rows on two threads (numpy
+releases the GIL; a band fits in the cache), so that a light dragged over a
+1080p layer costs a few tens of milliseconds. :class:`render.Compositor`
+caches the inputs (normals, crops) per placement and the result per lights,
+so that dragging `a` reuses the shading and dragging a light recomputes only
+this.
+"""
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from . import _validate as V
+from ._errors import ShapemapError
+from ._lights import Light, as_lights
+
+#: Rows per band of the banded evaluation.
+_BAND = 64
+_POOL = None
+
+
+def _pool():
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)),
+                                   thread_name_prefix="shapemaps-shading")
+    return _POOL
+
+
+def alpha_control(rgb, alpha_rgb):
+    """A = (1 − r + αR·r)(1 − g + αG·g)(1 − b + αB·b) of SPEC §8.
+
+    Parameters
+    ----------
+    rgb : (h, w, 3) float32 in [0, 1]
+        The region image.
+    alpha_rgb : (float, float, float)
+        Opacities of the red, green and blue regions.
+
+    Returns
+    -------
+    A : (h, w) float32
+
+    Examples
+    --------
+    >>> im = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 1]]], np.float32)
+    >>> [round(float(v), 4) for v in alpha_control(im, (0.2, 0.5, 0.5))[0]]
+    [1.0, 0.2, 0.25]
+    """
+    out = np.ones(rgb.shape[:2], np.float32)
+    for k, a in enumerate(alpha_rgb):
+        if a != 1:
+            out *= 1 - np.float32(1 - a) * rgb[:, :, k]
+    return out
+
+
+def normal_field(x, y, c, w):
+    """The unit normal of SPEC §3 for flattening `w`, flat (0, 0, 1) where c = 0.
+
+    Examples
+    --------
+    >>> nx, ny, nz = normal_field(np.array([[1.0, 1.0]], np.float32), np.zeros((1, 2), np.float32),
+    ...                           np.array([[1.0, 0.0]], np.float32), 0.5)
+    >>> nx.round(4).tolist(), [round(float(v), 4) for v in nz[0]]
+    ([[0.5, 0.0]], [0.866, 1.0])
+    """
+    inside = c > 0
+    wx = np.where(inside, np.float32(w) * x, np.float32(0)).astype(np.float32)
+    wy = np.where(inside, np.float32(w) * y, np.float32(0)).astype(np.float32)
+    r2 = wx * wx + wy * wy
+    nz = np.sqrt(np.maximum(0, 1 - r2))
+    inv = 1 / np.maximum(1, np.sqrt(r2))
+    return wx * inv, wy * inv, (nz * inv).astype(np.float32)
+
+
+class ShadingInputs:
+    """What shading needs over one background region, built once per placement.
+
+    Attributes
+    ----------
+    nx, ny, nz : (h, w) float32
+        The normal (SPEC §3), flat where c = 0.
+    px : (1, w) float32, py : (h, 1) float32
+        P's x and y (SPEC §8) in layer shorter sides.
+    c : (h, w) float32
+    dark, bright : (h, w, 3) float32 or None; dark_alpha, bright_alpha : (h, w) float32 or None
+    control : (h, w, 3) float32 or None
+        The alpha-control image.
+    """
+
+    def __init__(self, lay, region, shape, w, dark, bright, control):
+        rows, cols = lay._indices(region)
+        data = shape.data[rows[:, None], cols[None, :]]
+        x, y, self.c = (np.ascontiguousarray(data[:, :, k]) for k in (0, 1, 3))
+        self.nx, self.ny, self.nz = normal_field(x, y, self.c, w)
+        h, wd = lay.hw
+        m = np.float32(lay.m)
+        r0, c0 = lay.origin
+        (x0, y0) = lay.at
+        bg_cols = np.arange(region[1].start, region[1].stop, dtype=np.float32)
+        bg_rows = np.arange(region[0].start, region[0].stop, dtype=np.float32)
+        self.px = ((bg_cols - np.float32(x0) + np.float32(0.5)) / m)[None, :]
+        self.py = ((np.float32(h + y0) - bg_rows - np.float32(0.5)) / m)[:, None]
+
+        def take(image):
+            return None if image is None else np.ascontiguousarray(image[rows[:, None], cols[None, :]])
+
+        (d_rgb, d_a), (b_rgb, b_a) = dark, bright
+        self.dark, self.dark_alpha = take(d_rgb), take(d_a)
+        self.bright, self.bright_alpha = take(b_rgb), take(b_a)
+        self.control = take(control)
+        self.shape = self.c.shape
+
+
+def _prepared(lights, at, layer_hw):
+    """Per light: ('point', (Lx, Ly, Lz)) or ('directional', unit vector), colour·I, decay, specular."""
+    out = []
+    for light in lights:
+        if light.kind == "point":
+            where = light.position(at, layer_hw)
+        else:
+            where = light.unit_direction()
+        colour = np.asarray(light.colour, np.float64) * light.intensity
+        out.append((light.kind, where.astype(np.float64), colour, light.decay, light.specular))
+    return out
+
+
+def _band(inp, rs, lights, lo, hi, shininess, want_spec, shadows, out_t, out_spec):
+    """T (and the specular sum) for rows `rs` of the region, written into out_t/out_spec."""
+    nx, ny, nz = inp.nx[rs], inp.ny[rs], inp.nz[rs]
+    px, py = inp.px, inp.py[rs]
+    t_grey = None
+    t_rgb = out_t[rs]
+    spec = out_spec[rs] if want_spec else None
+    scale = np.float32(1 / (hi - lo))
+    for i, (kind, where, colour, decay, light_spec) in enumerate(lights):
+        if kind == "point":
+            ax = np.float32(where[0]) - px  # (1, w)
+            ay = np.float32(where[1]) - py  # (h, 1)
+            lz = np.float32(where[2])
+            dist2 = ax * ax + ay * ay + lz * lz  # broadcast to (h, w)
+            inv = 1 / np.sqrt(np.maximum(dist2, np.float32(1e-12)))
+            cos = nx * ax
+            cos += ny * ay
+            cos += nz * lz
+            cos *= inv
+        else:
+            dx, dy, dz = (np.float32(v) for v in where)
+            cos = nx * dx
+            cos += ny * dy
+            cos += nz * dz
+            inv = None
+        if lo == 0 and hi == 1:
+            b = np.clip(cos, 0, 1)
+        else:
+            b = cos - np.float32(lo)
+            b *= scale
+            np.clip(b, 0, 1, out=b)
+        weight = None
+        if kind == "point" and decay > 0:
+            dist = dist2 * inv
+            dist *= np.float32(decay)
+            dist += 1
+            weight = 1 / dist
+        if shadows is not None and shadows[i] is not None:
+            sh = shadows[i][rs]
+            weight = sh if weight is None else weight * sh
+        if weight is not None:
+            b *= weight
+        if colour[0] == colour[1] == colour[2]:
+            if t_grey is None:
+                t_grey = b * np.float32(colour[0])
+            else:
+                t_grey += b * np.float32(colour[0])
+        else:
+            for k in range(3):
+                t_rgb[:, :, k] += b * np.float32(colour[k])
+        if want_spec and light_spec:
+            # R_z = 2(n·l)n_z − l_z
+            if kind == "point":
+                rz = cos * nz
+                rz *= 2
+                rz -= lz * inv
+            else:
+                rz = cos * (2 * nz) - dz
+            np.maximum(rz, 0, out=rz)
+            hl = _power(rz, shininess)
+            if shadows is not None and shadows[i] is not None:
+                hl *= shadows[i][rs]
+            for k in range(3):
+                spec[:, :, k] += hl * np.float32(colour[k])
+    if t_grey is not None:
+        t_rgb += t_grey[:, :, None]
+
+
+def _power(x, p):
+    """x**p for x ≥ 0, by repeated squaring when p is a whole number (exact, fast)."""
+    if p == int(p) and 0 < p <= 4096:
+        p = int(p)
+        result = None
+        base = x
+        while True:
+            if p & 1:
+                result = base.copy() if result is None else result * base
+            p >>= 1
+            if not p:
+                return result
+            base = base * base
+    return np.power(x, np.float32(p))
+
+
+def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
+                  shadows=None):
+    """The bright weight T (SPEC §8) and, with `specular`, the highlight over a region.
+
+    Parameters
+    ----------
+    inp : ShadingInputs
+    lights : sequence of Light
+    at : (int, int)
+        The layer's placement.
+    layer_hw : (int, int)
+    style : (lo, hi)
+    shininess : float
+        The Phong exponent p.
+    specular : bool
+    shadows : sequence of (h, w) float32 arrays or None, optional
+        Per-light multipliers (shadowᵢ of SPEC §8); None or a None entry is 1.
+
+    Returns
+    -------
+    T : (h, w, 3) float32
+    spec : (h, w, 3) float32 or None
+    """
+    lo, hi = style
+    prepared = _prepared(lights, at, layer_hw)
+    h, w = inp.shape
+    out_t = np.zeros((h, w, 3), np.float32)
+    want_spec = bool(specular) and any(light.specular for light in lights)
+    out_spec = np.zeros((h, w, 3), np.float32) if want_spec else None
+    if prepared:
+        bands = [slice(r, min(h, r + _BAND)) for r in range(0, h, _BAND)]
+        run = lambda rs: _band(inp, rs, prepared, lo, hi, shininess, want_spec, shadows, out_t, out_spec)  # noqa: E731
+        if len(bands) > 2:
+            list(_pool().map(run, bands))
+        else:
+            for rs in bands:
+                run(rs)
+    return out_t, out_spec
+
+
+def shaded_painting(inp, T, alpha_rgb):
+    """S = D·(1 − T) + B·T and α_FI = alpha(S)·A (SPEC §8) over a region.
+
+    Returns
+    -------
+    rgb : (h, w, 3) float32
+    alpha : (h, w) float32
+    """
+    d, b = inp.dark, inp.bright
+    rgb = b - d
+    rgb *= T
+    rgb += d
+    t_mean = np.clip(T.mean(axis=2), 0, 1)
+    alpha = inp.bright_alpha - inp.dark_alpha
+    alpha *= t_mean
+    alpha += inp.dark_alpha
+    if inp.control is not None:
+        alpha *= alpha_control(inp.control, alpha_rgb)
+    np.clip(alpha, 0, 1, out=alpha)
+    return rgb, alpha
+
+
+def light_centre_shift(lights, gain, at, layer_hw):
+    """The environment centre's shift −g·(light₀ − layer centre), environment units (v up).
+
+    A directional light 0 counts as sitting at its unit direction's (x, y)
+    from the layer centre.
+
+    Examples
+    --------
+    >>> light_centre_shift([Light(at=(13.5, 1.5))], 0.25, (0, 0), (10, 20))  # m = 10: P (1.4, 0.8), centre (1, 0.5)
+    (-0.1, -0.075)
+    """
+    if not gain or not lights:
+        return (0.0, 0.0)
+    light = lights[0]
+    h, w = layer_hw
+    m = min(h, w)
+    if light.kind == "point":
+        lx, ly, _ = light.position(at, layer_hw)
+        dx, dy = lx - w / (2 * m), ly - h / (2 * m)
+    else:
+        dx, dy, _ = light.unit_direction()
+    return (round(-gain * float(dx), 12), round(-gain * float(dy), 12))
+
+
+def check_shading_params(p, name=lambda key: f"`{key}`"):
+    """Check and normalise `lights`, `style` and `alpha_rgb` in place (``resolve_params``).
+
+    The numbers and booleans of SPEC §8 (shininess, env_follows_light,
+    specular, lights_only) are checked with the others in ``resolve_params``.
+    """
+    p["lights"] = as_lights(p["lights"])
+    lo, hi = V.vector(p["style"], name("style"), 2, lo=-1e3, hi=1e3, what="LO,HI")
+    if lo >= hi:
+        raise ShapemapError(f"{name('style')} needs LO < HI; got {lo:g},{hi:g}")
+    p["style"] = (lo, hi)
+    p["alpha_rgb"] = V.vector(p["alpha_rgb"], name("alpha_rgb"), 3, lo=0, hi=1, what="R,G,B")
+    return p
