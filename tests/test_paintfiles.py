@@ -136,6 +136,17 @@ def write_test_ora(path, layers, size):
         zf.writestr("stack.xml", ET.tostring(root))
 
 
+def on_canvas(array, x, y, size=(W, H)):
+    """`array` placed on a transparent canvas at (x, y), RGBA, clipped (the oracle of the canvas rule)."""
+    a = np.asarray(array)
+    if a.shape[2] == 3:
+        a = np.dstack([a, np.full(a.shape[:2], np.iinfo(a.dtype).max, a.dtype)])
+    out = np.zeros((size[1], size[0], 4), a.dtype)
+    r0, c0, r1, c1 = max(0, y), max(0, x), min(size[1], y + a.shape[0]), min(size[0], x + a.shape[1])
+    out[r0:r1, c0:c1] = a[r0 - y:r1 - y, c0 - x:c1 - x]
+    return out
+
+
 @pytest.fixture()
 def painting(tmp_path):
     """Layers as a paint program holds them: the foreground layer is bigger than and offset from the shape."""
@@ -147,11 +158,10 @@ def painting(tmp_path):
     sketch = np.zeros((H, W, 4), np.uint8)
     layers = [("Foreground", fg, 24, 14, 0.6), ("sketch", sketch, 0, 0, 1.0), ("shape", shape, 20, 10, 1.0),
               ("environment", env, 3, 3, 1.0), ("Background", bg, 0, 0, 1.0)]
-    # what the compositor should get: the foreground moved onto the shape layer (columns 20..52, rows
-    # 10..34), transparent where it does not reach, cropped where it overhangs
-    fg_on_shape = np.zeros((h, w, 4), np.uint8)
-    fg_on_shape[4:, 4:] = fg[:20, :28]
-    expected = render.composite(render.decode_shapemap(shape), bg, env, fg_on_shape, at=(20, 10), alpha_g=0.6)
+    # what the compositor should get: every role layer as the canvas shows it, the shape map canvas-sized
+    # at (0, 0), the foreground over it (transparent where it does not reach)
+    expected = render.composite(render.decode_shapemap(on_canvas(shape, 20, 10)), bg, on_canvas(env, 3, 3),
+                                on_canvas(fg, 24, 14), at=(0, 0), alpha_g=0.6)
     return tmp_path, layers, expected
 
 
@@ -162,10 +172,13 @@ def test_an_ora_painting_composites_by_layer_roles(painting):
     assert main([str(ora), "-o", str(tmp_path / "out.png"), "-q"]) == 0
     render.write_image(tmp_path / "want.png", expected)
     assert (tmp_path / "out.png").read_bytes() == (tmp_path / "want.png").read_bytes()
-    # and it comes back out as a layered file
+    # and it comes back out as a layered file: the passes, then the inputs in a hidden group
     assert main([str(ora), "-o", str(tmp_path / "result.ora"), "-q"]) == 0
     back = paintfiles.read_ora(tmp_path / "result.ora")
-    assert [layer.name for layer in back.layers] == list(PASS_ORDER)
+    assert [layer.name for layer in back.layers] == [*PASS_ORDER, "foreground", "shape", "background",
+                                                     "environment"]
+    assert [layer.groups for layer in back.layers] == [()] * 8 + [("inputs",)] * 4
+    assert [layer.shown for layer in back.layers] == [True] + [False] * 11
     assert np.array_equal(back.layers[0].image, np.rint(render.read_image(tmp_path / "out.png") * 255))
 
 
@@ -177,7 +190,7 @@ def test_a_toml_sidecar_sets_parameters_and_flags_win(painting):
     out = tmp_path / "side.png"
     assert main([str(ora), "-o", str(out), "-q"]) == 0
     assert render.image_bits(out) == 16
-    base = dict(at=(20, 10), env_center=(0.1, 0.2), alpha_g=1.0)
+    base = dict(at=(0, 0), env_center=(0.1, 0.2), alpha_g=1.0)
     lay = paintfiles.painting_inputs(paintfiles.read_ora(ora))
     args = (lay["shape"], lay["background"], lay["environment"], lay["foreground"])
     want = render.composite(*args, a=-0.3, **base)
@@ -226,7 +239,8 @@ def test_a_16_bit_psd_from_psd_tools_is_read_code_for_code(tmp_path):
     out = tmp_path / "out.png"
     assert main([str(tmp_path / "painting.psd"), "-o", str(out), "-q"]) == 0
     assert render.image_bits(out) == 16  # the painting's depth
-    want = render.composite(render.decode_shapemap(shape), bg, None, fg, at=(20, 10), alpha_g=0.6)
+    want = render.composite(render.decode_shapemap(on_canvas(shape, 20, 10)), bg, None, on_canvas(fg, 20, 10),
+                            alpha_g=0.6)
     assert np.abs(render.read_image(out) - want).max() <= 0.5 / 65535 + 1e-7
 
 
@@ -242,3 +256,253 @@ def test_a_folder_of_paintings_with_sidecars_is_a_batch(painting):
     render.write_image(tmp_path / "want.png", expected)
     assert (tmp_path / "out" / "one_comp.png").read_bytes() == (tmp_path / "want.png").read_bytes()
     assert (tmp_path / "out" / "two_comp.png").read_bytes() != (tmp_path / "want.png").read_bytes()
+
+
+# -- files as Krita saves them: layers cropped to their painted pixels, a group, hidden layers, any case -----
+def crop_to_alpha(array, x, y):
+    """The layer as Krita stores it: cropped to the bounding box of alpha > 0, its offset moved."""
+    rows, cols = np.nonzero(array[..., 3] if array.shape[2] == 4 else np.ones(array.shape[:2]))
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    return array[r0:r1, c0:c1], x + c0, y + r0
+
+
+def krita_painting(bits):
+    """(name, codes, x, y, opacity, visible, group) top first, uncropped, transparent pixels all zero."""
+    rng = np.random.default_rng(23)
+    top = 2**bits - 1
+    dtype = np.uint8 if bits == 8 else np.uint16
+    shape = render.encode_shapemap(lens(), bits=bits)
+    shape[shape[..., 3] == 0] = 0
+    fg = (rng.random((30, 40, 4)) * top).astype(dtype)
+    fg[:6, :, 3] = 0  # a transparent band, cropped away by Krita
+    fg[fg[..., 3] == 0] = 0
+    env = np.dstack([(rng.random((20, 30, 3)) * top).astype(dtype), np.full((20, 30), top, dtype)])
+    bg = np.dstack([(rng.random((H, W, 3)) * top).astype(dtype), np.full((H, W), top, dtype)])
+    sketch = np.zeros((H, W, 4), dtype)
+    sketch[5:9, 5:20] = top
+    return [("FOREGROUND", fg, 24, 14, 0.6, True, ()), ("sketch", sketch, 0, 0, 1.0, False, ()),
+            ("Shape", shape, 20, 10, 1.0, False, ("Glass",)), ("environment", env, 3, 3, 1.0, True, ("Glass",)),
+            ("Background", bg, 0, 0, 1.0, True, ())]
+
+
+def write_krita_like_ora(path, layers):
+    """An .ora as Krita writes one: a root stack, cropped layers, a group, visibility kept."""
+    root = ET.Element("image", w=str(W), h=str(H), version="0.0.1")
+    stack = ET.SubElement(root, "stack", name="root", x="0", y="0")
+    groups = {}
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("mimetype", "image/openraster")
+        for i, (name, codes, x, y, opacity, visible, group) in enumerate(layers):
+            parent = stack
+            if group:
+                if group[0] not in groups:
+                    groups[group[0]] = ET.SubElement(stack, "stack", name=group[0], x="0", y="0")
+                parent = groups[group[0]]
+            codes, x, y = crop_to_alpha(codes, x, y)
+            ET.SubElement(parent, "layer", name=name, src=f"data/layer{i}.png", x=str(x), y=str(y),
+                          opacity=str(opacity), visibility="visible" if visible else "hidden")
+            zf.writestr(f"data/layer{i}.png", cv2.imencode(".png", codes[..., [2, 1, 0, 3]])[1].tobytes())
+        zf.writestr("stack.xml", ET.tostring(root))
+
+
+def write_krita_like_psd(path, layers, bits):
+    """A .psd as Krita writes one: cropped layers, names ending in NUL, a group."""
+    from psd_tools import PSDImage
+    from psd_tools.api.layers import Group
+
+    psd = PSDImage.new("RGB", (W, H), depth=bits)
+    grouped = []
+    for name, codes, x, y, opacity, visible, group in reversed(layers):
+        codes, x, y = crop_to_alpha(codes, x, y)
+        layer = psd.create_pixel_layer_from_array(codes, name=name + "\x00", top=y, left=x,
+                                                  opacity=round(opacity * 255))
+        layer.visible = visible
+        if group:
+            grouped.append(layer)
+    Group.group_layers(psd, grouped, name="Glass\x00")
+    psd.save(path)
+
+
+def separate_files(tmp_path, layers, bits):
+    """The same layers as separate canvas-size PNGs (what exporting each layer gives), and their flags."""
+    by_role = {name.lower(): (codes, x, y, opacity) for name, codes, x, y, opacity, _, _ in layers}
+    for role in ("shape", "background", "environment", "foreground"):
+        codes, x, y, _ = by_role[role]
+        render.write_image(tmp_path / f"{role}_layer.png",
+                           on_canvas(codes, x, y) / np.float32(2**bits - 1), bits=bits)
+    return [str(tmp_path / "shape_layer.png"), "-b", str(tmp_path / "background_layer.png"),
+            "-e", str(tmp_path / "environment_layer.png"), "-f", str(tmp_path / "foreground_layer.png"),
+            "--alpha-g", "0.6"]
+
+
+@pytest.mark.parametrize("suffix, bits", [(".ora", 8), (".ora", 16), (".psd", 8), (".psd", 16)])
+def test_a_krita_like_painting_composites_as_its_layers_given_as_separate_files(tmp_path, suffix, bits):
+    layers = krita_painting(bits)
+    painting = tmp_path / f"painting{suffix}"
+    if suffix == ".ora":
+        write_krita_like_ora(painting, layers)
+    else:
+        write_krita_like_psd(painting, layers, bits)
+    read = paintfiles.read_painting(painting)
+    shape = read.role("shape")
+    assert shape.image.shape[:2] == (22, 22) and (shape.x, shape.y) == (25, 11)  # really cropped (was 32x24)
+    assert read.role("foreground").y == 14 + 6 and not read.role("shape").visible
+    flags = ["--gloss", "1.5", "-q"]
+    assert main([str(painting), "-o", str(tmp_path / "out.png"), *flags]) == 0
+    assert main([*separate_files(tmp_path, layers, bits), "-o", str(tmp_path / "want.png"), *flags]) == 0
+    assert render.image_bits(tmp_path / "out.png") == bits
+    assert (tmp_path / "out.png").read_bytes() == (tmp_path / "want.png").read_bytes()
+
+
+@pytest.mark.parametrize("bg", ["bg16.png", "bg.png"])
+def test_shapecomp_reads_its_own_result_ora_back(files, bg):
+    """result.ora keeps the inputs (shape, background, environment, foreground with α_G) whole: read back
+    with the same flags, it renders the same picture; with other flags, the picture those flags give."""
+    result, direct, again = files / "result.ora", files / "direct.png", files / "again.png"
+    assert main(comp(files, "-o", result, bg=bg)) == 0
+    assert main(comp(files, "-o", direct, bg=bg)) == 0
+    assert main([str(result), "--gloss", "1.5", "-q", "-o", str(again)]) == 0
+    if bg == "bg16.png":
+        assert again.read_bytes() == direct.read_bytes()
+    else:  # the 8-bit file holds the 16-bit shape map at 8 bits
+        err = np.abs(render.read_image(again) - render.read_image(direct)).max() * 255
+        print(f"8-bit result.ora read back: max {err:.1f} levels")  # measured 3 levels
+        assert err <= 8
+    assert main([str(result), "--gloss", "1.5", "--a", "-0.4", "-q", "-o", str(again)]) == 0
+    assert main([*comp(files, "-o", direct, bg=bg), "--a", "-0.4"]) == 0
+    if bg == "bg16.png":
+        assert again.read_bytes() == direct.read_bytes()
+
+
+@pytest.mark.parametrize("bits", [8, 16])
+def test_result_psd_is_a_layered_psd_like_result_ora(files, bits):
+    from psd_tools import PSDImage
+
+    bg = "bg16.png" if bits == 16 else "bg.png"
+    assert main(comp(files, "-o", files / "result.psd", bg=bg)) == 0
+    assert main(comp(files, "-o", files / "result.png", bg=bg)) == 0
+    psd = PSDImage.open(files / "result.psd")
+    assert psd.depth == bits and psd.size == (W, H)
+    top = [layer.name for layer in psd]
+    assert top[::-1] == [*PASS_ORDER, "inputs"]  # psd-tools lists bottom first
+    assert [layer.name for layer in psd[0]][::-1] == ["foreground", "shape", "background", "environment"]
+    assert not psd[0].visible and [layer.visible for layer in psd][::-1] == [True] + [False] * 8
+    back = read_psd(files / "result.psd")
+    plain = np.rint(render.read_image(files / "result.png") * (2**bits - 1))
+    assert np.array_equal(back.layers[0].image[..., :3], plain)  # the composite, code for code
+    merged = paintfiles.merged_psd(files / "result.psd")
+    assert np.array_equal(merged[..., :3], plain)  # the merged image shows the composite only
+
+
+def iccp(blob):
+    """The iCCP chunk's profile of PNG bytes (None without one), parsed by hand."""
+    import struct
+    import zlib
+
+    pos = 8
+    while pos < len(blob):
+        n, kind = struct.unpack(">I4s", blob[pos:pos + 8])
+        if kind == b"iCCP":
+            data = blob[pos + 8:pos + 8 + n]
+            name, rest = data.split(b"\0", 1)
+            return name, zlib.decompress(rest[1:])
+        if kind == b"IDAT":
+            return None
+        pos += 12 + n
+    return None
+
+
+def test_16_bit_ora_layers_carry_an_srgb_icc_profile(files):
+    from PIL import ImageCms
+
+    for bg, depth in (("bg16.png", 16), ("bg.png", 8)):
+        ora = files / f"r{depth}.ora"
+        assert main(comp(files, "-o", ora, bg=bg)) == 0
+        with zipfile.ZipFile(ora) as zf:
+            blobs = [zf.read(n) for n in zf.namelist() if n.startswith("data/") or n == "mergedimage.png"]
+        found = [iccp(b) for b in blobs if png_depth(b) == 16]
+        assert len(found) == (len(blobs) if depth == 16 else 0)
+        if depth == 16:
+            name, profile = found[0]
+            desc = ImageCms.getProfileDescription(ImageCms.ImageCmsProfile(io.BytesIO(profile)))
+            assert name == b"sRGB" and "sRGB" in desc, desc
+            with Image.open(io.BytesIO(blobs[0])) as im:  # a PNG reader sees it too
+                assert im.info["icc_profile"] == profile
+        assert not any(iccp(b) for b in blobs if png_depth(b) == 8)
+
+
+def test_a_kra_file_gets_a_message_naming_ora_and_psd(tmp_path, capsys):
+    (tmp_path / "art.kra").write_bytes(b"PK\x03\x04")
+    for argv in ([str(tmp_path / "art.kra")], ["shape.png", "-b", str(tmp_path / "art.kra")]):
+        assert main([*argv, "-o", str(tmp_path / "o.png"), "-q"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ".ora" in err and ".psd" in err and "Export" in err, err
+    assert not (tmp_path / "o.png").exists()
+
+
+# -- hostile .ora files (issue 15 item 2): each refused in one line, before anything large is made ------------
+def tiny_png(w=4, h=4):
+    return cv2.imencode(".png", np.zeros((h, w, 4), np.uint8))[1].tobytes()
+
+
+def png_claiming(w, h):
+    """A PNG whose header claims w x h (16-bit RGBA) but holds almost nothing: a bomb's first bytes."""
+    import struct
+    import zlib
+
+    ihdr = struct.pack(">IIBBBBB", w, h, 16, 6, 0, 0, 0)
+    chunk = struct.pack(">I", 13) + b"IHDR" + ihdr + struct.pack(">I", zlib.crc32(b"IHDR" + ihdr))
+    return b"\x89PNG\r\n\x1a\n" + chunk + zlib.compress(b"\0" * 1000)
+
+
+def hostile_ora(path, *, xml=None, members=None, canvas=(4, 4), layer_attrs=""):
+    if xml is None:
+        xml = (f'<image w="{canvas[0]}" h="{canvas[1]}"><stack>'
+               f'<layer name="shape" src="data/a.png" {layer_attrs}/>'
+               f'<layer name="background" src="data/a.png"/></stack></image>')
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("mimetype", "image/openraster")
+        zf.writestr("stack.xml", xml)
+        for name, data in (members or {"data/a.png": tiny_png()}).items():
+            zf.writestr(name, data)
+
+
+HOSTILE = {
+    "huge canvas": dict(canvas=(100000, 100000)),
+    "negative width": dict(canvas=(-4, 4)),
+    "zero height": dict(canvas=(4, 0)),
+    "infinite offset": dict(layer_attrs='x="inf"'),
+    "nan offset": dict(layer_attrs='y="nan"'),
+    "huge offset": dict(layer_attrs='x="1e300"'),
+    "infinite opacity": dict(layer_attrs='opacity="inf"'),
+    "text width": dict(xml='<image w="wide" h="4"><stack/></image>'),
+    "deep groups": dict(xml='<image w="4" h="4">' + "<stack>" * 5000 + "</stack>" * 5000 + "</image>"),
+    "entities": dict(xml='<?xml version="1.0"?><!DOCTYPE image [<!ENTITY a "aaaaaaaaaa">'
+                         '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><image w="4" h="4" name="&b;"/>'),
+    "external entity": dict(xml='<?xml version="1.0"?><!DOCTYPE image [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+                                '<image w="4" h="4"><stack><layer name="&x;" src="data/a.png"/></stack></image>'),
+    "layer header 30000x30000": dict(members={"data/a.png": png_claiming(30000, 30000)}),
+    "member longer than its png": dict(members={"data/a.png": tiny_png() + b"\0" * (3 << 20)}),
+    "not a png": dict(members={"data/a.png": b"GIF89a" + b"\0" * 100}),
+    "missing member": dict(members={"data/b.png": tiny_png()}),
+    "broken xml": dict(xml="<image w='4' h='4'><stack>"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_a_hostile_ora_is_refused_in_one_line(tmp_path, capsys, case):
+    path = tmp_path / "bad.ora"
+    hostile_ora(path, **HOSTILE[case])
+    assert main([str(path), "-o", str(tmp_path / "out.png"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("shapecomp: error: ") and err.count("\n") == 1, err
+    assert "passwd" not in err and "root:" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ora"]
+
+
+def test_the_pixel_cap_can_be_lowered(tmp_path, monkeypatch, capsys):
+    path = tmp_path / "p.ora"
+    hostile_ora(path, canvas=(40, 30))
+    monkeypatch.setenv("SHAPEMAPS_MAX_PIXELS", "1000")
+    assert main([str(path), "-o", str(tmp_path / "out.png"), "-q"]) == 2
+    assert "40x30 is more than the 1,000 pixels" in capsys.readouterr().err

@@ -41,6 +41,8 @@ from .clitools import progress
 #: Files a folder or a glob contributes unless a tool says otherwise: images, arrays, paintings.
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".npy", ".npz",
                   ".ora", ".psd")
+#: What the shape-map producers read: images, .npy arrays and paintings (no .npz: that is a shape map).
+PICTURE_SUFFIXES = tuple(s for s in IMAGE_SUFFIXES if s != ".npz")
 #: Output extensions an input keeps; any other input writes ``.png``.
 KEPT_SUFFIXES = (".png", ".tif", ".tiff")
 _GLOB_CHARS = re.compile(r"[*?[]")

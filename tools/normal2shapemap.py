@@ -4,9 +4,13 @@ import sys
 import warnings
 from pathlib import Path
 
-from .batch import add_batch_args, run_batch
+from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .paintfiles import add_layer_arg, read_input_codes
 from .preview import preview as shape_preview
+
+#: Layer names a normal map goes by in a painting.
+ROLES = ("normal map", "normalmap", "normal", "normals")
 
 EPILOG = """examples:
   normal2shapemap sprite_normal.png -o sprite_shape.png
@@ -22,10 +26,12 @@ def build_parser():
         "sprite tools): x, y are the unit normal's image-plane part, d a thickness, c the "
         "object's coverage (docs/normal2shapemap.md).",
         EPILOG)
-    p.add_argument("normalmap", nargs="+", help="the normal map: 8- or 16-bit PNG, TIFF, TGA or JPEG; several, "
+    p.add_argument("normalmap", nargs="+", help="the normal map: 8- or 16-bit PNG, TIFF, TGA or JPEG, or an "
+                   ".ora/.psd file (its layer named normal map, --layer, else its merged image); several, "
                    "a folder, a glob or a sequence n_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True,
                    help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+    add_layer_arg(p, "normal map")
     p.add_argument("--convention", choices=("opengl", "directx"), default="opengl",
                    help="green grows upwards (opengl: Blender, Substance's OpenGL preset, SPEC) "
                         "or downwards (directx: Unreal, 3ds Max) (default: %(default)s)")
@@ -76,7 +82,9 @@ def _handle(args):
     if args.preview and Path(args.preview).resolve() == Path(args.output).resolve():
         raise render.ShapemapError("--output and --preview must be different files")
     thickness = _thickness(args.thickness)  # a bad constant fails before the map is read
-    codes = read_codes(args.normalmap)
+    codes = read_input_codes(args.normalmap, roles=ROLES, layer=args.layer)
+    if codes is None:
+        codes = read_codes(args.normalmap)
     if codes.shape[2] < 3:
         raise render.ShapemapError(f"{args.normalmap}: a normal map must be an RGB or RGBA "
                                    f"image; this one has {codes.shape[2]} channel(s)")
@@ -110,7 +118,8 @@ def main(argv=None):
 
 
 def _batch(args):
-    return run_batch(args, _handle, "_shape", input="normalmap", also={"preview": "_preview.png"})
+    return run_batch(args, _handle, "_shape", input="normalmap", also={"preview": "_preview.png"},
+                     extensions=PICTURE_SUFFIXES)
 
 
 if __name__ == "__main__":

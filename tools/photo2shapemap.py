@@ -4,8 +4,9 @@ import argparse
 from pathlib import Path
 
 from ..render import _validate as V
-from .batch import add_batch_args, run_batch
+from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .paintfiles import add_layer_arg, is_paintfile, read_input_codes, read_painting
 from .preview import preview as shape_preview
 
 EPILOG = """examples:
@@ -45,11 +46,14 @@ def build_parser():
         "green light above (or below), each filling a half-space: the photo's linear red and "
         "green are the normal's x and y, up to albedo and exposure (docs/photo2shapemap.md).",
         EPILOG)
-    p.add_argument("photo", nargs="+", help="the photo (PNG, JPEG, TIFF; sRGB-encoded unless --input-linear); "
+    p.add_argument("photo", nargs="+", help="the photo (PNG, JPEG, TIFF; sRGB-encoded unless --input-linear), or an "
+                   ".ora/.psd file (its layer named photo, --layer, else its merged image; layers named mask and "
+                   "clean plate serve as --mask and --clean-plate); "
                    "several, a folder, a glob or a sequence p_%%04d.png make a batch (-o, --save-mask and "
                    "--preview are then folders)")
     p.add_argument("-o", "--output", required=True,
                    help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+    add_layer_arg(p, "photo")
     g = p.add_argument_group("object mask (first given wins; default automatic)")
     g.add_argument("--mask", metavar="FILE",
                    help="the object's mask (white = object; grey = partial coverage; an RGBA "
@@ -167,9 +171,12 @@ def _handle(args):
     if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
         raise render.ShapemapError("--output, --save-mask and --preview must be different files")
     _check_flags(args)
-    photo = read_codes(args.photo)
-    mask = render.read_image(args.mask) if args.mask else None
-    plate = render.read_image(args.clean_plate) if args.clean_plate else None
+    painting = read_painting(args.photo) if is_paintfile(args.photo) else None
+    photo = read_input_codes(args.photo, roles=("photo",), layer=args.layer, painting=painting)
+    if photo is None:
+        photo = read_codes(args.photo)
+    mask = render.read_image(args.mask) if args.mask else _side_layer(painting, "mask")
+    plate = render.read_image(args.clean_plate) if args.clean_plate else _side_layer(painting, "clean plate")
     thickness = _thickness(args, photo.shape[:2])
     with progress(total=5, desc="photo2shapemap", quiet=args.quiet) as bar:
         sm = photo_to_shapemap(
@@ -190,13 +197,21 @@ def _handle(args):
     return 0
 
 
+def _side_layer(painting, role):
+    """The painting's layer named `role` (mask, clean plate) on the canvas, as float; None without one."""
+    from ..render._dtype import as_float32
+
+    layer = None if painting is None else painting.role(role)
+    return None if layer is None else as_float32(painting.on_canvas(layer))
+
+
 def main(argv=None):
     """Run photo2shapemap; returns the exit status (2 for bad input, 0 after --help)."""
     return run_cli(build_parser(), _batch, argv)
 
 
 def _batch(args):
-    return run_batch(args, _handle, "_shape", input="photo",
+    return run_batch(args, _handle, "_shape", input="photo", extensions=PICTURE_SUFFIXES,
                      also={"save_mask": "_mask.png", "preview": "_preview.png"})
 
 

@@ -14,7 +14,7 @@ from .sequence import MAX_FPS, parse_sweep, write_sequence
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
-from .paintfiles import is_paintfile, shapecomp_painting, write_passes
+from .paintfiles import WRITERS, is_paintfile, refuse_kra, shapecomp_painting, write_passes
 from .clitools import colour, make_parser, pair, progress, run_cli
 
 EPILOG = """\
@@ -26,6 +26,7 @@ examples:
   shapecomp samples/sphere/shape.png --optics snell --ior 1.5 --w 1 --bg-distance 2 --adaptive-blur 0 -o glass.png
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
+  shapecomp result.ora --a 0.2 -o again.psd       # a result file is a painting again
 
 Without -b and -e the shipped background (a rocket launch photograph) and
 environment (a painted photographer's studio, tileable: samples/make_environment.py) are used. Units follow SPEC.md:
@@ -51,7 +52,8 @@ def build_parser():
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("-o", "--output", required=True,
-                   help="output image (.png, .tif, .jpg; .ora: the composite and its passes as layers); "
+                   help="output image (.png, .tif, .jpg; .ora/.psd: the composite, its passes and its inputs "
+                        "as layers, readable again as SHAPE); "
                         "with --sweep a .gif, .mp4 or a folder; for a batch, a folder")
     g = p.add_argument_group("refraction")
     a = g.add_mutually_exclusive_group()
@@ -188,6 +190,7 @@ def _run(args):
     background = args.background or DEFAULT_BACKGROUND
     environment = args.environment or DEFAULT_ENVIRONMENT
     inputs = [args.shape, background, environment, args.foreground, args.gloss_map]
+    refuse_kra(*inputs)
     check_output_path(args.output, inputs)
     for path in inputs:
         if path is not None and not Path(path).is_file():
@@ -216,7 +219,7 @@ def _output(args, comp, params, bits, inputs):
         bar = progress(frames, total=len(values), desc="frames", quiet=args.quiet)
         write_sequence(bar, args.output, fps=args.fps, bits=bits)
         return 0
-    if args.passes or Path(args.output).suffix.lower() == ".ora":
+    if args.passes or Path(args.output).suffix.lower() in WRITERS:
         return write_passes(comp, params, args.output, bits=bits, passes=args.passes, inputs=inputs)
     _write(args.output, comp.render(**params), bits)
     return 0

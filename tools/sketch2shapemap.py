@@ -4,8 +4,9 @@ import sys
 
 from ..render import ShapemapError
 from ..render import _validate as V
-from .batch import IMAGE_SUFFIXES, add_batch_args, run_batch
+from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
 from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .paintfiles import add_layer_arg, read_input_codes
 from .preview import preview as shape_preview
 
 EPILOG = """\
@@ -41,7 +42,8 @@ def build_parser():
 
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
                     "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
-    p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, or an .svg file; several, "
+    p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, an .svg file, or an "
+                   ".ora/.psd painting (its layer named sketch, --layer, else its merged image); several, "
                    "a folder, a glob or a sequence s_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
     g = p.add_argument_group("reading the sketch")
@@ -49,6 +51,7 @@ def build_parser():
                    help="raster input: a filled silhouette, or lines whose enclosed regions are the "
                         "parts; auto takes thin ink (mean width <= max(8 px, 4%% of the shorter "
                         "side)) for lines (default auto)")
+    add_layer_arg(g, "sketch")
     g.add_argument("--invert", action="store_true",
                    help="swap shape and background (e.g. a light shape on a light border)")
     g.add_argument("--close-gaps", type=int, default=0, metavar="N",
@@ -105,7 +108,7 @@ def check_flags(args):
 
 def handle(args):
     from .. import render
-    from ..authoring.sketch import read_creases, read_sketch, sketch_to_shapemap
+    from ..authoring.sketch import read_creases, sketch_to_shapemap
 
     thickness = check_flags(args)
     inputs = [args.sketch, args.creases]
@@ -113,8 +116,7 @@ def handle(args):
     if args.preview:
         render.check_output_path(args.preview, inputs + [args.output])
     with progress(total=4, desc="sketch2shapemap", quiet=args.quiet) as bar:
-        sketch = read_sketch(args.sketch, mode=args.mode, invert=args.invert, close_gaps=args.close_gaps,
-                             size=args.size, margin=args.margin, fill_rule=args.fill_rule)
+        sketch = _read(args)
         if not args.quiet:
             print(f"{args.sketch}: {sketch.description}", file=sys.stderr)
         creases = None
@@ -133,6 +135,20 @@ def handle(args):
     return 0
 
 
+def _read(args):
+    from ..authoring.sketch import read_sketch, sketch_from_image
+    from ..render._dtype import as_float32
+
+    codes = read_input_codes(args.sketch, roles=("sketch",), layer=args.layer)
+    if codes is None:
+        return read_sketch(args.sketch, mode=args.mode, invert=args.invert, close_gaps=args.close_gaps,
+                           size=args.size, margin=args.margin, fill_rule=args.fill_rule)
+    if args.size is not None or args.margin is not None or args.fill_rule is not None:
+        raise ShapemapError("--size, --margin and --fill-rule apply to SVG input only")
+    return sketch_from_image(as_float32(codes), mode=args.mode, invert=args.invert, close_gaps=args.close_gaps,
+                             name=str(args.sketch))
+
+
 def main(argv=None):
     """Console entry point: ``sketch2shapemap SKETCH -o MAP [options]``."""
     return run_cli(build_parser(), _batch, argv)
@@ -140,7 +156,7 @@ def main(argv=None):
 
 def _batch(args):
     return run_batch(args, handle, "_shape", input="sketch", also={"preview": "_preview.png"},
-                     extensions=(*IMAGE_SUFFIXES, ".svg"))
+                     extensions=(*PICTURE_SUFFIXES, ".svg"))
 
 
 if __name__ == "__main__":
