@@ -17,6 +17,20 @@ to front; each layer refracts the composite of everything behind it::
     at = [120, 40]
     gloss = 2.0
 
+    [[layers]]                              # painted shading (SPEC §8, docs/shading.md)
+    shape = "bottle/shape.png"
+    dark = "bottle/dark.png"                # dark and bright replace `foreground`
+    bright = "bottle/bright.png"
+    alpha_control = "bottle/regions.png"    # optional, with alpha_rgb = [r, g, b]
+    style = [0.0, 1.0]
+    specular = true
+    env_follows_light = 0.25
+
+    [[lights]]                              # scene-wide, up to 16 (render.Light keys)
+    kind = "point"
+    at = [320, 100]                         # composite pixels (col, row)
+    height = 0.5
+
 Relative paths are relative to the TOML file.
 """
 
@@ -27,6 +41,7 @@ from pathlib import Path
 from ._composite import DEFAULTS, Compositor, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
 from ._errors import ShapemapError
+from ._lights import Light, as_lights
 from . import _validate as V
 
 if sys.version_info >= (3, 11):
@@ -34,7 +49,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_LAYER_FILES = ("shape", "foreground", "environment", "gloss_map")
+_LAYER_FILES = ("shape", "foreground", "environment", "gloss_map", "dark", "bright", "alpha_control")
 
 
 @dataclass
@@ -45,6 +60,9 @@ class Layer:
     foreground: Path = None
     environment: Path = None
     gloss_map: Path = None
+    dark: Path = None
+    bright: Path = None
+    alpha_control: Path = None
     params: dict = field(default_factory=dict)
 
 
@@ -56,6 +74,7 @@ class Scene:
     environment: Path
     layers: list
     bits: int = None
+    lights: tuple = ()
 
     def inputs(self):
         """Every file the scene reads (so an output never overwrites one)."""
@@ -89,11 +108,20 @@ def load_scene(path):
         p = Path(value)
         return p if p.is_absolute() else base / p
 
-    known = {"background", "environment", "bits", "params", "layers"}
+    known = {"background", "environment", "bits", "params", "layers", "lights"}
     extra = set(doc) - known
     if extra:
         raise ShapemapError(f"{path}: unknown key(s) {', '.join(sorted(extra))}; expected {', '.join(sorted(known))}")
     defaults = V.table(doc.get("params", {}), f"{path}: `params`")
+    lights = doc.get("lights", [])
+    if not isinstance(lights, list):
+        raise ShapemapError(f"{path}: `lights` must be [[lights]] tables; got {lights!r}"[:200])
+    try:
+        lights = tuple(Light.from_dict(V.table(light, f"{path}: light {k + 1} ([[lights]])"))
+                       for k, light in enumerate(lights))
+        lights = as_lights(lights)
+    except ShapemapError as exc:
+        raise ShapemapError(f"{path}: [[lights]]: {exc}") from None
     entries = doc.get("layers", [])
     if not isinstance(entries, list):
         raise ShapemapError(f"{path}: `layers` must be [[layers]] tables; got {entries!r}"[:200])
@@ -108,7 +136,7 @@ def load_scene(path):
         if bad:
             raise ShapemapError(f"{path}: layer {i + 1}: unknown parameter(s) {', '.join(sorted(bad))}")
         # fail now, naming the file and the key, not half-way through a render
-        resolved = resolve_params(params, names=lambda k, i=i: f"{path}: layer {i + 1}: `{k}`")
+        resolved = resolve_params({"lights": lights, **params}, names=lambda k, i=i: f"{path}: layer {i + 1}: `{k}`")
         layers.append(Layer(params={k: resolved[k] for k in params}, **files))
     if not layers:
         raise ShapemapError(f"{path}: the scene has no [[layers]]")
@@ -120,6 +148,7 @@ def load_scene(path):
         environment=file(doc["environment"], "environment") if "environment" in doc else DEFAULT_ENVIRONMENT,
         layers=layers,
         bits=bits,
+        lights=lights,
     )
 
 
@@ -157,5 +186,7 @@ def render_scene(scene):
         params = dict(layer.params)
         if layer.gloss_map is not None:
             params["gloss"] = gloss_from_map(read_image(layer.gloss_map), params.get("gloss", 0.0))
-        image = Compositor(layer.shape, image, env, layer.foreground).render(**params)
+        params.setdefault("lights", scene.lights)
+        image = Compositor(layer.shape, image, env, layer.foreground, dark=layer.dark, bright=layer.bright,
+                           alpha_control=layer.alpha_control).render(**params)
     return image

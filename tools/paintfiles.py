@@ -75,6 +75,8 @@ PASS_ORDER = ("composite", "foreground", "reflection", "refraction", "background
 INPUTS_GROUP = "inputs"
 #: stack.xml attribute by which shapecomp marks a file whose layers are whole (never cropped).
 _WHOLE = "{https://github.com/shapemaps/shapemaps}whole-layers"
+#: The painted-shading passes (SPEC §8), written after those when the render has them.
+SHADING_PASSES = ("diffuse", "bright_weight", "specular")
 _THUMBNAIL = 256
 _MAX_DEPTH = 32           # nested groups in stack.xml
 _MAX_NODES = 10_000       # elements in stack.xml
@@ -852,7 +854,7 @@ def pass_layers(passes):
     and the grey fresnel, coverage and alpha passes.
     """
     layers = []
-    for name in PASS_ORDER:
+    for name in _pass_names(passes):
         image = passes[name]
         if name == "foreground":
             image = np.dstack([image, passes["alpha"]])
@@ -921,7 +923,7 @@ def write_passes(comp, params, output, *, bits=8, passes=None, inputs=()):
         folder = Path(passes)
         if folder.exists() and not folder.is_dir():
             raise ShapemapError(f"--passes: {folder} is a file, not a folder")
-        targets += [folder / f"{name}.png" for name in PASS_ORDER]
+        targets += [folder / f"{name}.png" for name in PASS_ORDER + SHADING_PASSES]
     for target in targets:
         check_output_path(target, inputs)
     result = comp.render_passes(**params)
@@ -938,12 +940,17 @@ def write_passes(comp, params, output, *, bits=8, passes=None, inputs=()):
                     bits=8 if suffix in (".jpg", ".jpeg", ".webp", ".bmp") else bits)
     if passes is not None:
         folder.mkdir(parents=True, exist_ok=True)
-        for name in PASS_ORDER:
+        for name in _pass_names(result):
             write_image(folder / f"{name}.png", result[name], bits=bits)
     return 0
 
 
-__all__ = ["INPUTS_GROUP", "Layer", "Painting", "PASS_ORDER", "READERS", "ROLES", "WRITERS", "add_layer_arg",
+def _pass_names(passes):
+    """PASS_ORDER, then the shading passes the render has."""
+    return PASS_ORDER + tuple(name for name in SHADING_PASSES if name in passes)
+
+
+__all__ = ["INPUTS_GROUP", "Layer", "Painting", "PASS_ORDER", "READERS", "ROLES", "SHADING_PASSES", "WRITERS", "add_layer_arg",
            "flatten", "input_layers", "is_paintfile", "layered_codes", "max_pixels", "merged_ora",
            "merged_psd", "painting_inputs", "pass_layers", "png_header", "read_input_codes", "read_ora",
            "read_painting", "read_psd", "read_sidecar", "refuse_kra", "result_layers", "shapecomp_painting",

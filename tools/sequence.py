@@ -12,7 +12,9 @@ from ..render._io import atomic_path
 from ..render import _validate as V
 from .clitools import require
 
-_SWEEPABLE = tuple(k for k, v in DEFAULTS.items() if isinstance(v, float) or k == "ior")
+#: Sweeps of light 0 (SPEC §8): its position (composite pixels), height, or angle about the layer centre.
+LIGHT_SWEEPS = ("light_x", "light_y", "light_height", "light_angle")
+_SWEEPABLE = tuple(k for k, v in DEFAULTS.items() if isinstance(v, float) or k == "ior") + LIGHT_SWEEPS
 _SWEEP = re.compile(r"^\s*([a-z_-]+)\s*=\s*([^:]+):([^:]+):(\d+)\s*$")
 MOVIE_SUFFIXES = (".gif", ".mp4")
 #: Most frames a sweep may have (checked before anything is allocated).
@@ -42,6 +44,54 @@ def parse_sweep(text):
     stop = V.number(m.group(3).strip(), f"--sweep {name}'s STOP")
     count = V.integer(m.group(4), "--sweep's COUNT", lo=1, hi=MAX_FRAMES)
     return name, np.linspace(start, stop, count)
+
+
+def swept_lights(lights, name, value, comp, *, at=(0, 0)):
+    """The lights with light 0 moved for one frame of a light sweep (:data:`LIGHT_SWEEPS`).
+
+    ``light_x``/``light_y`` set a point light's column/row (composite pixels)
+    or a directional light's direction x/y; ``light_height`` its height (or
+    direction z); ``light_angle`` turns it by `value` degrees about the
+    centre of the layer placed at `at` (a directional light about the view
+    axis), counter-clockwise as seen, keeping its distance.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from shapemaps.render import Compositor
+    >>> comp = Compositor(np.zeros((10, 10, 4), np.float32), np.zeros((10, 10, 3), np.float32))
+    >>> swept_lights(["point:9.5,4.5"], "light_angle", 90, comp)[0].at   # centre (4.5, 4.5): to the top
+    (4.5, -0.5)
+    """
+    from dataclasses import replace
+
+    from ..render._lights import as_lights
+
+    lights = as_lights(lights)
+    if not lights:
+        raise ShapemapError(f"--sweep {name} needs a --light to move")
+    first = lights[0]
+    if name == "light_angle":
+        t = np.radians(value)
+        cos, sin = float(np.cos(t)), float(np.sin(t))
+        if first.kind == "point":
+            h, w = comp.shape.shape
+            cx, cy = at[0] + w / 2 - 0.5, at[1] + h / 2 - 0.5
+            dx, dy = first.at[0] - cx, cy - first.at[1]  # y up, so the turn reads counter-clockwise
+            moved = replace(first, at=(round(cx + cos * dx - sin * dy, 9), round(cy - (sin * dx + cos * dy), 9)))
+        else:
+            x, y, z = first.direction
+            moved = replace(first, direction=(cos * x - sin * y, sin * x + cos * y, z))
+    elif first.kind == "point":
+        col, row = first.at
+        moved = {"light_x": lambda: replace(first, at=(value, row)),
+                 "light_y": lambda: replace(first, at=(col, value)),
+                 "light_height": lambda: replace(first, height=value)}[name]()
+    else:
+        d = list(first.direction)
+        d[{"light_x": 0, "light_y": 1, "light_height": 2}[name]] = value
+        moved = replace(first, direction=tuple(d))
+    return (moved, *lights[1:])
 
 
 def write_sequence(frames, output, *, fps=24, bits=8, count=None):

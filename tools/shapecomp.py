@@ -1,5 +1,6 @@
 """`shapecomp`: composite a shape-mapped layer (or a scene) over a background."""
 
+import argparse
 from pathlib import Path
 
 from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor, resolve_params
@@ -8,9 +9,10 @@ from ..render._errors import ShapemapError
 from ..render._format import image_bits, read_image
 from ..render._fresnel import FRESNEL_T_CHOICES
 from ..render._io import check_output_path
+from ..render._lights import LIGHT_SYNTAX
 from ..render._sample import EDGE_MODES
 from ..render._scene import gloss_from_map, load_scene, render_scene
-from .sequence import MAX_FPS, parse_sweep, write_sequence
+from .sequence import MAX_FPS, parse_sweep, swept_lights, write_sequence
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
@@ -27,17 +29,29 @@ examples:
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
   shapecomp result.ora --a 0.2 -o again.psd       # a result file is a painting again
+  shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
+      --light point:150,60,0.6 --specular --env-follows-light -o lit.png
+  shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
+      --light point:150,60,0.6 --sweep light_angle=0:360:24 -o circling.gif
 
 Without -b and -e the shipped background (a rocket launch photograph) and
 environment (a painted photographer's studio, tileable: samples/make_environment.py) are used. Units follow SPEC.md:
 --gloss and --translucency are Gaussian sigmas in pixels, --scale is in
 layer shorter sides, --at is the layer's top-left corner in background pixels.
+
+painted shading (SPEC.md §8, docs/shading.md): --dark and --bright paintings of
+the object are blended by the lights through the shape map's normals, and the
+result is the layer's foreground. Lights:
+""" + LIGHT_SYNTAX + """
+A sweep of light 0: light_x, light_y (composite pixels), light_height, or
+light_angle (degrees about the layer's centre: a light circling the object).
 """
 
 # flag name -> composite() keyword, for the parameters passed through as they are
 _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
          "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center",
-         "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back", "tint", "density")
+         "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back", "tint", "density",
+         "style", "alpha_rgb", "specular", "shininess", "env_follows_light", "lights_only")
 
 
 def build_parser():
@@ -121,10 +135,34 @@ def build_parser():
     g.add_argument("--bits", type=int, choices=(8, 16), help="output depth (default: the background's)")
     g.add_argument("--passes", metavar="DIR", help="also write the render passes (composite, background, "
                    "refraction, reflection, foreground, fresnel, coverage, alpha) as PNGs in DIR, at the output's depth")
+    g = p.add_argument_group("painted shading (SPEC.md §8, docs/shading.md)")
+    g.add_argument("--dark", metavar="FILE", help="the object painted unlit (shape-map size; replaces -f)")
+    g.add_argument("--bright", metavar="FILE", help="the object painted fully lit (shape-map size; replaces -f)")
+    g.add_argument("--light", action="append", default=[], metavar="SPEC",
+                   help="a light, e.g. point:320,100,0.5:colour=#ffd9b3 or dir:1,1,1 (repeatable, up to 16; "
+                        "syntax below)")
+    g.add_argument("--style", default=DEFAULTS["style"], metavar="LO,HI",
+                   help="bright weight clamp((n.l - LO)/(HI - LO), 0, 1) per light (default 0,1: Lambert; "
+                        "0.4,0.5: a hard toon edge)")
+    g.add_argument("--alpha-control", metavar="PNG",
+                   help="region image (shape-map size) whose red, green, blue take the opacities of --alpha-rgb")
+    g.add_argument("--alpha-rgb", default=DEFAULTS["alpha_rgb"], metavar="R,G,B",
+                   help="opacities of the alpha-control regions, each in [0, 1] (default 1,1,1)")
+    g.add_argument("--specular", action=argparse.BooleanOptionalAction, default=DEFAULTS["specular"],
+                   help="add each light's Phong highlight to the reflection (so Fresnel carries it); "
+                        "per light: specular=off")
+    g.add_argument("--shininess", type=float, default=DEFAULTS["shininess"], metavar="P",
+                   help="Phong exponent of the highlight (default %(default)g; smaller is wider)")
+    g.add_argument("--env-follows-light", type=float, nargs="?", const=0.25, default=DEFAULTS["env_follows_light"],
+                   metavar="G", help="the environment's centre follows light 0 with gain G (0.25 without G; "
+                                      "default 0: off)")
+    g.add_argument("--lights-only", action="store_true",
+                   help="write the bright weight T alone over black (where the lights fall)")
     g = p.add_argument_group("scenes and sweeps")
     g.add_argument("--scene", metavar="TOML", help="render a multi-layer scene file instead of SHAPE")
     g.add_argument("--sweep", metavar="NAME=START:STOP:COUNT",
-                   help="render COUNT frames with NAME from START to STOP (e.g. a=-1:1:24)")
+                   help="render COUNT frames with NAME from START to STOP (e.g. a=-1:1:24; "
+                        "light_angle=0:360:24 circles light 0)")
     g.add_argument("--fps", type=float, default=24, help="frames per second of a swept GIF/MP4 (default %(default)s)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     add_batch_args(p)
@@ -133,6 +171,7 @@ def build_parser():
 
 def _params(args):
     params = {k: getattr(args, k) for k in _PASS}
+    params["lights"] = args.light
     for name in ("ior", "adaptive_blur"):  # None: not given (the library's default applies)
         if params[name] is None:
             params.pop(name)
@@ -189,13 +228,18 @@ def _run(args):
         return _output(args, comp, params, bits, [args.shape])
     background = args.background or DEFAULT_BACKGROUND
     environment = args.environment or DEFAULT_ENVIRONMENT
-    inputs = [args.shape, background, environment, args.foreground, args.gloss_map]
+    if args.foreground and (args.dark or args.bright):
+        raise ShapemapError("-f/--foreground and --dark/--bright exclude each other "
+                            "(the lights blend dark and bright into the foreground)")
+    inputs = [args.shape, background, environment, args.foreground, args.gloss_map, args.dark, args.bright,
+              args.alpha_control]
     refuse_kra(*inputs)
     check_output_path(args.output, inputs)
     for path in inputs:
         if path is not None and not Path(path).is_file():
             raise ShapemapError(f"{path}: no such file")
-    comp = Compositor(args.shape, background, environment, args.foreground)
+    comp = Compositor(args.shape, background, environment, args.foreground, dark=args.dark, bright=args.bright,
+                      alpha_control=args.alpha_control)
     params = _params(args)
     if args.suggest_a:
         params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None)
@@ -211,11 +255,18 @@ def _output(args, comp, params, bits, inputs):
         name, values = parse_sweep(args.sweep)
         if name == "a":
             params.pop("ior", None)
-        flag = V.spell("flag")
-        for end in (values[0], values[-1]):  # both ends in range: every frame is (a bad value fails before
-            resolve_params({**params, name: float(end)},  # anything is written)
-                           names=lambda k: f"--sweep {k}" if k == name else flag(k))
-        frames = (comp.render(**{**params, name: float(v)}) for v in values)
+        if name.startswith("light_"):
+            frame_params = [{**params, "lights": swept_lights(params["lights"], name, float(v), comp,
+                                                              at=resolve_params(params)["at"])} for v in values]
+            for fp in (frame_params[0], frame_params[-1]):
+                resolve_params(fp, names="flag")
+        else:
+            flag = V.spell("flag")
+            for end in (values[0], values[-1]):  # both ends in range: every frame is (a bad value fails before
+                resolve_params({**params, name: float(end)},  # anything is written)
+                               names=lambda k: f"--sweep {k}" if k == name else flag(k))
+            frame_params = [{**params, name: float(v)} for v in values]
+        frames = (comp.render(**fp) for fp in frame_params)
         bar = progress(frames, total=len(values), desc="frames", quiet=args.quiet)
         write_sequence(bar, args.output, fps=args.fps, bits=bits)
         return 0
