@@ -3,13 +3,23 @@
 Level 0 is the image itself (σ = 0); level k ≥ 1 is a Gaussian of
 σ_k = 2^((k − 1)/2) pixels (two levels per octave: 1, 1.41, 2, 2.83, 4, …),
 stored at 1/f_k of the size with f_k the largest power of two that keeps
-σ_k ≥ 2 stored pixels. Blurred levels are stored as 16-bit integers (steps of
-1/65535, far below what a blur leaves visible), which halves their memory. A lookup with blur σ blends the two levels around it
-with the weight that makes the blend's variance σ², so a constant σ that falls
-on a level is that level's Gaussian and one between levels is close to it.
+σ_k ≥ 2 stored pixels: stored pixel j of level k covers level-0 pixels
+[j·f_k, (j + 1)·f_k) of the image extended by a margin. Levels are stored as
+16-bit integers (steps of 1/65535: at most 7.6e-6 off, 1/256 of half an 8-bit
+code), which halves their memory. A lookup with blur σ blends the two levels
+around it with the weight that makes the blend's variance σ², so a constant σ
+that falls on a level is that level's Gaussian and one between levels is close to it.
+
+A pyramid builds only what its lookups need: the levels up to the largest σ
+asked for, over a *window*: the part of the image the lookups reach, widened
+by what the blurs of those levels reach, aligned to the coarsest level's
+pixels. Inside the window every stored value is bit for bit what a build over
+the whole image gives, so a render never depends on what was built before it.
 """
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -18,6 +28,15 @@ from ._sample import edge_mode, sample
 
 
 _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
+
+
+def _to_codes(image, out):
+    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535), in one pass."""
+    flat = image.reshape(image.shape[0], -1)
+    if out.flags.c_contiguous:
+        cv2.multiply(flat, 65535.0, dst=out.reshape(flat.shape), dtype=cv2.CV_16U)  # saturates and rounds
+    else:
+        out[...] = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(out.shape)
 
 
 def sigma_of_level(k):
@@ -59,17 +78,99 @@ def _stored_variance(k):
     return sigma_of_level(k) ** 2 - (factor_of_level(k) ** 2 - 1) / 6
 
 
+def _to_float(codes, channels):
+    """uint16 codes (as remap returns them) -> float32 (h, w, channels) values."""
+    h = codes.shape[0]
+    return cv2.multiply(codes.reshape(h, -1), float(_UNIT), dtype=cv2.CV_32F).reshape(h, -1, channels)
+
+
+_POOL = None
+
+
+def _threads():
+    return max(1, min(cv2.getNumThreads(), os.cpu_count() or 1, 4))
+
+
+def _pool():
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_threads(), thread_name_prefix="shapemaps-blur")
+    return _POOL
+
+
+def _gaussian(image, sigma, border):
+    """cv2.GaussianBlur in row bands on the worker threads (OpenCV runs it on one core).
+
+    Each band is blurred with a halo of rows that covers the kernel and then
+    cropped, so the result is bit for bit the one-call blur.
+    """
+    h = image.shape[0]
+    n = _threads()
+    if n == 1 or image.size < 1 << 19:
+        return cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
+    halo = int(math.ceil(4 * sigma)) + 2
+    cuts = [h * i // n for i in range(n + 1)]
+    out = np.empty_like(image)
+
+    def band(i):
+        r0, r1 = cuts[i], cuts[i + 1]
+        a0, a1 = max(0, r0 - halo), min(h, r1 + halo)
+        res = cv2.GaussianBlur(image[a0:a1], (0, 0), sigma, borderType=border)
+        out[r0:r1] = res[r0 - a0 : r1 - a0]
+
+    list(_pool().map(band, range(n)))
+    return out
+
+
 def _blur(image, sigma, border):
     if sigma <= 0:
         return image
     if border == cv2.BORDER_WRAP:  # GaussianBlur has no wrap: pad periodically, blur, crop
         pad = int(math.ceil(4 * sigma))
         big = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_WRAP)
-        out = cv2.GaussianBlur(big, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+        out = _gaussian(big, sigma, cv2.BORDER_REFLECT)
         out = out[pad:-pad, pad:-pad]
     else:
-        out = cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
-    return out[:, :, None] if out.ndim == 2 else out
+        out = _gaussian(image, sigma, border)
+    return out.reshape(image.shape)
+
+
+_TOP = 15  # the last level: the margin must stay ≥ 1 stored pixel (factor ≤ PAD): σ = 128
+_PAD = 64
+_ALIGN = factor_of_level(_TOP)  # windows start on a pixel of every level
+
+
+def _steps():
+    """Per level n ≥ 1: (σ of the blur applied to level n − 1, in its pixels; halve after?)."""
+    steps = [(0.0, False)]
+    for n in range(1, _TOP + 1):
+        f_prev, f = factor_of_level(n - 1), factor_of_level(n)
+        grow = _stored_variance(n) - _stored_variance(n - 1)  # level-0 px²
+        if f == f_prev:
+            steps.append((math.sqrt(grow) / f, False))
+        else:  # blur in the previous level's pixels, then a 2×2 area average (+1/4)
+            steps.append((math.sqrt(max(grow / f_prev**2 - 0.25, 0)), True))
+    return steps
+
+
+_STEPS = _steps()
+
+
+def _reaches():
+    """Per level: how far (level-0 px) building it and looking it up reaches beyond
+    the looked-up position: the kernels of the cascade up to it (≤ 4σ + 2 stored
+    pixels each, in the pixels of the level blurred, the wrap padding included; a
+    halving adds a pixel) plus a bilinear footprint of two pixels."""
+    out, halo = [], 0
+    for n in range(_TOP + 1):
+        sigma, halve = _STEPS[n]
+        if n:
+            halo += (int(math.ceil(4 * sigma)) + 2) * factor_of_level(n - 1) + halve * factor_of_level(n)
+        out.append(halo + 2 * factor_of_level(n) + 1)
+    return out
+
+
+_REACH = _reaches()
 
 
 class BlurPyramid:
@@ -93,83 +194,83 @@ class BlurPyramid:
     #: Margin (level-0 pixels) added around the image before blurring: cascading
     #: blurs with a replicated border is not one blur of the replicated image,
     #: so blurred levels are built from the image extended by its edge mode.
-    PAD = 64
+    PAD = _PAD
     #: The last level: the margin must stay ≥ 1 stored pixel (factor ≤ PAD): σ = 128.
-    TOP = 15
+    TOP = _TOP
 
     def __init__(self, image, *, edge="clamp"):
         self.edge = edge
         self._border = edge_mode(edge)
         self._image = image if image.ndim == 3 else image[:, :, None]
         h, w = self._image.shape[:2]
-        sizes = [(h + 2 * self.PAD, w + 2 * self.PAD)]
-        for k in range(1, self.TOP + 1):
-            hh, ww = sizes[-1]
-            sizes.append(sizes[-1] if factor_of_level(k) == factor_of_level(k - 1) else ((hh + 1) // 2, (ww + 1) // 2))
-        self._sizes = sizes
-        self._levels = []  # padded levels 0..n, views into the atlas when there is one
-        self._atlas = None
+        self._sizes = [(-(-(h + 2 * _PAD) // factor_of_level(k)), -(-(w + 2 * _PAD) // factor_of_level(k)))
+                       for k in range(_TOP + 1)]
+        self._offsets, self._atlas_hw = _pack(self._sizes)
+        self._levels = None  # per level, the whole (padded) level: views into the atlas if there is one
+        self._built = None  # the _Window built so far
 
     def _storage(self):
-        """Allocate the atlas (all levels stacked) once; np.zeros leaves unused levels unbacked."""
-        if self._levels:
-            return
-        heights = [h for h, _ in self._sizes]
-        self._yoff = np.cumsum([0] + heights[:-1])
-        if sum(heights) < 32000:  # remap's fixed-point coordinates stop at 32767
-            self._atlas = np.zeros((sum(heights), self._sizes[0][1], self._image.shape[2]), np.uint16)
-        pad = self.PAD
-        padded = cv2.copyMakeBorder(self._image, pad, pad, pad, pad, self._border)
-        self._put(0, padded)
+        """The levels' storage, laid out for the whole image. np.zeros maps pages on
+        first touch, so what no window fills costs no memory; and since a position's
+        atlas coordinate does not depend on the window, neither does its lookup."""
+        if self._levels is None:
+            c = self._image.shape[2]
+            height, width = self._atlas_hw
+            self._atlas = None
+            if height < 32000 and width < 32000:  # remap's fixed-point coordinates stop at 32767
+                self._atlas = np.zeros((height, width, c), np.uint16)
+                self._levels = [self._atlas[y : y + hk, x : x + wk]
+                                for (y, x), (hk, wk) in zip(self._offsets, self._sizes)]
+            else:
+                self._levels = [np.zeros((hk, wk, c), np.uint16) for hk, wk in self._sizes]
+        return self._levels
 
-    def _put(self, k, image):
-        """Store level k (float32 in) as uint16; the float copy is kept only while
-        it is the newest, to build the next level from."""
-        image = image.reshape(image.shape[0], image.shape[1], -1)
-        h, w = self._sizes[k]
-        if self._atlas is None:
-            view = np.empty((h, w, image.shape[2]), np.uint16)
-        else:
-            view = self._atlas[self._yoff[k] : self._yoff[k] + h, :w]
-        view[...] = np.rint(np.clip(image, 0, 1) * np.float32(65535))
-        self._levels.append(view)
-        self._newest = image
+    def _window(self, bounds, top):
+        """The padded-image window (y0, y1, x0, x1) that lookups within `bounds`
+        (rmin, rmax, cmin, cmax, image pixels, folded) at levels ≤ top need."""
+        h, w = self._image.shape[:2]
+        reach = _REACH[top]
+        out = []
+        for lo, hi, n in ((bounds[0], bounds[1], h), (bounds[2], bounds[3], w)):
+            full = n + 2 * _PAD
+            a = max(0, (math.floor(lo) + _PAD - reach) // _ALIGN * _ALIGN)
+            b = min(full, -(-(math.ceil(hi) + _PAD + 1 + reach) // _ALIGN) * _ALIGN)
+            # wrap and reflect extend the image from its far side or from up to PAD
+            # pixels inside: a window that needs the margin takes the whole axis
+            if self._border != cv2.BORDER_REPLICATE and (a < _PAD or b > n + _PAD):
+                a, b = 0, full
+            out += [a, b]
+        return tuple(out)
+
+    def _ensure(self, bounds, top, kmin):
+        """Make levels kmin..top stored over a window covering `bounds`; return it."""
+        top = min(top, _TOP)
+        kmin = min(kmin, top)
+        want = self._window(bounds, top)
+        old = self._built
+        if old is not None and old.covers(want) and kmin >= old.kmin:
+            if top > old.top:
+                old.extend(top)
+            return old
+        if old is not None:  # grow: the union of both windows, a level of headroom
+            want = (min(want[0], old.box[0]), max(want[1], old.box[1]),
+                    min(want[2], old.box[2]), max(want[3], old.box[3]))
+            top, kmin = max(top, min(old.top + 1, _TOP)), min(kmin, old.kmin)
+            want = tuple(np.maximum(want, 0))
+            self._built = None
+        self._built = _Window(self, want, kmin, top)
+        return self._built
 
     def level(self, k):
         """The image at level k (built on first use, then kept); k ≥ 1 includes the margin."""
         if k == 0:
             return self._image
-        if k > self.TOP:
-            raise ValueError(f"blur beyond level {self.TOP} (sigma 128) is not supported")
-        self._storage()
-        while len(self._levels) <= k:
-            n = len(self._levels)
-            prev = self._newest
-            f_prev, f = factor_of_level(n - 1), factor_of_level(n)
-            grow = _stored_variance(n) - _stored_variance(n - 1)  # level-0 px²
-            if f == f_prev:
-                self._put(n, _blur(prev, math.sqrt(grow) / f, self._border))
-            else:  # blur in the previous level's pixels, then a 2×2 area average (+1/4)
-                blurred = _blur(prev, math.sqrt(max(grow / f_prev**2 - 0.25, 0)), self._border)
-                h, w = self._sizes[n]
-                self._put(n, cv2.resize(blurred, (w, h), interpolation=cv2.INTER_AREA))
-        return self._levels[k]
+        if k > _TOP:
+            raise ValueError(f"blur beyond level {_TOP} (sigma 128) is not supported")
+        h, w = self._image.shape[:2]
+        return self._ensure((-_PAD, h + _PAD, -_PAD, w + _PAD), k, k).levels[k]
 
-    def _sample_level(self, k, cols, rows):
-        img = self.level(k)
-        if k > 0:
-            if self._border == cv2.BORDER_REPLICATE:
-                # clamp looks up the blurred image's own edge, as at level 0
-                cols = np.clip(cols, 0, self._image.shape[1] - 1)
-                rows = np.clip(rows, 0, self._image.shape[0] - 1)
-            pad = self.PAD
-            h0, w0 = self._sizes[0]
-            h, w = img.shape[:2]
-            cols = (cols + (pad + 0.5)) * np.float32(w / w0) - 0.5
-            rows = (rows + (pad + 0.5)) * np.float32(h / h0) - 0.5
-            return np.multiply(sample(img, cols, rows, edge=self.edge), _UNIT, dtype=np.float32)
-        return sample(img, cols, rows, edge=self.edge)
-
+    # -- lookups ---------------------------------------------------------------
     def sample(self, cols, rows, sigma=0.0):
         """Look up the image blurred by `sigma` at (cols, rows).
 
@@ -186,49 +287,35 @@ class BlurPyramid:
             With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
         """
         if np.ndim(sigma) == 0:
-            lam = min(float(level_of_sigma(float(sigma))), float(self.TOP))
-            k = min(int(math.floor(lam)), self.TOP - 1)
+            lam = min(float(level_of_sigma(float(sigma))), float(_TOP))
+            k = min(int(math.floor(lam)), _TOP - 1)
             frac = lam - k
-            out = self._sample_level(k, cols, rows)
+            if k == 0:
+                out = sample(self._image, cols, rows, edge=self.edge)
+                if frac == 0:
+                    return out
+            fc, fr = self._fold(cols, rows)
+            win = self._ensure(_bounds(fc, fr), k + 1 if frac > 0 else k, max(k, 1))
+            if k > 0:
+                out = win.sample_level(k, fc, fr)
             if frac > 0:
-                out = out * np.float32(1 - frac) + self._sample_level(k + 1, cols, rows) * np.float32(frac)
-            return out
-        lam = level_of_sigma(sigma)
-        top = int(math.ceil(float(lam.max())))
-        if top == 0:
-            return self._sample_level(0, cols, rows)
-        top = min(top, self.TOP)
-        self.level(top)
+                out = cv2.addWeighted(out, 1 - frac, win.sample_level(k + 1, fc, fr), frac, 0)
+            return out.reshape(cols.shape + (-1,))
+        s2 = cv2.multiply(sigma, sigma)
+        top_lam = float(level_of_sigma(math.sqrt(float(s2.max()))))
+        if top_lam == 0:
+            return sample(self._image, cols, rows, edge=self.edge)
+        if top_lam > _TOP:
+            np.minimum(s2, np.float32(sigma_of_level(_TOP) ** 2), out=s2)
+            top_lam = _TOP
+        top = int(math.ceil(top_lam))
+        lo, frac = _levels_of_variance(s2)
+        kmin = int(lo.min())
+        fc, fr = self._fold(cols, rows)
+        win = self._ensure(_bounds(fc, fr), top, kmin)
         if self._atlas is None:
-            return self._sample_by_level(np.minimum(lam, top), top, cols, rows)
-        # Trilinear in two lookups: every level sits in one atlas image, so each
-        # pixel's lower and upper level are fetched by one remap each. Positions
-        # are folded into the image first, and each level keeps its share of the
-        # margin (≥ 1 stored pixel), so bilinear never reaches a neighbour level.
-        yoff, sx, sy = self._tables()
-        lo = np.minimum(lam.astype(np.int32), top - 1)
-        frac = np.minimum(lam - lo.astype(np.float32), np.float32(1))
-        cols, rows = self._fold(cols, rows)
-        cols += np.float32(self.PAD + 0.5)
-        rows += np.float32(self.PAD + 0.5)
-        samples = []
-        atlas = self._atlas[:, :, 0] if self._atlas.shape[2] == 1 else self._atlas
-        for k in (lo, lo + 1):
-            ac = cols * np.take(sx, k) - np.float32(0.5)
-            ar = rows * np.take(sy, k) + np.take(yoff, k)
-            codes = cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            samples.append(np.multiply(codes, _UNIT, dtype=np.float32))
-        w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
-        out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
-        return out[:, :, None] if out.ndim == 2 else out
-
-    def _tables(self):
-        """Per level: the atlas row of its pixel centre −0.5, and its scale per axis."""
-        h0, w0 = self._sizes[0]
-        yoff = np.asarray(self._yoff, np.float32) - np.float32(0.5)
-        sx = np.asarray([w / w0 for _, w in self._sizes], np.float32)
-        sy = np.asarray([h / h0 for h, _ in self._sizes], np.float32)
-        return yoff, sx, sy
+            return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
+        return win.trilinear(lo, frac, fc, fr)
 
     def _fold(self, cols, rows):
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
@@ -244,9 +331,142 @@ class BlurPyramid:
             out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
         return out
 
-    def _sample_by_level(self, lam, top, cols, rows):
-        out = np.zeros(cols.shape + (self._image.shape[2],), np.float32)
-        for k in range(top + 1):  # without an atlas: each level over the box of pixels using it
+
+def _bounds(fc, fr):
+    """(rmin, rmax, cmin, cmax) of folded positions."""
+    rmin, rmax = cv2.minMaxLoc(fr)[:2]
+    cmin, cmax = cv2.minMaxLoc(fc)[:2]
+    return rmin, rmax, cmin, cmax
+
+
+def _levels_of_variance(s2):
+    """Lower level (uint8) and the upper one's weight for blur variances `s2`
+    (float32, overwritten): :func:`level_of_sigma` by the binary exponent.
+
+    For σ² = m·2^e (m in [0.5, 1)) ≥ 1 the lower level is e and the weight
+    2m − 1; below 1 they are 0 and σ²; λ = max(e + 2m − 1, min(σ², 1)) is both.
+    """
+    mant, expo = np.frexp(s2)
+    lam = cv2.scaleAdd(mant, 2.0, expo.astype(np.float32))
+    lam -= np.float32(1)
+    np.maximum(lam, np.minimum(s2, np.float32(1), out=s2), out=lam)
+    lo = lam.astype(np.uint8)
+    np.subtract(lam, lo, out=lam)
+    return lo, lam
+
+
+class _Window:
+    """The cascade of one pyramid over one window of the padded image.
+
+    Levels kmin..top are stored (uint16) into the pyramid's whole-image levels
+    over the window; `newest` is the float32 top level, to continue from.
+    """
+
+    def __init__(self, pyr, box, kmin, top):
+        self.pyr, self.box, self.kmin, self.top = pyr, box, kmin, 0
+        self.levels = pyr._storage()
+        self.newest = self._base()
+        self._store(0)
+        self.extend(top)
+
+    def covers(self, box):
+        return (self.box[0] <= box[0] and box[1] <= self.box[1]
+                and self.box[2] <= box[2] and box[3] <= self.box[3])
+
+    def _base(self):
+        """Level 0 over the window: the image extended by its edge mode, as float32."""
+        y0, y1, x0, x1 = self.box
+        image, pad = self.pyr._image, _PAD
+        h, w = image.shape[:2]
+        r0, r1 = max(0, y0 - pad), min(h, y1 - pad)
+        c0, c1 = max(0, x0 - pad), min(w, x1 - pad)
+        crop = image[r0:r1, c0:c1]
+        borders = (r0 - (y0 - pad), (y1 - pad) - r1, c0 - (x0 - pad), (x1 - pad) - c1)
+        if not any(borders):
+            return np.array(crop)
+        return cv2.copyMakeBorder(crop, *borders, self.pyr._border).reshape(
+            (y1 - y0, x1 - x0, image.shape[2]))
+
+    def _size(self, k):
+        """Level k's size over the window (windows start on a pixel of every level)."""
+        y0, y1, x0, x1 = self.box
+        f = factor_of_level(k)
+        return -(-(y1 - y0) // f), -(-(x1 - x0) // f)
+
+    def _store(self, k):
+        if k < self.kmin:
+            return
+        f = factor_of_level(k)
+        h, w = self._size(k)
+        y, x = self.box[0] // f, self.box[2] // f
+        _to_codes(self.newest, self.levels[k][y : y + h, x : x + w])
+
+    def extend(self, top):
+        """Continue the cascade up to level `top`."""
+        border = self.pyr._border
+        while self.top < top:
+            n = self.top + 1
+            sigma, halve = _STEPS[n]
+            blurred = _blur(self.newest, sigma, border)
+            if halve:
+                h, w = self._size(n)
+                hp, wp = blurred.shape[:2]
+                if (hp, wp) != (2 * h, 2 * w):  # odd: extend by one pixel first (at the padded image's end)
+                    blurred = cv2.copyMakeBorder(blurred, 0, 2 * h - hp, 0, 2 * w - wp, border).reshape(
+                        (2 * h, 2 * w, -1))
+                blurred = cv2.resize(blurred, (w, h), interpolation=cv2.INTER_AREA).reshape((h, w, -1))
+            self.newest = blurred
+            self.top = n
+            self._store(n)
+
+    def _tables(self):
+        """Per level (256 entries, for cv2.LUT): scale and offsets from folded image
+        positions to atlas coordinates. Levels above top repeat top (weight 0 there)."""
+        scale = np.zeros((1, 256), np.float32)
+        bx, by = np.zeros_like(scale), np.zeros_like(scale)
+        for k in range(256):
+            lev = min(max(k, self.kmin), self.top)
+            f = factor_of_level(lev)
+            y, x = self.pyr._offsets[lev]
+            scale[0, k] = 1 / f
+            bx[0, k] = (_PAD + 0.5) / f - 0.5 + x
+            by[0, k] = (_PAD + 0.5) / f - 0.5 + y
+        return scale, bx, by
+
+    def sample_level(self, k, fc, fr):
+        """Level k ≥ 1 at folded positions, in place (no atlas needed)."""
+        f = factor_of_level(k)
+        ac = fc * np.float32(1 / f) + np.float32((_PAD + 0.5) / f - 0.5)
+        ar = fr * np.float32(1 / f) + np.float32((_PAD + 0.5) / f - 0.5)
+        img = self.levels[k]
+        src = img[:, :, 0] if img.shape[2] == 1 else img
+        codes = cv2.remap(src, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return _to_float(codes, img.shape[2])
+
+    def trilinear(self, lo, frac, fc, fr):
+        """Every pixel's lower and upper level, each fetched by one remap of the atlas."""
+        scale, bx, by = self._tables()
+        atlas = self.pyr._atlas
+        channels = atlas.shape[2]
+        atlas = atlas[:, :, 0] if channels == 1 else atlas
+        samples = []
+        for k in (lo, lo + np.uint8(1)):
+            s = cv2.LUT(k, scale)
+            ac = cv2.multiply(fc, s)
+            ac += cv2.LUT(k, bx)
+            ar = cv2.multiply(fr, s)
+            ar += cv2.LUT(k, by)
+            codes = cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            samples.append(_to_float(codes, channels))
+        w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
+        out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
+        return out.reshape(fc.shape + (-1,))
+
+    def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
+        """Without an atlas: each level over the box of pixels using it."""
+        lam = lo + frac
+        out = np.zeros(cols.shape + (self.pyr._image.shape[2],), np.float32)
+        for k in range(top + 1):
             weight = np.maximum(0, 1 - np.abs(lam - k))
             hit = weight > 0
             if not hit.any():
@@ -255,5 +475,31 @@ class BlurPyramid:
             r = np.flatnonzero(hit.any(axis=1))
             c = np.flatnonzero(hit.any(axis=0))
             box = (slice(r[0], r[-1] + 1), slice(c[0], c[-1] + 1))
-            out[box] += weight[box][:, :, None] * self._sample_level(k, cols[box], rows[box])
+            if k == 0:
+                got = sample(self.pyr._image, cols[box], rows[box], edge=self.pyr.edge)
+            else:
+                got = self.sample_level(k, np.ascontiguousarray(fc[box]), np.ascontiguousarray(fr[box]))
+            out[box] += weight[box][:, :, None] * got
         return out
+
+
+def _pack(sizes):
+    """Atlas places (row, col) per level: full-size levels stacked, then the halved
+    levels in pairs side by side (two levels per octave share a size)."""
+    offsets, y, width = [], 0, sizes[0][1]
+    k = 0
+    while k < len(sizes):
+        h, w = sizes[k]
+        if w == sizes[0][1]:
+            offsets.append((y, 0))
+            y += h
+            k += 1
+            continue
+        offsets.append((y, 0))
+        if k + 1 < len(sizes):
+            offsets.append((y, w))
+            width = max(width, w + sizes[k + 1][1])
+            h = max(h, sizes[k + 1][0])
+        y += h
+        k += 2
+    return offsets, (y, width)
