@@ -418,7 +418,7 @@ class Compositor:
             return inside
         base = bg[lay.box]
         out = _blend(inside, base, g.c)
-        np.copyto(out, base, where=g.uncovered)  # exactly the background where c = 0
+        cv2.copyTo(base, g.uncovered, out)  # exactly the background where c = 0
         return out
 
     def render_passes(self, **params):
@@ -578,7 +578,7 @@ class _Fields:
         self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign
         self.dlen = d * np.hypot(x, y)
         self.fully_covered = bool((c >= 1).all())
-        self.uncovered = (c <= 0)[:, :, None]
+        self.uncovered = (c <= 0).view(np.uint8)  # a cv2.copyTo mask
 
 
 def _bbox(mask, r0, c0):

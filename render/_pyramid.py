@@ -422,6 +422,12 @@ class _Window:
     def _tables(self):
         """Per level (256 entries, for cv2.LUT): scale and offsets from folded image
         positions to atlas coordinates. Levels above top repeat top (weight 0 there)."""
+        key = (self.kmin, self.top)
+        if getattr(self, "_table_key", None) != key:
+            self._table_key, self._table = key, self._make_tables()
+        return self._table
+
+    def _make_tables(self):
         scale = np.zeros((1, 256), np.float32)
         bx, by = np.zeros_like(scale), np.zeros_like(scale)
         for k in range(256):
