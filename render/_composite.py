@@ -23,6 +23,7 @@ from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, pa
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from . import _shading
+from . import _shadows
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
 from . import _validate as V
 
@@ -63,6 +64,8 @@ DEFAULTS = {
     "shininess": 200.0,
     "env_follows_light": 0.0,
     "lights_only": False,
+    # shadows, SPEC §8 (render/_shadows.py, docs/shading.md)
+    **_shadows.SHADOW_DEFAULTS,
 }
 REFLECTION_MODES = ("sphere", "plane")
 #: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
@@ -86,10 +89,11 @@ RANGES = {
     "density": (0.0, 1e3, False),           # Beer-Lambert exponent per unit thickness
     "shininess": (0.0, 1e4, True),          # the Phong exponent p of SPEC §8
     "env_follows_light": (-1e3, 1e3, False),  # the gain g of SPEC §8
+    **_shadows.SHADOW_RANGES,
 }
 #: |a| with ``allow_extreme`` (eta = 2^64 is far past any material).
 A_EXTREME = 64.0
-_BOOLS = ("mirror", "no_reflection", "tile", "linear", "allow_extreme", "specular", "lights_only")
+_BOOLS = ("mirror", "no_reflection", "tile", "linear", "allow_extreme", "specular", "lights_only", "shadows")
 
 
 def resolve_params(params, *, names=None):
@@ -128,6 +132,7 @@ def resolve_params(params, *, names=None):
     p["fresnel_t"] = V.choice(p["fresnel_t"], name("fresnel_t"), FRESNEL_T_CHOICES)
     p["reflection"] = V.choice(p["reflection"], name("reflection"), REFLECTION_MODES)
     p["edge"] = V.choice(p["edge"], name("edge"), tuple(EDGE_MODES))
+    p["shadow_height"] = V.choice(p["shadow_height"], name("shadow_height"), _shadows.SHADOW_HEIGHTS)
     lim = 2 if p["optics"] == "snell" else 1  # Snell mode: real indices from 1/4 to 4 (diamond: 2.42)
     top = A_EXTREME if p["allow_extreme"] else lim
     if p["ior"] is not None:
@@ -291,6 +296,10 @@ class Compositor:
             return out
         bg = self._colors("background", linear)
         work = bg[region].copy()
+        darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
+        if darken is not None:
+            out *= darken[:, :, None]
+            work *= darken[region][:, :, None]
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:
@@ -332,9 +341,9 @@ class Compositor:
     def _light_multipliers(self, lay, p, inputs):
         """Per-light multipliers shadowᵢ of SPEC §8 over the shading region, and their cache key.
 
-        None (every light unshadowed) here; cast shadows fill it in.
+        Cast shadows and ambient occlusion (render/_shadows.py), cached per light.
         """
-        return None, None
+        return _shadows.light_multipliers(self, lay, p, inputs)
 
     def _shading(self, lay, p):
         """T, S, α_FI and the specular highlight over the shading region (SPEC §8), cached per lights."""
@@ -440,6 +449,8 @@ class Compositor:
             (= ``foreground`` there), ``bright_weight`` T and ``specular`` (0
             without it; ``reflection`` includes it), all (H, W, 3):
             S = D·(1 − T) + B·T.
+            With ``shadows`` also ``shadow`` (the lights' visibility, weighted
+            by intensity, 1 lit) and with ``ao`` the ``ao`` multiplier, (H, W).
         """
         p = resolve_params(params)
         bg = self._colors("background", p["linear"])
@@ -468,6 +479,7 @@ class Compositor:
             passes["alpha"][lay.fg_box] = fg_alpha * np.float32(p["alpha_g"])
         if self.dark is not None or p["lights"]:
             passes.update(_shading_passes(self, lay, p, (H, W)))
+        passes.update(_shadows.shadow_passes(self, lay, p, (H, W)))
         return passes
 
     def _fresnel(self, lay, p):
@@ -789,6 +801,22 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
         Gain g: the environment centre moves by −g·(light 0 − layer centre).
     lights_only : bool
         Return the bright weight T times c over black (the lights alone).
+    shadows : bool
+        Cast shadows from each light over the layer (shadowᵢ of SPEC §8;
+        render/_shadows.py, docs/shading.md).
+    light_radius : float, default 0
+        Soft shadows: the radius (layer shorter sides) of lights that give
+        none of their own.
+    shadow_height : {'thickness', 'field'}
+        Shadows and AO from the relief d·object_depth·m/2, or from the height
+        integrated from the field (:func:`render.height_from_field`).
+    ao : float, default 0
+        Ambient-occlusion strength in [0, 1], a multiplier of the bright weight.
+    ao_radius : float, default 0.05
+        Its reach, layer shorter sides.
+    bg_shadow : float, default 0
+        Opacity of the layer's shadow on the background plane `bg_distance`
+        behind it (the background darkens, the object does not).
 
     Returns
     -------

@@ -419,3 +419,155 @@ def background_shadow(coverage, light, *, at, bg_shape, bg_distance, m=None):
     sigma = max(float(sigma), _BG_SIGMA_MIN)
     out = cv2.GaussianBlur(out, (0, 0), sigma, borderType=cv2.BORDER_CONSTANT)
     return np.clip(out, 0, 1)
+
+
+# -- the renderer's side: parameters, caches, the hook of SPEC §8 ---------------------------
+
+#: Where shadows take their heights: the relief d·L·m/2, or the field integrated.
+SHADOW_HEIGHTS = ("thickness", "field")
+#: The shadow parameters of :data:`render.DEFAULTS` and their defaults.
+SHADOW_DEFAULTS = {
+    "shadows": False,          # cast shadows from each light (shadowᵢ of SPEC §8)
+    "light_radius": 0.0,       # soft shadows: light radius (shorter sides) for lights without their own
+    "shadow_height": "thickness",
+    "ao": 0.0,                 # ambient occlusion strength (0: off), a multiplier of the bright weight
+    "ao_radius": 0.05,         # its reach, layer shorter sides
+    "bg_shadow": 0.0,          # opacity of the layer's shadow on the background plane (0: off)
+}
+#: Ranges (low, high, low end open) for render.RANGES.
+SHADOW_RANGES = {
+    "light_radius": (0.0, 1e4, False),
+    "ao": (0.0, 1.0, False),
+    "ao_radius": (0.0, 10.0, False),
+    "bg_shadow": (0.0, 1.0, False),
+}
+
+
+def _height_key(p):
+    return ("field", p["w"]) if p["shadow_height"] == "field" else ("thickness", p["object_depth"])
+
+
+def layer_height(shape, p):
+    """The height (pixels) shadows and AO use over the whole layer, per ``shadow_height``."""
+    m = min(shape.shape)
+    if p["shadow_height"] == "field":
+        from ._heights import height_from_field
+
+        return height_from_field(shape, w=p["w"])[0]
+    return relief_height(shape.d, shape.c, object_depth=p["object_depth"], m=m)
+
+
+def _light_radius(light, p):
+    return light.radius if light.radius > 0 else p["light_radius"]
+
+
+def layer_multipliers(comp, lay, p):
+    """Per light, shadowᵢ·AO over the whole layer (h, w), cached in the Compositor; or None."""
+    lights = p["lights"]
+    if not lights or not (p["shadows"] or p["ao"] > 0):
+        return None
+    hkey = _height_key(p)
+    height = comp._cached("shadow-height", hkey, lambda: layer_height(comp.shape, p))
+    m = lay.m
+    ao = None
+    if p["ao"] > 0:
+        ao = comp._cached("ao", (hkey, p["ao"], p["ao_radius"]),
+                          lambda: ambient_occlusion(height, radius=p["ao_radius"] * m, strength=p["ao"]))
+    out = []
+    for i, light in enumerate(lights):
+        vis = None
+        if p["shadows"]:
+            radius = _light_radius(light, p)
+            key = (hkey, light.kind, light.at, light.height, light.direction, radius,
+                   p["at"] if light.kind == "point" else None)
+            lit = _with_radius(light, radius)
+            vis = comp._cached(f"shadow-{i}", key,
+                               lambda lit=lit: light_visibility(height, lit, at=p["at"], layer_hw=lay.hw))
+        if vis is None:
+            out.append(ao)
+        elif ao is None:
+            out.append(vis)
+        else:
+            out.append(vis * ao)
+    return out
+
+
+def _with_radius(light, radius):
+    """`light` with its radius set (dataclasses.replace; Light is frozen)."""
+    import dataclasses
+
+    return light if light.radius == radius else dataclasses.replace(light, radius=radius)
+
+
+def light_multipliers(comp, lay, p, inputs):
+    """The hook of SPEC §8: shadowᵢ·AO per light over the shading region, and a cache key.
+
+    Returns (None, None) when neither shadows nor AO are on. Moving `a` (or
+    anything else that is not a light, the placement, the height's source or
+    these parameters) reuses every array.
+    """
+    if not p["lights"] or not (p["shadows"] or p["ao"] > 0):
+        return None, None
+    key = (_height_key(p), p["lights"], p["shadows"], p["light_radius"] if p["shadows"] else None,
+           p["ao"], p["ao_radius"] if p["ao"] > 0 else None, p["at"], p["tile"],
+           tuple((sl.start, sl.stop) for sl in inputs.region))
+
+    def build():
+        per_layer = layer_multipliers(comp, lay, p)
+        rows, cols = lay._indices(inputs.region)
+        return [None if a is None else np.ascontiguousarray(a[rows[:, None], cols[None, :]]) for a in per_layer]
+
+    return comp._cached("light-multipliers", key, build), key
+
+
+def background_factor(comp, lay, p):
+    """1 − opacity·(the lights' weighted shadow of the layer on the background plane), (H, W); or None.
+
+    Each light casts :func:`background_shadow`; they are averaged with weights
+    intensity·mean(colour), so a region shadowed from one of two equal lights
+    darkens by half the opacity.
+    """
+    lights = p["lights"]
+    if not lights or p["bg_shadow"] <= 0:
+        return None
+    key = (lights, p["at"], p["tile"], p["bg_distance"], p["bg_shadow"], p["light_radius"])
+
+    def build():
+        H, W = comp.background.shape[:2]
+        total = np.zeros((H, W), np.float32)
+        weights = 0.0
+        c = comp.shape.c
+        for light in lights:
+            wgt = light.intensity * float(np.mean(light.colour))
+            if wgt <= 0:
+                continue
+            lit = _with_radius(light, _light_radius(light, p))
+            total += np.float32(wgt) * background_shadow(c, lit, at=p["at"], bg_shape=(H, W),
+                                                         bg_distance=p["bg_distance"], m=lay.m)
+            weights += wgt
+        if weights <= 0:
+            return None
+        return 1 - np.float32(p["bg_shadow"] / weights) * total
+
+    return comp._cached("bg-shadow", key, build)
+
+
+def shadow_passes(comp, lay, p, size):
+    """The ``shadow`` pass (the lights' intensity-weighted visibility, 1 lit) and ``ao``, (H, W)."""
+    out = {}
+    if not p["lights"] or lay.box is None:
+        return out
+    if p["shadows"]:
+        q = {**p, "ao": 0.0}
+        per = layer_multipliers(comp, lay, q)
+        weights = [light.intensity * float(np.mean(light.colour)) for light in p["lights"]]
+        total = sum(weights) or 1.0
+        vis = sum(np.float32(wt / total) * v for wt, v in zip(weights, per))
+        out["shadow"] = np.ones(size, np.float32)
+        out["shadow"][lay.box] = lay.crop_box(vis)
+    if p["ao"] > 0:
+        q = {**p, "shadows": False}
+        ao = layer_multipliers(comp, lay, q)[0]
+        out["ao"] = np.ones(size, np.float32)
+        out["ao"][lay.box] = lay.crop_box(ao)
+    return out

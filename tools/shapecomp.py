@@ -125,6 +125,7 @@ def build_parser():
     g.add_argument("--suggest-a", action="store_true",
                    help="print the artistic a that best matches the snell mode for these --ior, --object-depth, "
                         "--bg-distance, --back, --w, and render the artistic composite with it")
+    _add_shadow_args(p)
     g = p.add_argument_group("layer and output")
     g.add_argument("--alpha-g", type=float, default=DEFAULTS["alpha_g"], metavar="G",
                    help="global opacity of the foreground in [0, 1] (default %(default)s)")
@@ -169,8 +170,33 @@ def build_parser():
     return p
 
 
+#: The shadow flags (issue 13), passed through as they are.
+_PASS_SHADOWS = ("shadows", "light_radius", "shadow_height", "ao", "ao_radius", "bg_shadow")
+
+
+def _add_shadow_args(p):
+    from ..render._shadows import SHADOW_HEIGHTS
+
+    g = p.add_argument_group("shadows of the lights (docs/shading.md)")
+    g.add_argument("--shadows", action="store_true",
+                   help="cast shadows from each light over the layer (self-shadowing)")
+    g.add_argument("--light-radius", type=float, default=DEFAULTS["light_radius"], metavar="R",
+                   help="soft shadows: light radius in layer shorter sides for lights without radius= "
+                        "(default %(default)s: hard)")
+    g.add_argument("--shadow-height", choices=SHADOW_HEIGHTS, default=DEFAULTS["shadow_height"],
+                   help="shadows from the relief d*L/2 (--object-depth L) or from the height integrated "
+                        "from the field, for maps whose d is flat (default %(default)s)")
+    g.add_argument("--ao", type=float, default=DEFAULTS["ao"], metavar="STRENGTH",
+                   help="ambient occlusion strength in [0, 1] on the bright weight (default %(default)s: off)")
+    g.add_argument("--ao-radius", type=float, default=DEFAULTS["ao_radius"], metavar="R",
+                   help="ambient occlusion reach, layer shorter sides (default %(default)s)")
+    g.add_argument("--bg-shadow", type=float, default=DEFAULTS["bg_shadow"], metavar="OPACITY",
+                   help="the layer's shadow on the background plane --bg-distance behind it, with this "
+                        "opacity in [0, 1] (default %(default)s: off)")
+
+
 def _params(args):
-    params = {k: getattr(args, k) for k in _PASS}
+    params = {k: getattr(args, k) for k in _PASS + _PASS_SHADOWS}
     params["lights"] = args.light
     for name in ("ior", "adaptive_blur"):  # None: not given (the library's default applies)
         if params[name] is None:
