@@ -25,3 +25,11 @@ def test_shadow_flags_render(tmp_path):
     assert main([str(SPHERE), "-o", str(out), "--shadows", "--ao", "0.5", "--bg-shadow", "0.4",
                  "--shadow-height", "field", "-q"]) == 0
     assert out.is_file()
+
+
+def test_light_shadows_and_passes(tmp_path):
+    out = tmp_path / "o.png"
+    assert main([str(SPHERE), "-o", str(out), "--light", "dir:1,0.5,0.6", "--shadows", "--light-radius", "0.05",
+                 "--ao", "0.5", "--bg-shadow", "0.4", "--object-depth", "0.5", "--passes", str(tmp_path / "p"),
+                 "-q"]) == 0
+    assert (tmp_path / "p" / "shadow.png").is_file() and (tmp_path / "p" / "ao.png").is_file()
