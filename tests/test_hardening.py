@@ -237,3 +237,113 @@ def test_studio_json(params, key):
 
     with pytest.raises(render.ShapemapError, match=f"`{key}`"):
         params_from_json(json.loads(json.dumps(params).replace("Infinity", "1e400")))
+
+
+# -- outputs against inputs: one table of destinations (item 3) --------------------------------
+def test_sweep_frames_never_overwrite_inputs(files, capsys):
+    frames = files / "frames"
+    frames.mkdir()
+    for k in range(2):
+        (frames / f"frame_000{k}.png").write_bytes((files / "bg.png").read_bytes())
+    before = {p.name: p.read_bytes() for p in frames.iterdir()}
+    expect_refusal("shapecomp", [files / "shape.png", "-b", frames / "frame_0000.png", "-e", frames / "frame_0001.png",
+                                 "--sweep", "a=0:1:3", "-o", frames], files, capsys, "frame_0000.png", "input")
+    assert {p.name: p.read_bytes() for p in frames.iterdir()} == before
+
+
+@pytest.mark.parametrize("tool, flag, tail", [
+    ("photo2shapemap", "--preview", "_preview.png"), ("photo2shapemap", "--save-mask", "_mask.png"),
+    ("normal2shapemap", "--preview", "_preview.png"),
+])
+def test_batch_side_folders_never_overwrite_inputs(files, capsys, tool, flag, tail):
+    shots = files / "shots"
+    shots.mkdir()
+    src = files / ("photo.png" if tool == "photo2shapemap" else "normal.png")
+    for name in ("a.png", f"a{tail}"):
+        (shots / name).write_bytes(src.read_bytes())
+    expect_refusal(tool, [shots, "-o", files / "maps", flag, shots], files, capsys, f"a{tail}", "input")
+
+
+def test_passes_never_overwrite_inputs(files, capsys):
+    passes = files / "passes"
+    passes.mkdir()
+    (passes / "background.png").write_bytes((files / "bg.png").read_bytes())
+    expect_refusal("shapecomp", [files / "shape.png", "-b", passes / "background.png", "--passes", passes,
+                                 "-o", files / "out.png"], files, capsys, "--passes", "input")
+
+
+def test_hard_link_output_is_an_input(files, capsys):
+    import os
+
+    os.link(files / "bg.png", files / "same.png")
+    expect_refusal("shapecomp", [files / "shape.png", "-b", files / "bg.png", "-o", files / "same.png"],
+                   files, capsys, "input")
+
+
+# -- odd paths (item 9) and all-or-none outputs (item 8) ---------------------------------------
+def test_non_regular_destinations_are_refused(files, capsys):
+    import os
+
+    os.mkfifo(files / "fifo")
+    expect_refusal("shapecomp", [files / "shape.png", "-o", files / "fifo"], files, capsys, "FIFO")
+    expect_refusal("shapecomp", [files / "shape.png", "-o", "/dev/null"], files, capsys, "device")
+    assert Path("/dev/null").is_char_device()
+    expect_refusal("sketch2shapemap", [files / "sketch.png", "-o", files / "o.png", "--preview", files / "fifo"],
+                   files, capsys, "--preview", "FIFO")
+
+
+def test_fifo_input_and_symlink_loops_are_one_line(files, capsys):
+    import os
+
+    os.mkfifo(files / "fifo.png")
+    os.symlink(files / "loop_b", files / "loop_a")
+    os.symlink(files / "loop_a", files / "loop_b")
+    for tool in TOOLS:
+        expect_refusal(tool, [files / "fifo.png", "-o", files / "o.png"], files, capsys, "FIFO")
+        expect_refusal(tool, [files / "loop_a", "-o", files / "o.png"], files, capsys, "symlink loop")
+    expect_refusal("shapecomp", [files / "shape.png", "-o", files / "loop_a"], files, capsys, "symlink loop")
+
+
+def test_a_symlink_destination_is_written_through(files):
+    import os
+
+    (files / "target.png").write_bytes(b"old")
+    os.symlink("target.png", files / "link.png")
+    assert shapecomp.main([str(files / "shape.png"), "-b", str(files / "bg.png"), "-o", str(files / "link.png")]) == 0
+    assert (files / "link.png").is_symlink() and render.read_image(files / "target.png").shape == (30, 36, 3)
+
+
+def test_a_side_output_that_cannot_be_written_leaves_no_main_output(files, capsys):
+    expect_refusal("sketch2shapemap", [files / "sketch.png", "-o", files / "o.png", "--preview",
+                                       files / "nowhere" / "p.png"], files, capsys, "nowhere")
+    expect_refusal("photo2shapemap", [files / "photo.png", "-o", files / "o.png", "--save-mask",
+                                      files / "nowhere" / "m.png"], files, capsys, "nowhere")
+    # a failure while writing (not foreseeable from the path) also takes the main output with it
+    expect_refusal("sketch2shapemap", [files / "sketch.png", "-q", "-o", files / "o.png", "--preview", files / "p.xyz"],
+                   files, capsys)
+
+
+def test_atomic_outputs_all_or_none(tmp_path):
+    from shapemaps.render._io import PENDING, atomic_outputs, atomic_path
+
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_outputs():
+            for name in ("a.txt", "b.txt"):
+                with atomic_path(tmp_path / name) as tmp:
+                    Path(tmp).write_text(name)
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == [] and not PENDING
+    with atomic_outputs():
+        with atomic_path(tmp_path / "a.txt") as tmp:
+            Path(tmp).write_text("a")
+        assert [p.name for p in tmp_path.iterdir()][0].startswith(".a.")  # not there until the end
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_messages_name_the_output_not_the_temporary_file(tmp_path):
+    from shapemaps.render._io import atomic_path
+
+    with pytest.raises(render.ShapemapError) as info:
+        with atomic_path(tmp_path / "out.png") as tmp:
+            raise render.ShapemapError(f"{tmp}: cannot encode")
+    assert str(info.value) == f"{tmp_path / 'out.png'}: cannot encode"

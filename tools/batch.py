@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..render._errors import ShapemapError
-from .clitools import progress
+from .clitools import check_suffix, error_line, progress
 
 #: Files a folder or a glob contributes unless a tool says otherwise: images, arrays, paintings.
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".npy", ".npz",
@@ -301,17 +301,9 @@ def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=
         raise ShapemapError(f"{folder}: a batch writes into a folder, and this is a file")
     suffix = args.suffix if getattr(args, "suffix", None) is not None else suffix
     ext = getattr(args, "out_ext", None)
-    runs, taken = [], {}
-    inputs = {Path(v).resolve() for row in table for v in row.values() if v is not None}
+    runs = []
     for row, name_from in zip(table, naming):
-        out = output_name(name_from, folder, suffix, ext)
-        key = out.resolve()
-        if key in taken:
-            raise ShapemapError(f"{taken[key]} and {name_from} would both write {out}; rename one or "
-                                "run them separately")
-        if key in inputs:
-            raise ShapemapError(f"output {out} is also an input; refusing to overwrite it")
-        taken[key] = name_from
+        key = output_name(name_from, folder, suffix, ext).resolve()
         ns = argparse.Namespace(**{k: _absolute(v) for k, v in vars(args).items()})
         for name, value in row.items():
             setattr(ns, name, None if value is None else os.path.abspath(value))
@@ -324,6 +316,40 @@ def plan_batch(args, suffix, *, input="input", output="output", paired=(), also=
                 setattr(ns, name, value)
         runs.append((str(name_from), ns))
     return runs
+
+
+def default_files(input, output, also=None):
+    """A tool's ``files(args)`` when it names none: the input attribute read, the output and
+    the `also` attributes written."""
+    def files(args):
+        outputs = [(None, getattr(args, output))]
+        outputs += [(f"--{name.replace('_', '-')}", getattr(args, name, None)) for name in (also or {})]
+        return [getattr(args, input)], outputs, ()
+    return files
+
+
+def check_runs(runs, files, made=()):
+    """One table of every destination of every run, checked once against every input (item 3).
+
+    `files(ns)` gives a run's (inputs, outputs, folders): outputs as (flag, path)
+    pairs or (flag, path, allowed suffixes) triples; `made` are folders the batch makes. An output that is an input of any run, that two runs (or two options)
+    would both write, or that is not a regular file stops the batch before anything
+    is written; a missing input fails only its own run later.
+    """
+    from ..render._io import check_files
+
+    inputs, outputs, folders, kinds = [], [], list(made), []
+    for name, ns in runs:
+        ins, outs, dirs = files(ns)
+        inputs += [i for i in ins if isinstance(i, (str, os.PathLike)) and os.path.lexists(i)]
+        for flag, path, *allowed in outs:
+            if path is not None:
+                outputs.append((flag if name is None else f"{name}'s {flag}" if flag else name, path))
+                kinds += [(path, flag or "-o", allowed[0])] if allowed else []
+        folders += [d for d in dirs if d is not None]
+    check_files(inputs=inputs, outputs=outputs, folders=folders)
+    for path, flag, allowed in kinds:
+        check_suffix(path, flag, allowed)
 
 
 def _absolute(value):
@@ -341,15 +367,15 @@ def run_one(handler, name, args):
     status) give their one-line message; anything else also keeps its
     traceback in ``Result.detail``.
     """
+    from ..render._io import atomic_outputs
+
     try:
-        status = handler(args)
+        with atomic_outputs():  # a run writes all its outputs or none
+            status = handler(args)
     except ShapemapError as exc:
         return Result(name, False, str(exc).splitlines()[0] if str(exc) else "failed")
     except OSError as exc:
-        msg = str(exc) or exc.__class__.__name__
-        if getattr(exc, "filename", None) and str(exc.filename) not in msg:
-            msg = f"{exc.filename}: {msg}"
-        return Result(name, False, msg.splitlines()[0])
+        return Result(name, False, error_line(exc))
     except SystemExit as exc:
         return Result(name, False, f"exited with status {exc.code}")
     except Exception as exc:  # a bug in the tool: report it and go on with the others
@@ -359,7 +385,31 @@ def run_one(handler, name, args):
     return Result(name, True)
 
 
-def _worker_init():
+#: Runs each process keeps in flight at once: while one renders, another reads or writes
+#: (PNG codecs and most of NumPy/OpenCV release the GIL). 1 makes a batch strictly serial.
+IO_THREADS = 2
+
+
+def _watch_parent(parent):
+    """In a worker: when the parent dies (even by -9), end this process the way SIGTERM would,
+    so that temporary files go and nothing keeps the caller's pipes open."""
+    import signal
+    import threading
+    import time
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.25)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def _worker_init(parent=None):
+    import signal
+
+    from ..render._io import remove_pending
+
     # Each process gets one core's share: OpenCV's own threads would fight the pool.
     try:
         import cv2
@@ -368,29 +418,109 @@ def _worker_init():
     except ImportError:  # pragma: no cover
         pass
 
+    def on_term(signum, frame):  # the pool's threads may be writing: drop their temporary files, go
+        remove_pending()
+        os._exit(143)
 
-def _local(handler, runs, jobs):
-    if jobs <= 1 or len(runs) == 1:
+    signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the parent, which stops the pool
+    if parent is not None:
+        _watch_parent(parent)
+
+
+def run_many(handler, runs, threads=IO_THREADS):
+    """``run_one`` over `runs` with `threads` in flight; Results in completion order (a list)."""
+    if threads <= 1 or len(runs) == 1:
+        return [run_one(handler, name, ns) for name, ns in runs]
+    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(lambda run: run_one(handler, *run), runs))
+
+
+def _threads_local(handler, runs, threads):
+    if threads <= 1 or len(runs) == 1:
         for name, ns in runs:
             yield run_one(handler, name, ns)
         return
-    import multiprocessing
-
-    # spawn, not fork: the parent may hold threads (tqdm, OpenGL) that fork would copy half-way
-    ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(min(jobs, len(runs)), mp_context=ctx,
-                                                initializer=_worker_init) as pool:
-        futures = {pool.submit(run_one, handler, name, ns): name for name, ns in runs}
+    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+        futures = [pool.submit(run_one, handler, name, ns) for name, ns in runs]
         try:
             for future in concurrent.futures.as_completed(futures):
-                try:
-                    yield future.result()
-                except concurrent.futures.process.BrokenProcessPool:
-                    yield Result(futures[future], False, "its worker process died (a crash or out of memory)")
+                yield future.result()
         except BaseException:
             for future in futures:
                 future.cancel()
             raise
+
+
+def _chunks(runs, jobs):
+    """Contiguous runs per task (neighbouring frames share a worker's caches), small enough
+    that progress moves and a crash costs little."""
+    size = max(1, min(8, len(runs) // (4 * jobs)))
+    return [runs[i:i + size] for i in range(0, len(runs), size)]
+
+
+def _pool(jobs):
+    import multiprocessing
+
+    # spawn, not fork: the parent may hold threads (tqdm, OpenGL) that fork would copy half-way
+    ctx = multiprocessing.get_context("spawn")
+    return concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_worker_init,
+                                                  initargs=(os.getpid(),))
+
+
+def _stop(pool):
+    """Shut a pool down now: pending work cancelled, workers ended (they drop their temp files)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(5)
+
+
+def _local(handler, runs, jobs, threads=IO_THREADS):
+    if jobs <= 1 or len(runs) == 1:
+        yield from _threads_local(handler, runs, threads)
+        return
+    retry = []
+    pool = _pool(min(jobs, len(runs)))
+    try:
+        futures = {pool.submit(run_many, handler, chunk, threads): chunk for chunk in _chunks(runs, jobs)}
+        for future in concurrent.futures.as_completed(futures):
+            try:
+                yield from future.result()
+            except concurrent.futures.process.BrokenProcessPool:
+                retry += futures[future]  # a worker died: these may be innocent, each gets a fresh one
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown()
+    # each input of a dead worker once more, alone in a fresh process, `jobs` at a time
+    pools = {}
+    try:
+        for name, ns in retry:
+            p = _pool(1)
+            pools[p.submit(run_one, handler, name, ns)] = (p, name)
+            if len(pools) >= jobs:
+                yield from _drain(pools, 1)
+        yield from _drain(pools, 0)
+    except BaseException:
+        for p, _ in pools.values():
+            _stop(p)
+        raise
+
+
+def _drain(pools, keep):
+    while len(pools) > keep:
+        done, _ = concurrent.futures.wait(pools, return_when=concurrent.futures.FIRST_COMPLETED)
+        for future in done:
+            p, name = pools.pop(future)
+            try:
+                yield future.result()
+            except concurrent.futures.process.BrokenProcessPool:
+                yield Result(name, False, "its worker process died twice (a crash or out of memory)")
+            p.shutdown()
 
 
 def _dask(handler, runs, address):
@@ -409,7 +539,7 @@ def _dask(handler, runs, address):
 
 
 def run_batch(args, handler, suffix, *, input="input", output="output", paired=(), also=None,
-              extensions=IMAGE_SUFFIXES, prog=None):
+              extensions=IMAGE_SUFFIXES, prog=None, files=None, check=None):
     """Run `handler` once, or once per input of a batch; returns the exit status.
 
     Parameters
@@ -425,6 +555,13 @@ def run_batch(args, handler, suffix, *, input="input", output="output", paired=(
         See :func:`plan_batch`.
     prog : str, optional
         The tool's name in messages (default: the parser's).
+    files : callable, optional
+        ``files(args) -> (inputs, outputs, folders)``: every file one run reads,
+        every file it writes as (flag, path) pairs, and the folders it makes.
+        Checked as one table before anything is written (:func:`check_runs`);
+        default: the input read, the output and the `also` options written.
+    check : callable, optional
+        ``check(args)``: the flags' checks, run once before any file is read.
 
     Returns
     -------
@@ -436,13 +573,28 @@ def run_batch(args, handler, suffix, *, input="input", output="output", paired=(
     ------
     ShapemapError
         Unusable arguments (nothing ran; the CLI exits with status 2).
+
+    Notes
+    -----
+    Each run writes all its outputs or none (:func:`render._io.atomic_outputs`).
+    A worker process that dies (a crash, the OOM killer) costs its inputs one
+    retry each, alone in a fresh process; workers end when the parent does
+    (SIGTERM, Ctrl-C, or -9: they watch their parent).
     """
+    files = files or default_files(input, output, also)
+    if check is not None:
+        check(args)
     if not is_batch(args, input, paired):
+        from ..render._io import atomic_outputs
+
         single = _as_list(getattr(args, input))
         setattr(args, input, single[0] if single else None)
-        return handler(args)
+        check_runs([(None, args)], files)
+        with atomic_outputs():  # all outputs or none
+            return handler(args)
     runs = plan_batch(args, suffix, input=input, output=output, paired=paired, also=also,
                       extensions=extensions)
+    check_runs(runs, files, made=[getattr(args, output)] + [getattr(args, n, None) for n in (also or {})])
     prog = prog or getattr(args, "batch_prog", None) or Path(sys.argv[0]).name
     Path(getattr(args, output)).mkdir(parents=True, exist_ok=True)
     for name in (also or {}):
@@ -451,16 +603,30 @@ def run_batch(args, handler, suffix, *, input="input", output="output", paired=(
     dask = getattr(args, "dask", None)
     results = _dask(handler, runs, dask) if dask else _local(handler, runs, getattr(args, "jobs", 1))
     order = {name: i for i, (name, _) in enumerate(runs)}
-    failed = []
+    written = {name: [out[1] for out in files(ns)[1] if out[1] is not None] for name, ns in runs}
+    failed, done = [], 0
     bar = progress(total=len(runs), desc=prog, quiet=getattr(args, "quiet", False), unit="file")
-    with bar:
-        for result in results:
-            bar.update(1)
-            if not result.ok:
+    from ..render._io import WRITTEN
+
+    try:
+        with bar:
+            for result in results:
+                bar.update(1)
+                if result.ok:
+                    done += 1
+                    if dask or getattr(args, "jobs", 1) > 1:  # written by another process: recorded here
+                        WRITTEN.extend(str(p) for p in written[result.name])
+                    continue
                 failed.append(result.name)
-                bar.write(f"{prog}: error: {result.name}: {result.message}", file=sys.stderr)
+                message = result.message.replace(os.path.abspath(result.name), result.name)
+                if result.name not in message:  # the path once, at the start
+                    message = f"{result.name}: {message}"
+                bar.write(f"{prog}: error: {message}", file=sys.stderr)
                 if result.detail:
                     bar.write(result.detail.rstrip(), file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"{prog}: {done} of {len(runs)} inputs done before the interruption", file=sys.stderr)
+        raise
     if failed:
         failed.sort(key=order.get)
         print(f"{prog}: {len(failed)} of {len(runs)} inputs failed: {', '.join(failed)}", file=sys.stderr)

@@ -7,9 +7,45 @@ its traceback.
 """
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 
 from ..render._errors import ShapemapError
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that temporary files are removed on the way out."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_unwinds():
+    """Within the block, SIGTERM raises :class:`Terminated` (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def written_since(mark):
+    """What this process has written since ``len(WRITTEN)`` was `mark`, in one phrase."""
+    from ..render._io import WRITTEN
+
+    done = WRITTEN[mark:]
+    if not done:
+        return "nothing was written"
+    if len(done) == 1:
+        return f"1 file was written: {done[0]}"
+    return f"{len(done)} files were written: {done[0]} ... {done[-1]}"
 
 
 def run_cli(parser, handler, argv=None):
@@ -27,24 +63,38 @@ def run_cli(parser, handler, argv=None):
     -------
     status : int
         0 on success, 2 for bad input or a usage error (one line on stderr),
-        130 when interrupted; ``--help`` returns 0. Nothing raises SystemExit,
-        so in-process callers and tests get the status as a value.
+        130 when interrupted (Ctrl-C), 143 on SIGTERM; an interruption says what
+        was written (temporary files are removed either way); ``--help``
+        returns 0. Nothing raises SystemExit, so in-process callers and tests
+        get the status as a value.
     """
+    from ..render._io import WRITTEN
+
+    mark = len(WRITTEN)
     try:
-        args = parser.parse_args(argv)
-        status = handler(args)
+        with sigterm_unwinds():
+            args = parser.parse_args(argv)
+            status = handler(args)
     except SystemExit as exc:  # argparse (--help, usage errors) and parser.exit
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except (ShapemapError, OSError) as exc:
-        msg = str(exc) or exc.__class__.__name__
-        if isinstance(exc, OSError) and getattr(exc, "filename", None) and str(exc.filename) not in msg:
-            msg = f"{exc.filename}: {msg}"
-        print(f"{parser.prog}: error: {msg.splitlines()[0]}", file=sys.stderr)
+        print(f"{parser.prog}: error: {error_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{parser.prog}: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"{parser.prog}: {what}; {written_since(mark)}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     return 0 if status is None else int(status)
+
+
+def error_line(exc):
+    """One line for an expected failure (ShapemapError, OSError): the file name once, then what went wrong."""
+    msg = str(exc) or exc.__class__.__name__
+    if isinstance(exc, OSError):
+        msg = exc.strerror or msg
+        if getattr(exc, "filename", None) and str(exc.filename) not in msg:
+            msg = f"{exc.filename}: {msg}"
+    return msg.splitlines()[0]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,6 +121,27 @@ def add_shapemap_output_args(group):
                        help="bits per channel of the shape map (default %(default)s)")
     group.add_argument("--preview", metavar="PNG",
                        help="also write the map composited over the shipped background, for a quick look")
+
+
+#: What -o, --preview and --save-mask can write: images (JPEG, WebP and BMP are 8-bit) and shape maps.
+IMAGE_OUTPUTS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".webp", ".bmp")
+SHAPEMAP_OUTPUTS = (".png", ".tif", ".tiff", ".npy", ".npz")
+
+
+def check_suffix(path, flag, allowed):
+    """Refuse, before any work, an output whose extension no writer takes (in the flag's words).
+
+    Examples
+    --------
+    >>> check_suffix("x.xyz", "--preview", IMAGE_OUTPUTS)
+    Traceback (most recent call last):
+    ...
+    shapemaps.render._errors.ShapemapError: --preview x.xyz: writes .png, .tif, .tiff, .jpg, .jpeg, .webp or .bmp files
+    """
+    from pathlib import Path
+
+    if path is not None and Path(path).suffix.lower() not in allowed:
+        raise ShapemapError(f"{flag} {path}: writes {', '.join(allowed[:-1])} or {allowed[-1]} files")
 
 
 def pair(text, *, kind=float, name="value"):

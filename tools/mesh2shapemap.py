@@ -5,7 +5,8 @@ import warnings
 from ..render import ShapemapError
 from ..render import _validate as V
 from .batch import add_batch_args, run_batch
-from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .clitools import (IMAGE_OUTPUTS, SHAPEMAP_OUTPUTS, add_shapemap_output_args, make_parser,
+                       progress, run_cli)
 from .preview import preview as shape_preview
 
 EPILOG = """\
@@ -87,6 +88,25 @@ def parse_size(text):
     return (vals[0], vals[-1])
 
 
+def _check(args):
+    """Every number flag, in the flag's own words, before the mesh is read."""
+    parse_size(args.size)
+    if args.rotate:
+        _numbers(args.rotate, "--rotate", (3,))
+    if args.extent:
+        _numbers(args.extent, "--extent", (1, 4))
+    V.number(args.margin, "--margin", lo=0, hi=0.5, hi_open=True)
+    V.integer(args.samples, "--samples", lo=1, hi=16)
+    V.number(args.crease, "--crease", lo=0, hi=180)
+    if args.thickness_scale is not None:
+        V.number(args.thickness_scale, "--thickness-scale", lo=0, hi=1e12, lo_open=True)
+
+
+def _files(args):
+    """(inputs, outputs, folders): every file read, every file any option writes."""
+    return [args.mesh], [("-o", args.output, SHAPEMAP_OUTPUTS), ("--preview", args.preview, IMAGE_OUTPUTS)], ()
+
+
 def _run(args):
     from .. import render
     from ..authoring.mesh import MeshRepairWarning, mesh_to_shapemap
@@ -97,14 +117,6 @@ def _run(args):
     if args.extent:
         extent = _numbers(args.extent, "--extent", (1, 4))
         extent = extent[0] if len(extent) == 1 else extent
-    V.number(args.margin, "--margin", lo=0, hi=0.5, hi_open=True)
-    V.integer(args.samples, "--samples", lo=1, hi=16)
-    V.number(args.crease, "--crease", lo=0, hi=180)
-    if args.thickness_scale is not None:
-        V.number(args.thickness_scale, "--thickness-scale", lo=0, hi=1e12, lo_open=True)
-    render.check_output_path(args.output, [args.mesh])
-    if args.preview:
-        render.check_output_path(args.preview, [args.mesh, args.output])
 
     with progress(total=1, desc="rays", quiet=args.quiet, unit="ray", unit_scale=True) as bar:
         def tick(done, total):
@@ -135,7 +147,7 @@ def main(argv=None):
 
 def _batch(args):
     return run_batch(args, _run, "_shape", input="mesh", also={"preview": "_preview.png"},
-                     extensions=(".obj", ".ply", ".stl", ".off", ".glb", ".gltf"))
+                     extensions=(".obj", ".ply", ".stl", ".off", ".glb", ".gltf"), files=_files, check=_check)
 
 
 if __name__ == "__main__":

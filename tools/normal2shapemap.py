@@ -5,7 +5,8 @@ import warnings
 from pathlib import Path
 
 from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
-from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .clitools import (IMAGE_OUTPUTS, SHAPEMAP_OUTPUTS, add_shapemap_output_args, make_parser,
+                       progress, run_cli)
 from .paintfiles import add_layer_arg, read_input_codes
 from .preview import preview as shape_preview
 
@@ -71,16 +72,17 @@ def _thickness(text):
     return img[:, :, :3].mean(axis=2) if img.shape[2] >= 3 else img[:, :, 0]
 
 
+def _files(args):
+    """(inputs, outputs, folders): every file read, every file any option writes."""
+    thickness = args.thickness if Path(args.thickness).suffix else None
+    return [args.normalmap, args.mask, thickness], [("-o", args.output, SHAPEMAP_OUTPUTS), ("--preview", args.preview, IMAGE_OUTPUTS)], ()
+
+
 def _handle(args):
     from .. import render
     from ..authoring.normalmap import NormalMapWarning, normalmap_to_shapemap
     from ..authoring.photo import read_codes
 
-    outputs = [o for o in (args.output, args.preview) if o]
-    for out in outputs:
-        render.check_output_path(out, [args.normalmap, args.mask, args.thickness])
-    if args.preview and Path(args.preview).resolve() == Path(args.output).resolve():
-        raise render.ShapemapError("--output and --preview must be different files")
     thickness = _thickness(args.thickness)  # a bad constant fails before the map is read
     codes = read_input_codes(args.normalmap, roles=ROLES, layer=args.layer)
     if codes is None:
@@ -119,7 +121,7 @@ def main(argv=None):
 
 def _batch(args):
     return run_batch(args, _handle, "_shape", input="normalmap", also={"preview": "_preview.png"},
-                     extensions=PICTURE_SUFFIXES)
+                     extensions=PICTURE_SUFFIXES, files=_files)
 
 
 if __name__ == "__main__":

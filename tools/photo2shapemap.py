@@ -5,7 +5,8 @@ from pathlib import Path
 
 from ..render import _validate as V
 from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
-from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .clitools import (IMAGE_OUTPUTS, SHAPEMAP_OUTPUTS, add_shapemap_output_args, make_parser,
+                       progress, run_cli)
 from .paintfiles import add_layer_arg, is_paintfile, read_input_codes, read_painting
 from .preview import preview as shape_preview
 
@@ -160,17 +161,17 @@ def _check_flags(args):
         V.number(args.thickness, "--thickness", lo=0, hi=1)
 
 
+def _files(args):
+    """(inputs, outputs, folders): every file read, every file any option writes."""
+    thickness = args.thickness if args.thickness and Path(args.thickness).suffix else None
+    return ([args.photo, args.mask, args.clean_plate, thickness],
+            [("-o", args.output, SHAPEMAP_OUTPUTS), ("--save-mask", args.save_mask, IMAGE_OUTPUTS), ("--preview", args.preview, IMAGE_OUTPUTS)], ())
+
+
 def _handle(args):
     from .. import render
     from ..authoring.photo import photo_to_shapemap, read_codes
 
-    outputs = [o for o in (args.output, args.save_mask, args.preview) if o]
-    inputs = [args.photo, args.mask, args.clean_plate, args.thickness]
-    for out in outputs:
-        render.check_output_path(out, inputs)
-    if len({str(Path(o).resolve()) for o in outputs}) != len(outputs):
-        raise render.ShapemapError("--output, --save-mask and --preview must be different files")
-    _check_flags(args)
     painting = read_painting(args.photo) if is_paintfile(args.photo) else None
     photo = read_input_codes(args.photo, roles=("photo",), layer=args.layer, painting=painting)
     if photo is None:
@@ -212,7 +213,7 @@ def main(argv=None):
 
 def _batch(args):
     return run_batch(args, _handle, "_shape", input="photo", extensions=PICTURE_SUFFIXES,
-                     also={"save_mask": "_mask.png", "preview": "_preview.png"})
+                     also={"save_mask": "_mask.png", "preview": "_preview.png"}, files=_files, check=_check_flags)
 
 
 if __name__ == "__main__":

@@ -94,6 +94,15 @@ def swept_lights(lights, name, value, comp, *, at=(0, 0)):
     return (moved, *lights[1:])
 
 
+def frame_name(i):
+    """The file name of frame `i` in a folder of frames: ``frame_0000.png`` ...
+
+    >>> frame_name(12)
+    'frame_0012.png'
+    """
+    return f"frame_{i:04d}.png"
+
+
 def write_sequence(frames, output, *, fps=24, bits=8, count=None):
     """Write an iterable of float (H, W, 3) frames as a GIF, an MP4 or a folder of PNGs.
 
@@ -119,7 +128,7 @@ def write_sequence(frames, output, *, fps=24, bits=8, count=None):
             raise ShapemapError(f"{output}: a sweep writes .gif, .mp4 or a folder of frames")
         output.mkdir(parents=True, exist_ok=True)
         for i, frame in enumerate(frames):
-            write_image(output / f"frame_{i:04d}.png", frame, bits=bits)
+            write_image(output / frame_name(i), frame, bits=bits)
         return
     import imageio.v2 as imageio
 

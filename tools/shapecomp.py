@@ -12,12 +12,12 @@ from ..render._io import check_output_path
 from ..render._lights import LIGHT_SYNTAX
 from ..render._sample import EDGE_MODES
 from ..render._scene import gloss_from_map, load_scene, render_scene
-from .sequence import MAX_FPS, parse_sweep, swept_lights, write_sequence
+from .sequence import MAX_FPS, MOVIE_SUFFIXES, frame_name, parse_sweep, swept_lights, write_sequence
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
-from .paintfiles import WRITERS, is_paintfile, refuse_kra, shapecomp_painting, write_passes
-from .clitools import colour, make_parser, pair, progress, run_cli
+from .paintfiles import PASS_ORDER, WRITERS, is_paintfile, refuse_kra, shapecomp_painting, sidecar_path, write_passes
+from .clitools import IMAGE_OUTPUTS, colour, make_parser, pair, progress, run_cli
 
 EPILOG = """\
 examples:
@@ -66,8 +66,8 @@ def build_parser():
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("-o", "--output", required=True,
-                   help="output image (.png, .tif, .jpg; .ora/.psd: the composite, its passes and its inputs "
-                        "as layers, readable again as SHAPE); "
+                   help="output image (.png, .tif: 8/16-bit; .jpg, .webp, .bmp: 8-bit; .ora/.psd: the composite, its "
+                        "passes and its inputs as layers, readable again as SHAPE); "
                         "with --sweep a .gif, .mp4 or a folder; for a batch, a folder")
     g = p.add_argument_group("refraction")
     a = g.add_mutually_exclusive_group()
@@ -230,11 +230,37 @@ def _suggested(shape, params, blur_given):
     return params
 
 
-def _run(args):
-    resolve_params(_params(args), names="flag")  # every flag checked, in its own words, before any file is read
+def _check(args):
+    """Every flag, in its own words, before any file is read."""
+    resolve_params(_params(args), names="flag")
     V.number(args.fps, "--fps", lo=0, hi=MAX_FPS, lo_open=True)
     if args.sweep:
         parse_sweep(args.sweep)
+
+
+def _files(args):
+    """(inputs, outputs, folders) of one run: every file read, every file any option writes."""
+    if args.scene:
+        inputs = [args.scene, *load_scene(args.scene).inputs()]
+    elif is_paintfile(args.shape or ""):
+        inputs = [args.shape, sidecar_path(args.shape), args.background, args.environment, args.foreground,
+                  args.gloss_map]
+    else:
+        inputs = [args.shape, args.background or DEFAULT_BACKGROUND, args.environment or DEFAULT_ENVIRONMENT,
+                  args.foreground, args.gloss_map]
+    suffix = Path(args.output).suffix.lower()
+    outputs, folders = [("-o", args.output, MOVIE_SUFFIXES if args.sweep else (*IMAGE_OUTPUTS, *WRITERS))], []
+    if args.sweep and not suffix:
+        count = len(parse_sweep(args.sweep)[1])
+        outputs = [("--sweep -o", Path(args.output) / frame_name(i)) for i in range(count)]
+        folders.append(args.output)
+    if args.passes:
+        outputs += [("--passes", Path(args.passes) / f"{name}.png") for name in PASS_ORDER]
+        folders.append(args.passes)
+    return inputs, outputs, folders
+
+
+def _run(args):
     if args.passes and (args.scene or args.sweep):
         raise ShapemapError("--passes writes the passes of one layer and one frame; not with --scene or --sweep")
     if args.scene:
@@ -317,7 +343,8 @@ def main(argv=None):
 
 def _batch(args):
     """One composite, or a batch of them (render.batch): NAME.png -> NAME_comp.png."""
-    return run_batch(args, _run, "_comp", input="shape", paired=("background",), also={"passes": ""})
+    return run_batch(args, _run, "_comp", input="shape", paired=("background",), also={"passes": ""},
+                     files=_files, check=_check)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,7 +5,8 @@ import sys
 from ..render import ShapemapError
 from ..render import _validate as V
 from .batch import PICTURE_SUFFIXES, add_batch_args, run_batch
-from .clitools import add_shapemap_output_args, make_parser, progress, run_cli
+from .clitools import (IMAGE_OUTPUTS, SHAPEMAP_OUTPUTS, add_shapemap_output_args, make_parser,
+                       progress, run_cli)
 from .paintfiles import add_layer_arg, read_input_codes
 from .preview import preview as shape_preview
 
@@ -106,15 +107,16 @@ def check_flags(args):
     return thickness
 
 
+def files(args):
+    """(inputs, outputs, folders): every file read, every file any option writes."""
+    return [args.sketch, args.creases], [("-o", args.output, SHAPEMAP_OUTPUTS), ("--preview", args.preview, IMAGE_OUTPUTS)], ()
+
+
 def handle(args):
     from .. import render
     from ..authoring.sketch import read_creases, sketch_to_shapemap
 
     thickness = check_flags(args)
-    inputs = [args.sketch, args.creases]
-    render.check_output_path(args.output, inputs)
-    if args.preview:
-        render.check_output_path(args.preview, inputs + [args.output])
     with progress(total=4, desc="sketch2shapemap", quiet=args.quiet) as bar:
         sketch = _read(args)
         if not args.quiet:
@@ -156,7 +158,7 @@ def main(argv=None):
 
 def _batch(args):
     return run_batch(args, handle, "_shape", input="sketch", also={"preview": "_preview.png"},
-                     extensions=(*PICTURE_SUFFIXES, ".svg"))
+                     extensions=(*PICTURE_SUFFIXES, ".svg"), files=files, check=check_flags)
 
 
 if __name__ == "__main__":
