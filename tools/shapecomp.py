@@ -232,10 +232,12 @@ def _suggested(shape, params, blur_given):
 
 def _check(args):
     """Every flag, in its own words, before any file is read."""
-    resolve_params(_params(args), names="flag")
+    p = resolve_params(_params(args), names="flag")
     V.number(args.fps, "--fps", lo=0, hi=MAX_FPS, lo_open=True)
     if args.sweep:
-        parse_sweep(args.sweep)
+        name, _ = parse_sweep(args.sweep)
+        if name.startswith("light_") and not p.get("lights"):
+            raise ShapemapError(f"--sweep {name} needs a --light to move")
 
 
 def _files(args):
