@@ -78,6 +78,7 @@ class PooledHTTPServer(socketserver.TCPServer):
         self._lock = threading.Lock()
         self._parked = collections.deque()
         self._queued = 0
+        self._starved_said = False
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
         self._threads = [threading.Thread(target=self._worker, daemon=True, name=f"shapestudio-http-{k}")
@@ -138,7 +139,12 @@ class PooledHTTPServer(socketserver.TCPServer):
                         wait = max(0.0, min(wait, next(iter(idle.values()))[1] - now))
                     for key, _ in sel.select(wait):
                         if key.data == "listen":  # new connections wait like idle ones for their first bytes
-                            self._parked.extend(self._accept_all())
+                            accepted, starved = self._accept_all()
+                            self._parked.extend(accepted)
+                            if starved and idle:  # out of file descriptors: the oldest idle connection makes room
+                                sock, _ = idle.popitem(last=False)
+                                sel.unregister(sock)
+                                self.shutdown_request(sock)
                         elif key.data == "wake":
                             try:
                                 while self._wake_r.recv(4096):
@@ -176,20 +182,26 @@ class PooledHTTPServer(socketserver.TCPServer):
             self._stopped.set()
 
     def _accept_all(self):
+        """(accepted (sock, addr) list, starved): starved when out of file descriptors or memory."""
         accepted = []
         for _ in range(256):
             try:
                 sock, addr = self.socket.accept()
             except (BlockingIOError, InterruptedError):
                 break
-            except OSError as exc:  # out of file descriptors, say: try again on the next turn
+            except OSError as exc:
                 if exc.errno in (errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM):
-                    print(f"shapestudio: cannot accept a connection ({exc.strerror})", file=sys.stderr)
-                    time.sleep(0.05)
+                    if not self._starved_said:
+                        print(f"shapestudio: out of connections ({exc.strerror}); closing idle ones",
+                              file=sys.stderr, flush=True)
+                        self._starved_said = True
+                    if not accepted:
+                        time.sleep(0.01)  # nothing idle to close, maybe: do not spin
+                    return accepted, True
                 break
             sock.setblocking(True)
             accepted.append((sock, addr))
-        return accepted
+        return accepted, False
 
     def shutdown(self):
         """Stop :meth:`serve_forever` and wait for it to return."""
