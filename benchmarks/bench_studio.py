@@ -17,7 +17,10 @@ about three seconds and counts the previews the page drew (end to end: request,
 render, encode, transfer, decode, draw), with the median of each stage, for
 JPEG previews (the page's default) and raw RGBA ones (``?preview=raw``).
 
-    python benchmarks/bench_studio.py [--count 60] [--browser] [--workers 2]
+With ``--lights`` it drags a light instead (dark and bright paintings, two
+point lights), the measure of issue 11's "as live as dragging a".
+
+    python benchmarks/bench_studio.py [--count 60] [--browser] [--workers 2] [--lights] [--repeat 3]
 """
 
 import argparse
@@ -48,6 +51,10 @@ def make_inputs(folder, width=1224, height=817):
     render.write_image(folder / "bg.png", np.clip(bg, 0, 1))
     render.write_shapemap(folder / "shape.png", sm)
     render.write_image(folder / "fg.png", np.clip(fg, 0, 1))
+    # painted shading (SPEC §8): a dark and a bright version of the label painting
+    rgb, alpha = np.clip(fg[..., :3], 0, 1), np.clip(fg[..., 3:], 0, 1)
+    render.write_image(folder / "dark.png", np.dstack([rgb * 0.25, alpha]))
+    render.write_image(folder / "bright.png", np.dstack([np.clip(rgb * 1.2 + 0.15, 0, 1), alpha]))
     return folder / "shape.png", folder / "bg.png", folder / "fg.png"
 
 
@@ -57,10 +64,13 @@ def free_port():
         return s.getsockname()[1]
 
 
-def start_server(files, workers):
+def start_server(files, workers, lights=False):
     port = free_port()
     shape, bg, fg = files
-    proc = subprocess.Popen([sys.executable, "-m", "shapemaps.tools.shapestudio", str(shape), "-b", str(bg), "-f", str(fg),
+    layer = ["-f", str(fg)] if not lights else [
+        "--dark", str(fg.parent / "dark.png"), "--bright", str(fg.parent / "bright.png"),
+        "--light", "point:900,200,0.5", "--light", "point:300,150,0.8:colour=0.6,0.7,1"]
+    proc = subprocess.Popen([sys.executable, "-m", "shapemaps.tools.shapestudio", str(shape), "-b", str(bg), *layer,
                              "--port", str(port), "--no-browser", "--workers", str(workers),
                              "--preview-pixels", "1000000"], stderr=subprocess.DEVNULL)
     for _ in range(200):
@@ -155,13 +165,19 @@ def browser_drag(port, seconds=3.0, steps=90, inflight=1, preview="jpeg", slider
         page = ctx.new_page()
         page.goto(f"http://127.0.0.1:{port}/?inflight={inflight}&preview={preview}")
         page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()", timeout=60_000)
-        box = page.locator(slider).bounding_box()
-        y = box["y"] + box["height"] / 2
-        page.mouse.move(box["x"] + 0.75 * box["width"], y)
+        if slider == "light":  # the ring of light 0, dragged 600 CSS pixels to the left over the picture
+            x0, y = page.evaluate("window.studio.lightHandle(0)")
+            path = [(x0 - 600 * k / steps, y) for k in range(1, steps + 1)]
+            page.mouse.move(x0, y)
+        else:
+            box = page.locator(slider).bounding_box()
+            y = box["y"] + box["height"] / 2
+            path = [(box["x"] + (0.75 - 0.5 * k / steps) * box["width"], y) for k in range(1, steps + 1)]
+            page.mouse.move(box["x"] + 0.75 * box["width"], y)
         page.mouse.down()
         start = page.evaluate("performance.now()")
-        for k in range(1, steps + 1):
-            page.mouse.move(box["x"] + (0.75 - 0.5 * k / steps) * box["width"], y)
+        for x, y in path:
+            page.mouse.move(x, y)
             page.wait_for_timeout(seconds * 1000 / steps)
         end = page.evaluate("performance.now()")
         page.mouse.up()
@@ -187,10 +203,24 @@ def main():
     parser.add_argument("--count", type=int, default=60, help="updates per measurement (default %(default)s)")
     parser.add_argument("--browser", action="store_true", help="also drag the slider in Chromium (end to end)")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="server settings to measure")
+    parser.add_argument("--lights", action="store_true", help="only: drag a light over dark/bright paintings "
+                        "(two point lights) in Chromium, JPEG previews")
+    parser.add_argument("--repeat", type=int, default=1, help="browser drags per setting (default %(default)s)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()} (2 cores, shared with other developers)")
     with tempfile.TemporaryDirectory() as tmp:
         files = make_inputs(Path(tmp))
+        if args.lights:
+            for workers in args.workers:
+                proc, port = start_server(files, workers, lights=True)
+                try:
+                    for _ in range(args.repeat):
+                        print_browser(f"workers={workers} Chromium, dragging light 0 for 3 s (2 point lights)",
+                                      browser_drag(port, slider="light"))
+                finally:
+                    proc.terminate()
+                    proc.wait()
+            return
         for workers in args.workers:
             proc, port = start_server(files, workers)
             try:
@@ -208,7 +238,7 @@ def main():
                 print(f"workers={workers} pipelined raw (2 in flight): {rate:.1f} updates/s "
                       f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
                 for preview in ("jpeg", "raw") if args.browser else ():
-                    for inflight in (1, 2):
+                    for inflight in (1, 2) * args.repeat:
                         print_browser(f"workers={workers} Chromium, {preview} previews, {inflight} in flight, "
                                       f"dragging `a` for 3 s", browser_drag(port, inflight=inflight, preview=preview))
             finally:

@@ -16,9 +16,11 @@ import numpy as np
 from .. import render
 
 #: Upload slots and what they hold.
-SLOTS = ("shape", "background", "environment", "foreground", "gloss_map")
+SLOTS = ("shape", "background", "environment", "foreground", "gloss_map", "dark", "bright", "alpha_control")
 #: Optional inputs with one value per layer pixel: they must match the shape map's size.
-LAYER_SLOTS = ("foreground", "gloss_map")
+LAYER_SLOTS = ("foreground", "gloss_map", "dark", "bright", "alpha_control")
+#: The painted shading's paintings (SPEC §8): they replace the foreground.
+PAINTING_SLOTS = ("dark", "bright")
 #: Default cap on the pixels of one input (a 40-megapixel image is ~0.5 GB as float32 RGBA).
 MAX_PIXELS = 40_000_000
 _NPY_MAGIC = b"\x93NUMPY"

@@ -9,6 +9,7 @@ by the workers (one full-size cache in memory, renders of it take turns).
 """
 
 import collections
+import dataclasses
 import io
 import math
 import queue
@@ -20,7 +21,7 @@ import numpy as np
 
 from .. import render
 
-from ._inputs import LAYER_SLOTS, SLOTS, Input, encode_png, load_input, quantize
+from ._inputs import LAYER_SLOTS, PAINTING_SLOTS, SLOTS, Input, encode_png, load_input, quantize
 from ._views import COLORMAPS, VIEWS, false_colour
 
 #: Pixels of the preview rendered while the artist drags (the full size when smaller).
@@ -38,8 +39,10 @@ def curve_text(points):
 
 def to_json(value):
     """A composite() parameter value as JSON (tuples as lists, curves as text)."""
+    if isinstance(value, render.Light):
+        return value.to_dict()
     if isinstance(value, tuple):
-        return list(value)
+        return [to_json(v) for v in value]
     if isinstance(value, np.ndarray):
         return curve_text(value) if value.ndim == 2 and value.shape[1] == 2 else value.tolist()
     if isinstance(value, np.generic):
@@ -71,8 +74,7 @@ class _Prepared:
     def __init__(self, inputs, factor):
         shape, bg = inputs["shape"].value, inputs["background"].value
         env = inputs["environment"].value
-        fg = inputs["foreground"].value if inputs.get("foreground") is not None else None
-        gloss_map = inputs["gloss_map"].value if inputs.get("gloss_map") is not None else None
+        layer = {slot: inputs[slot].value if inputs.get(slot) is not None else None for slot in LAYER_SLOTS}
         self.factor = factor
         if factor != 1:
             h, w = shape.shape
@@ -80,10 +82,10 @@ class _Prepared:
             lw, lh = max(1, round(w * factor)), max(1, round(h * factor))
             shape = render.ShapeMap(_resize(shape.data, lw, lh))
             bg = _resize(bg, max(1, round(W * factor)), max(1, round(H * factor)))
-            fg = None if fg is None else _resize(fg, lw, lh)
-            gloss_map = None if gloss_map is None else _resize(gloss_map, lw, lh)
-        self.gloss_map = gloss_map
-        self.comp = render.Compositor(shape, bg, env, fg)
+            layer = {slot: None if v is None else _resize(v, lw, lh) for slot, v in layer.items()}
+        self.gloss_map = layer["gloss_map"]
+        self.comp = render.Compositor(shape, bg, env, layer["foreground"], dark=layer["dark"], bright=layer["bright"],
+                                      alpha_control=layer["alpha_control"])
         self.shape = self.comp.shape
 
     def scaled(self, params):
@@ -99,12 +101,18 @@ class _Prepared:
         x, y = p.get("at", render.DEFAULTS["at"])
         p["at"] = (int(round(x * self.factor)), int(round(y * self.factor)))
         p["translucency"] = float(p.get("translucency", render.DEFAULTS["translucency"])) * self.factor
+        # a point light sits at a composite pixel: the same place in the smaller picture (pixel centres)
+        p["lights"] = tuple(dataclasses.replace(light, at=tuple((v + 0.5) * self.factor - 0.5 for v in light.at))
+                            if light.kind == "point" else light
+                            for light in render.as_lights(p.get("lights", ())))
         return p
 
     def render(self, params, view):
         p = self.scaled(params)
         if view == "composite":
             return self.comp.render(**p), None
+        if view == "lights":  # the bright weight T alone over black (the authors' "show lights only")
+            return self.comp.render(**{**p, "lights_only": True}), None
         resolved = render.resolve_params(p)
         fresnel = self.comp.render_passes(**p)["fresnel"] if view == "f" else None
         return false_colour(view, self.shape, self.comp.background, resolved, fresnel=fresnel, unit=self.factor)
@@ -182,14 +190,25 @@ class Studio:
         with self._lock:
             self._inputs[slot] = new
             note = self._check_layer_inputs()
+            # dark/bright paintings replace the foreground (render refuses both), and the other way round
+            others = ("foreground",) if slot in PAINTING_SLOTS else PAINTING_SLOTS if slot == "foreground" else ()
+            dropped = [o for o in others if self._inputs[o] is not None]
+            for o in dropped:
+                self._inputs[o] = None
+            if dropped:
+                what = " and ".join(f"the {o}" for o in dropped)
+                why = "dark and bright paintings replace the foreground" if slot in PAINTING_SLOTS else \
+                    "a foreground replaces the dark and bright paintings"
+                note = "; ".join(filter(None, [note, f"{what} was removed ({why})"]))
             self._generation += 1
             self._thumbs.clear()
         return note
 
     def clear(self, slot):
-        """Remove the foreground or the gloss map (the optional inputs)."""
+        """Remove an optional input (foreground, gloss map, dark, bright, alpha control)."""
         if slot not in LAYER_SLOTS:
-            raise render.ShapemapError(f"only the foreground or the gloss map can be removed, not {slot!r}")
+            raise render.ShapemapError(f"only the foreground, the gloss map, the dark or bright painting or the "
+                                       f"alpha control can be removed, not {slot!r}")
         with self._lock:
             self._inputs[slot] = None
             self._generation += 1
@@ -341,11 +360,13 @@ class Studio:
             if slot in files:
                 layer[slot] = files[slot]
         for key, value in resolved.items():
-            if key in ("ior",) or value is None:
+            if key in ("ior", "lights", "lights_only") or value is None:
                 continue
             layer[key] = to_json(value)
         doc = {"bits": bits, "background": files["background"], "environment": files["environment"],
                "layers": [layer]}
+        if resolved["lights"]:
+            doc["lights"] = [light.to_dict() for light in resolved["lights"]]
         header = ("# shapestudio scene: `shapecomp --scene scene.toml -o out.png` reproduces the studio's\n"
                   "# exported PNG exactly (the images are the studio's decoded inputs, stored losslessly).\n")
         return header + tomli_w.dumps(doc)
@@ -373,13 +394,14 @@ class Studio:
 
 
 def studio_from_files(shape, background=None, environment=None, foreground=None, *, gloss_map=None, scene=None,
-                      **kwargs):
+                      dark=None, bright=None, alpha_control=None, lights=None, **kwargs):
     """A :class:`Studio` from files the user named (paths), or the shipped samples.
 
-    With `scene` (a TOML path) the scene's top layer (with its foreground and
-    gloss map) is edited and the layers
-    below it are baked into the background (16-bit), so the bundle the studio
-    exports reproduces what it shows.
+    With `scene` (a TOML path) the scene's top layer (with its foreground,
+    gloss map, paintings and alpha control) and the scene's lights are edited
+    and the layers below it are baked into the background (16-bit), so the
+    bundle the studio exports reproduces what it shows. `lights` (render.Light
+    values, dicts or ``--light`` texts) are the starting lights otherwise.
     """
     from pathlib import Path
 
@@ -390,14 +412,19 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
         return load_input(path.read_bytes(), slot, name=path.name, max_pixels=kwargs.get("max_pixels", 40_000_000))
 
     params = None
+    layer_files = {"foreground": foreground, "gloss_map": gloss_map, "dark": dark, "bright": bright,
+                   "alpha_control": alpha_control}
     if scene is not None:
         if shape is not None:
             raise render.ShapemapError("give either SHAPE or --scene, not both")
         sc = render.load_scene(scene)
         top = sc.layers[-1]
-        shape, foreground, gloss_map = top.shape, top.foreground, top.gloss_map
+        shape = top.shape
+        layer_files = {slot: getattr(top, slot, None) for slot in LAYER_SLOTS}
         environment = top.environment or sc.environment
-        params = top.params
+        params = dict(top.params)
+        if getattr(sc, "lights", None):
+            params["lights"] = sc.lights
         if len(sc.layers) > 1:
             from ._inputs import input_from_array
 
@@ -409,14 +436,18 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
     else:
         if shape is None:
             shape, default_fg = _sample_paths()
-            foreground = foreground if foreground is not None else default_fg
+            if foreground is None and dark is None and bright is None:
+                layer_files["foreground"] = default_fg
         inputs = {"shape": read(shape, "shape") if not isinstance(shape, Input) else shape,
                   "background": read(background or render.DEFAULT_BACKGROUND, "background"),
                   "environment": read(environment or render.DEFAULT_ENVIRONMENT, "environment")}
-    if foreground is not None:
-        inputs["foreground"] = read(foreground, "foreground")
-    if gloss_map is not None:
-        inputs["gloss_map"] = read(gloss_map, "gloss_map")
+        if lights:
+            params = {"lights": render.as_lights(lights)}
+    for slot, path in layer_files.items():
+        if path is not None:
+            inputs[slot] = read(path, slot)
+    if inputs.get("foreground") is not None and (inputs.get("dark") is not None or inputs.get("bright") is not None):
+        raise render.ShapemapError("give either a foreground or dark/bright paintings, not both")
     return Studio(inputs, params=params, **kwargs)
 
 

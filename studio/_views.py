@@ -22,6 +22,7 @@ COLORMAPS = {
 #: name -> (label, colour map, unit); ranges are fixed except the offset's (0 to its maximum).
 VIEWS = {
     "composite": ("composite", None, ""),
+    "lights": ("lights only (the bright weight T over black)", None, ""),
     "x": ("x (normal, rightwards)", "diverging", ""),
     "y": ("y (normal, upwards)", "diverging", ""),
     "d": ("thickness d", "sequential", ""),

@@ -343,3 +343,72 @@ def test_a_parameter_render_gains_later_gets_a_generic_control(browser_page, ser
     settle(browser_page)
     assert browser_page.evaluate("window.studio.params.optics") == "snell"
     assert browser_page.is_hidden("#error") and browser_page.page_errors == []
+
+
+def grey_painting(level, covered):
+    """An RGBA painting of the bottle's size: grey `level` where the object is, transparent elsewhere."""
+    h, w = covered.shape
+    return np.dstack([np.full((h, w, 3), level, np.float32), covered.astype(np.float32)])
+
+
+@pytest.fixture()
+def painted(page, server):
+    """The page with a dark and a bright painting of the bottle in place of its foreground."""
+    st = server.studio
+    original = st.inputs()[0]["foreground"]
+    covered = render.read_shapemap(BOTTLE / "shape.png").c > 0
+    paintings = {"dark": grey_painting(0.1, covered), "bright": grey_painting(0.9, covered)}
+    try:
+        for slot, image in paintings.items():
+            st.set_input(slot, studio._inputs.encode_png(quantize(image, 8)), f"{slot}.png")
+        assert st.inputs()[0]["foreground"] is None  # the paintings replace the foreground
+        page.goto(server.url)
+        settle(page)
+        yield page, {k: quantize(v, 8) for k, v in paintings.items()}
+    finally:
+        st.clear("dark")
+        st.clear("bright")
+        st.put_input("foreground", original)
+
+
+def shaded_composite(params, paintings):
+    return render.composite(render.read_shapemap(BOTTLE / "shape.png"), render.default_background(),
+                            render.default_environment(), dark=render.as_float32(paintings["dark"]),
+                            bright=render.as_float32(paintings["bright"]), **params)
+
+
+def test_dragging_a_light_moves_the_light_on_the_glass(painted):
+    page, paintings = painted
+    page.click("#add-light")  # a point light over the bottle's right: (at + 0.75 w, at + 0.25 h)
+    settle(page)
+    assert page.evaluate("window.studio.params.lights")[0]["at"] == [480, 107]
+    before = canvas_rgb(page).astype(int)
+    assert_array_equal(before, quantize(shaded_composite(page_params(page), paintings), 8))
+    page.locator("#canvas").scroll_into_view_if_needed()
+    x, y = page.evaluate("window.studio.lightHandle(0)")
+    drag(page, (x, y), (x - 320, y), steps=15)  # CSS pixels are image pixels: to column 160
+    settle(page)
+    light = page.evaluate("window.studio.params.lights")[0]
+    assert light["at"][0] == pytest.approx(160, abs=1) and light["at"][1] == pytest.approx(107, abs=1)
+    history = page.evaluate("window.studio.history")
+    assert any(h["size"] == "preview" for h in history)  # the drag showed previews
+    after = canvas_rgb(page).astype(int)
+    assert_array_equal(after, quantize(shaded_composite(page_params(page), paintings), 8))
+    # where expected: the glass's left-facing side (normal x < -0.3) brightens, its right-facing side darkens
+    sm = render.read_shapemap(BOTTLE / "shape.png")
+    left, right = (sm.c > 0.99) & (sm.x < -0.3), (sm.c > 0.99) & (sm.x > 0.3)
+    gain = after.mean(axis=2) - before.mean(axis=2)
+    # measured: +84 codes on the left side, -83 on the right
+    assert gain[left].mean() > 20 and gain[right].mean() < -20, (gain[left].mean(), gain[right].mean())
+    # the wheel over the ring raises the light; the lights-only view shows the bright weight alone
+    x, y = page.evaluate("window.studio.lightHandle(0)")
+    page.mouse.move(x, y)
+    page.mouse.wheel(0, -400)
+    settle(page)
+    assert page.evaluate("window.studio.params.lights")[0]["height"] > 0.6
+    page.click("#view-lights")
+    settle(page)
+    want = render.composite(sm, render.default_background(), render.default_environment(),
+                            dark=render.as_float32(paintings["dark"]), bright=render.as_float32(paintings["bright"]),
+                            **{**page_params(page), "lights_only": True})
+    assert_array_equal(canvas_rgb(page), quantize(want, 8))

@@ -7,6 +7,7 @@ examples:
   shapestudio
   shapestudio samples/sphere/shape.png -b samples/backgrounds/chelsea.png --port 8800 --no-browser
   shapestudio --scene my_scene.toml
+  shapestudio samples/bottle/shape.png --dark dark.png --bright bright.png --light point:500,120,0.6
 
 Without arguments the shipped samples open (the bottle over the rocket launch,
 reflecting the painted studio). Inputs can be swapped on the page (file pickers, or
@@ -27,6 +28,13 @@ def build_parser():
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("--gloss-map", metavar="FILE", help="grey image, shape-map size: per-pixel gloss = value x the "
                    "gloss slider (x 8 while the slider is 0), as in shapecomp")
+    p.add_argument("--dark", metavar="FILE", help="dark painting (SPEC §8): the object unlit, shape-map size; "
+                   "with --bright it replaces -f")
+    p.add_argument("--bright", metavar="FILE", help="bright painting: the object fully lit, shape-map size")
+    p.add_argument("--alpha-control", metavar="FILE", help="region image whose red, green, blue take the "
+                   "opacities set on the page (alpha R, G, B)")
+    p.add_argument("--light", action="append", metavar="SPEC", help="a starting light, as in shapecomp "
+                   "(repeatable; more can be added on the page), e.g. point:320,100,0.8:colour=#ffd0a0")
     p.add_argument("--scene", metavar="TOML", help="open a scene file: its top layer is edited, the layers "
                    "below are baked into the background")
     p.add_argument("--host", default="127.0.0.1",
@@ -58,7 +66,8 @@ def _run(args):
     if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
         raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")
     studio = studio_from_files(args.shape, args.background, args.environment, args.foreground,
-                               gloss_map=args.gloss_map, scene=args.scene,
+                               gloss_map=args.gloss_map, scene=args.scene, dark=args.dark, bright=args.bright,
+                               alpha_control=args.alpha_control, lights=args.light,
                                preview_pixels=args.preview_pixels, workers=args.workers,
                                max_upload=int(args.max_upload_mb * 2**20), max_pixels=args.max_pixels)
     server = StudioServer(studio, args.host, args.port, verbose=args.verbose)

@@ -1,35 +1,58 @@
 """Regenerate docs/images/shapestudio.png: the page with the shipped samples, in Debian's Chromium.
 
+The bottle is shown with painted shading (SPEC §8) and one light whose ring
+sits on the picture: its dark and bright paintings are samples/bottle/dark.png
+and bright.png when they exist, else made here from the label painting (a dim
+and a brightened copy).
+
     python docs/images/shapestudio_screenshot.py
 """
 
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from playwright.sync_api import sync_playwright
 
+import shapemaps.render as render
 import shapemaps.studio as studio
 
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+BOTTLE = Path(__file__).resolve().parents[2] / "samples" / "bottle"
+
+
+def paintings(folder):
+    """Paths of the bottle's dark and bright paintings."""
+    if (BOTTLE / "dark.png").is_file() and (BOTTLE / "bright.png").is_file():
+        return BOTTLE / "dark.png", BOTTLE / "bright.png"
+    fg = render.read_image(BOTTLE / "foreground.png")
+    rgb, alpha = fg[..., :3], fg[..., 3:]
+    render.write_image(folder / "dark.png", np.dstack([rgb * 0.25, alpha]))
+    render.write_image(folder / "bright.png", np.dstack([np.clip(rgb * 1.2 + 0.15, 0, 1), alpha]))
+    return folder / "dark.png", folder / "bright.png"
 
 
 def main():
-    server = studio.serve_in_thread(studio.studio_from_files(None))
-    with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:
-        ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
-                                                   args=ARGS, viewport={"width": 1120, "height": 1000})
-        page = ctx.new_page()
-        page.goto(server.url)
-        page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()")
-        box = page.locator("#canvas").bounding_box()
-        page.mouse.move(box["x"] + 255, box["y"] + 300)  # a probe reading under the picture
-        page.wait_for_function("window.studio.probeValues !== undefined")
-        page.wait_for_timeout(200)
-        out = Path(__file__).with_name("shapestudio.png")
-        page.screenshot(path=str(out), full_page=True)
-        ctx.close()
-    server.shutdown()
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as profile:
+        dark, bright = paintings(Path(tmp))
+        st = studio.studio_from_files(BOTTLE / "shape.png", dark=dark, bright=bright,
+                                      lights=["point:250,140,0.6:colour=1,0.92,0.8"])
+        server = studio.serve_in_thread(st)
+        with sync_playwright() as p:
+            ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
+                                                       args=ARGS, viewport={"width": 1120, "height": 1000})
+            page = ctx.new_page()
+            page.goto(server.url)
+            page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()")
+            box = page.locator("#canvas").bounding_box()
+            page.mouse.move(box["x"] + 300, box["y"] + 300)  # a probe reading under the picture
+            page.wait_for_function("window.studio.probeValues !== undefined")
+            page.wait_for_timeout(200)
+            out = Path(__file__).with_name("shapestudio.png")
+            page.screenshot(path=str(out), full_page=True)
+            ctx.close()
+        server.shutdown()
     print(out)
 
 

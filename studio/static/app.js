@@ -128,7 +128,8 @@
   // ---------- controls ----------
   const KNOWN = new Set(["a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
     "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center", "at", "edge",
-    "tile", "linear", "allow_extreme"]);
+    "tile", "linear", "allow_extreme", "lights", "style", "alpha_rgb", "specular", "shininess", "env_follows_light",
+    "lights_only"]);
   const setters = {};               // name -> function refreshing the control from S.params
 
   function slider(box, name, label, min, max, step, { readout, title } = {}) {
@@ -214,6 +215,8 @@
     checkbox(l, "tile", "tile");
     checkbox(l, "linear", "linear light");
 
+    if ("lights" in S.defaults) buildShading();
+
     // parameters render/ may gain later: a generic control by the default's type
     const other = $("other");
     for (const [name, def] of Object.entries(S.defaults)) {
@@ -252,7 +255,141 @@
       nav.append(el("label", { title: info.label }, input, " " + (name === "composite" ? "composite" : name)));
     }
   }
-  function refresh() { for (const set of Object.values(setters)) set(); drawFresnel(); drawEnvMarker(); }
+  function refresh() { for (const set of Object.values(setters)) set(); drawFresnel(); drawEnvMarker(); drawLights(); }
+
+  // ---------- painted shading (SPEC §8): style, alpha control, specular, the lights ----------
+  // A slider over a value that get() reads and put(v) writes (an element of a list parameter, say).
+  function vslider(box, id, label, min, max, step, get, put, title) {
+    const range = el("input", { type: "range", min, max, step, id: `p-${id}`, "aria-label": label });
+    const num = el("input", { type: "number", step: "any", id: `n-${id}`, "aria-label": label + " value" });
+    const set = () => { range.value = get(); num.value = +(+get()).toFixed(4); };
+    range.addEventListener("pointerdown", () => { S.dragging = true; });
+    range.addEventListener("input", () => { put(+range.value); num.value = range.value; update(true); });
+    range.addEventListener("change", commit);
+    num.addEventListener("change", () => { if (num.value === "" || isNaN(+num.value)) return set(); put(+num.value); set(); update(false); });
+    box.append(el("div", { class: "row", title: title || "" }, el("label", { for: `p-${id}` }, label), range, num));
+    set();
+    return set;
+  }
+  const hex = (c) => "#" + c.map((v) => Math.round(Math.min(1, Math.max(0, v)) * 255).toString(16).padStart(2, "0")).join("");
+  function buildShading() {
+    $("shading-box").hidden = false;
+    const box = $("shading");
+    const setStyle = [0, 1].map((k) => vslider(box, `style-${k}`, k ? "style hi" : "style lo", -1, 1, 0.01,
+      () => S.params.style[k], (v) => { const s = [...S.params.style]; s[k] = v; S.params.style = s; },
+      "bright weight per light: clamp((n·l − lo)/(hi − lo), 0, 1); lo 0, hi 1 is Lambert"));
+    setters.style = () => setStyle.forEach((f) => f());
+    const setAlpha = [0, 1, 2].map((k) => vslider(box, `alpha_rgb-${k}`, `alpha ${"RGB"[k]}`, 0, 1, 0.01,
+      () => S.params.alpha_rgb[k], (v) => { const a = [...S.params.alpha_rgb]; a[k] = v; S.params.alpha_rgb = a; },
+      "opacity of the alpha-control image's red, green or blue region"));
+    setters.alpha_rgb = () => setAlpha.forEach((f) => f());
+    checkbox(box, "specular", "specular");
+    slider(box, "shininess", "shininess", 1, 1000, 1, { title: "Phong exponent of the highlight" });
+    slider(box, "env_follows_light", "env follows light", 0, 1, 0.01, { title: "gain g: the environment centre moves against light 0" });
+    box.append(el("div", { id: "light-list" }));
+    box.append(el("div", { class: "row wide" }, el("span"), el("span", {},
+      el("button", { id: "add-light", onclick: addLight }, "add light"), " ",
+      el("button", { id: "add-dir-light", onclick: () => addLight("directional") }, "add directional"))));
+    box.append(el("p", { class: "hint" }, "Drag a light's ring on the picture; the wheel over it changes its height. " +
+      "The \u201clights\u201d view shows the bright weight alone."));
+    setters.lights = buildLightList;
+  }
+  function addLight(kind) {
+    const bg = S.state.inputs.background, sh = S.state.inputs.shape, lights = [...(S.params.lights || [])];
+    if (lights.length >= 16) { showError("at most 16 lights"); return; }
+    if (kind === "directional") lights.push({ kind: "directional", direction: [1, 1, 1], colour: [1, 1, 1], intensity: 1 });
+    else {
+      const [x, y] = S.params.at;
+      const at = [Math.min(bg.width - 1, Math.max(0, x + sh.width * 0.75)), Math.min(bg.height - 1, Math.max(0, y + sh.height * 0.25))];
+      lights.push({ kind: "point", at: at.map(Math.round), height: 0.5, colour: [1, 1, 1], intensity: 1, decay: 0 });
+    }
+    S.params.lights = lights; buildLightList(); drawLights(); update(false);
+  }
+  function putLight(i, change) {
+    const lights = S.params.lights.map((l) => ({ ...l }));
+    Object.assign(lights[i], change); S.params.lights = lights;
+  }
+  function buildLightList() {
+    const list = $("light-list");
+    if (!list) return;
+    list.textContent = "";
+    (S.params.lights || []).forEach((light, i) => {
+      const item = el("div", { class: "light", id: `light-${i}` });
+      const colour = el("input", { type: "color", id: `light-${i}-colour`, value: hex(light.colour || [1, 1, 1]), "aria-label": `light ${i} colour` });
+      colour.addEventListener("input", () => {
+        const v = colour.value; putLight(i, { colour: [1, 3, 5].map((k) => parseInt(v.slice(k, k + 2), 16) / 255) });
+        drawLights(); update(true); S.dragging = true;
+      });
+      colour.addEventListener("change", commit);
+      const remove = el("button", { id: `light-${i}-remove`, title: "remove this light", onclick: () => {
+        S.params.lights = S.params.lights.filter((_, k) => k !== i); buildLightList(); drawLights(); update(false);
+      } }, "remove");
+      item.append(el("div", { class: "row wide" }, el("label", {}, `light ${i} · ${light.kind}`), el("span", {}, colour, " ", remove)));
+      const get = (key, dflt) => () => (S.params.lights[i][key] ?? dflt);
+      const put = (key) => (v) => { putLight(i, { [key]: v }); drawLights(); };
+      vslider(item, `light-${i}-intensity`, "intensity", 0, 4, 0.01, get("intensity", 1), put("intensity"));
+      if (light.kind === "point") {
+        vslider(item, `light-${i}-height`, "height", 0.01, 3, 0.01, get("height", 0.5), put("height"),
+          "above the layer plane, in layer shorter sides (or the wheel over the light's ring)");
+        vslider(item, `light-${i}-decay`, "decay", 0, 10, 0.01, get("decay", 0), put("decay"),
+          "the light's weight is divided by 1 + decay·distance (layer shorter sides)");
+      } else {
+        ["x", "y", "z"].forEach((axis, k) => vslider(item, `light-${i}-dir-${axis}`, `direction ${axis}`, -1, 1, 0.01,
+          () => S.params.lights[i].direction[k], (v) => {
+            const d = [...S.params.lights[i].direction]; d[k] = v;
+            if (d.some((c) => c !== 0)) putLight(i, { direction: d });
+          }, "towards the light: x right, y up, z to the viewer"));
+      }
+      list.append(item);
+    });
+  }
+  // One ring per point light over the picture, at its composite pixel.
+  function drawLights() {
+    const wrap = $("canvas-wrap"), bg = S.state && S.state.inputs.background;
+    if (!wrap || !bg) return;
+    wrap.querySelectorAll(".light-handle").forEach((h) => h.remove());
+    (S.params.lights || []).forEach((light, i) => {
+      if (light.kind !== "point") return;
+      const h = el("div", { class: "light-handle", id: `light-handle-${i}`,
+        title: `light ${i}: drag to move, wheel for height (${(+light.height).toFixed(2)})` }, String(i));
+      h.style.left = `${(light.at[0] + 0.5) / bg.width * 100}%`;
+      h.style.top = `${(light.at[1] + 0.5) / bg.height * 100}%`;
+      h.style.background = hex((light.colour || [1, 1, 1]).map((c) => c * 0.8));
+      const d = 14 + 10 * Math.min(3, Math.max(0, light.height));
+      h.style.width = h.style.height = `${d}px`; h.style.margin = `${-d / 2}px 0 0 ${-d / 2}px`;
+      lightDrag(h, i);
+      wrap.append(h);
+    });
+  }
+  S.lightHandle = (i) => { const r = $(`light-handle-${i}`).getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2]; };
+  let wheelTimer = null;
+  function lightDrag(h, i) {
+    h.addEventListener("pointerdown", (e) => {
+      if (e.button !== 0) return;
+      e.stopPropagation(); e.preventDefault();
+      h.setPointerCapture(e.pointerId); S.dragging = true; h.dataset.drag = "1";
+    });
+    h.addEventListener("pointermove", (e) => {
+      if (h.dataset.drag !== "1") return;
+      const [col, row] = canvasPixel(e).map((v) => Math.round((v - 0.5) * 10) / 10);
+      const at = S.params.lights[i].at;
+      if (at[0] === col && at[1] === row) return;
+      putLight(i, { at: [col, row] });
+      h.style.left = `${(col + 0.5) / S.state.inputs.background.width * 100}%`;
+      h.style.top = `${(row + 0.5) / S.state.inputs.background.height * 100}%`;
+      update(true);
+    });
+    const end = () => { if (h.dataset.drag !== "1") return; h.dataset.drag = ""; drawLights(); commit(); };
+    h.addEventListener("pointerup", end); h.addEventListener("pointercancel", end);
+    h.addEventListener("wheel", (e) => {
+      e.preventDefault();
+      const height = Math.min(10, Math.max(0.01, (+S.params.lights[i].height || 0.5) * Math.exp(-e.deltaY * 0.001)));
+      putLight(i, { height: Math.round(height * 1e4) / 1e4 });
+      S.dragging = true; update(true);
+      const set = setters.lights; clearTimeout(wheelTimer);
+      wheelTimer = setTimeout(() => { set(); drawLights(); commit(); }, 250);
+    }, { passive: false });
+  }
 
   async function exportFile(kind) {
     const bits = +$("export-bits").value;
@@ -267,7 +404,9 @@
 
   // ---------- inputs: pickers, drag and drop ----------
   const SLOT_TITLES = { shape: "shape map", background: "background", environment: "environment",
-    foreground: "foreground", gloss_map: "gloss map" };
+    foreground: "foreground", gloss_map: "gloss map", dark: "dark painting", bright: "bright painting",
+    alpha_control: "alpha control" };
+  const OPTIONAL = new Set(["foreground", "gloss_map", "dark", "bright", "alpha_control"]);
   function buildInputs() {
     const box = $("inputs");
     box.textContent = "";
@@ -278,7 +417,7 @@
       const thumb = el("div", { class: "thumb" + (slot === "environment" ? " env" : "") });
       if (info) thumb.append(el("img", { src: `/api/thumb/${slot}?g=${S.state.generation}`, alt: SLOT_TITLES[slot], draggable: "false" }));
       const actions = el("div", { class: "actions" }, el("label", { class: "btn", for: `file-${slot}` }, "replace…"));
-      if ((slot === "foreground" || slot === "gloss_map") && info) {
+      if (OPTIONAL.has(slot) && info) {
         actions.append(el("button", { id: `clear-${slot}`, onclick: () => clearSlot(slot) }, "remove"));
       }
       const tile = el("div", { class: "tile", id: `tile-${slot}` }, el("div", { class: "title" }, SLOT_TITLES[slot]), thumb,
