@@ -110,8 +110,13 @@ def test_a_slider_previews_while_dragging_then_renders_full_size(page):
     before = canvas_rgb(page)
     box = page.locator("#p-a").bounding_box()
     y = box["y"] + box["height"] / 2
-    # a = 0.5 sits at 75 % of the track; drag it to about a = -0.4
-    drag(page, (box["x"] + 0.75 * box["width"], y), (box["x"] + 0.3 * box["width"], y), steps=20)
+    # a = 0.5 sits at 75 % of the track; drag it to about a = -0.4, showing a preview on the way
+    page.mouse.move(box["x"] + 0.75 * box["width"], y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.5 * box["width"], y, steps=10)
+    page.wait_for_function("window.studio.history.some((h) => h.size === 'preview')")
+    page.mouse.move(box["x"] + 0.3 * box["width"], y, steps=10)
+    page.mouse.up()
     settle(page)
     a = page.evaluate("window.studio.params.a")
     assert -0.6 < a < -0.2
@@ -386,12 +391,16 @@ def test_dragging_a_light_moves_the_light_on_the_glass(painted):
     assert_array_equal(before, quantize(shaded_composite(page_params(page), paintings), 8))
     page.locator("#canvas").scroll_into_view_if_needed()
     x, y = page.evaluate("window.studio.lightHandle(0)")
-    drag(page, (x, y), (x - 320, y), steps=15)  # CSS pixels are image pixels: to column 160
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x - 160, y, steps=8)
+    # the drag shows previews (JPEG, reduced size) before the release
+    page.wait_for_function("window.studio.history.some((h) => h.size === 'preview' && h.format === 'jpeg')")
+    page.mouse.move(x - 320, y, steps=8)  # CSS pixels are image pixels: to column 160
+    page.mouse.up()
     settle(page)
     light = page.evaluate("window.studio.params.lights")[0]
     assert light["at"][0] == pytest.approx(160, abs=1) and light["at"][1] == pytest.approx(107, abs=1)
-    history = page.evaluate("window.studio.history")
-    assert any(h["size"] == "preview" for h in history)  # the drag showed previews
     after = canvas_rgb(page).astype(int)
     assert_array_equal(after, quantize(shaded_composite(page_params(page), paintings), 8))
     # where expected: the glass's left-facing side (normal x < -0.3) brightens, its right-facing side darkens
@@ -412,3 +421,33 @@ def test_dragging_a_light_moves_the_light_on_the_glass(painted):
                             dark=render.as_float32(paintings["dark"]), bright=render.as_float32(paintings["bright"]),
                             **{**page_params(page), "lights_only": True})
     assert_array_equal(canvas_rgb(page), quantize(want, 8))
+
+
+def test_an_exported_scene_with_lights_reproduces_through_shapecomp(painted, tmp_path):
+    page, _ = painted
+    page.click("#add-light")
+    page.click("#add-dir-light")
+    settle(page)
+    page.fill("#light-0-colour", "#ffc080")  # a warm light, through the colour picker
+    settle(page)
+    set_number(page, "#n-light-0-intensity", 0.8)
+    set_number(page, "#n-light-0-decay", 0.5)
+    set_number(page, "#n-style-0", 0.1)
+    page.check("#p-specular")
+    settle(page)
+    lights = page.evaluate("window.studio.params.lights")
+    assert lights[0]["colour"] == [1, 192 / 255, 128 / 255] and lights[1]["kind"] == "directional"
+    with page.expect_download() as info:
+        page.click("#export-bundle")
+    info.value.save_as(tmp_path / "bundle.zip")
+    with page.expect_download() as info:
+        page.click("#export-png")
+    info.value.save_as(tmp_path / "studio.png")
+    with zipfile.ZipFile(tmp_path / "bundle.zip") as zf:
+        assert {"dark.png", "bright.png", "scene.toml"} <= set(zf.namelist())
+        zf.extractall(tmp_path / "scene")
+    assert "[[lights]]" in (tmp_path / "scene" / "scene.toml").read_text()
+    out = tmp_path / "shapecomp.png"
+    assert shapecomp(["--scene", str(tmp_path / "scene" / "scene.toml"), "-o", str(out)]) == 0
+    assert_array_equal(cv2.imread(str(out), cv2.IMREAD_UNCHANGED),
+                       cv2.imread(str(tmp_path / "studio.png"), cv2.IMREAD_UNCHANGED))  # pixel for pixel

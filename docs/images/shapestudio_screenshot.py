@@ -2,8 +2,9 @@
 
 The bottle is shown with painted shading (SPEC §8) and one light whose ring
 sits on the picture: its dark and bright paintings are samples/bottle/dark.png
-and bright.png when they exist, else made here from the label painting (a dim
-and a brightened copy).
+and bright.png (samples/make_shading.py) with regions.png as the alpha control
+when they exist, else made here from the label painting (a dim and a
+brightened copy).
 
     python docs/images/shapestudio_screenshot.py
 """
@@ -36,8 +37,11 @@ def paintings(folder):
 def main():
     with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as profile:
         dark, bright = paintings(Path(tmp))
-        st = studio.studio_from_files(BOTTLE / "shape.png", dark=dark, bright=bright,
-                                      lights=["point:250,140,0.6:colour=1,0.92,0.8"])
+        regions = BOTTLE / "regions.png" if (BOTTLE / "regions.png").is_file() else None
+        st = studio.studio_from_files(BOTTLE / "shape.png", dark=dark, bright=bright, alpha_control=regions,
+                                      lights=["point:170,120,0.6:colour=1,0.92,0.8"])
+        if regions is not None:  # the shell see-through, the label and the liquid nearly opaque
+            st.params = render.resolve_params({**st.params, "alpha_rgb": (0.35, 1.0, 0.85)})
         server = studio.serve_in_thread(st)
         with sync_playwright() as p:
             ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
