@@ -352,11 +352,17 @@ class Compositor:
         key = (p["at"], p["tile"], p["w"], p["linear"], p["lights"], p["style"], p["alpha_rgb"],
                p["specular"], p["shininess"] if p["specular"] else None, shadow_key)
 
+        geometry = (p["at"], p["tile"], p["w"], p["style"], p["specular"] and p["shininess"], shadow_key)
+
+        def term(i, light, build):
+            """One light's terms, cached by what moves it (not its colour or intensity)."""
+            what = (light.kind, light.at, light.height, light.direction, light.decay, light.specular)
+            return self._cached(f"light-{i}", geometry + what, build)
+
         def build():
             T, spec = _shading.bright_weight(inputs, p["lights"], at=p["at"], layer_hw=lay.hw, style=p["style"],
-                                             shininess=p["shininess"], specular=p["specular"], shadows=shadows)
-            if spec is not None:
-                spec[inputs.c <= 0] = 0  # a highlight only where there is an object
+                                             shininess=p["shininess"], specular=p["specular"], shadows=shadows,
+                                             terms=term)
             result = _Shading(inputs.region, T, spec)
             if self.dark is not None:
                 result.rgb, result.alpha = _shading.shaded_painting(inputs, T, p["alpha_rgb"])

@@ -111,6 +111,7 @@ class ShadingInputs:
         data = shape.data[rows[:, None], cols[None, :]]
         x, y, self.c = (np.ascontiguousarray(data[:, :, k]) for k in (0, 1, 3))
         self.nx, self.ny, self.nz = normal_field(x, y, self.c, w)
+        self.inside = None if (self.c > 0).all() else (self.c > 0).astype(np.float32)
         h, wd = lay.hw
         m = np.float32(lay.m)
         r0, c0 = lay.origin
@@ -130,85 +131,122 @@ class ShadingInputs:
         self.shape = self.c.shape
 
 
-def _prepared(lights, at, layer_hw):
-    """Per light: ('point', (Lx, Ly, Lz)) or ('directional', unit vector), colour·I, decay, specular."""
-    out = []
-    for light in lights:
-        if light.kind == "point":
-            where = light.position(at, layer_hw)
-        else:
-            where = light.unit_direction()
-        colour = np.asarray(light.colour, np.float64) * light.intensity
-        out.append((light.kind, where.astype(np.float64), colour, light.decay, light.specular))
-    return out
+def _bands(h):
+    return [slice(r, min(h, r + _BAND)) for r in range(0, h, _BAND)]
 
 
-def _band(inp, rs, lights, lo, hi, shininess, want_spec, shadows, out_t, out_spec):
-    """T (and the specular sum) for rows `rs` of the region, written into out_t/out_spec."""
+def _banded(h, run):
+    """run(rows) for every band of rows, on the pool when there are more than two."""
+    bands = _bands(h)
+    if len(bands) > 2:
+        list(_pool().map(run, bands))
+    else:
+        for rs in bands:
+            run(rs)
+
+
+def _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shadow, out_b, out_s):
+    """bᵢ·attenᵢ·shadowᵢ (and max(Rᵢ_z, 0)^p·shadowᵢ) of one light for rows `rs`."""
     nx, ny, nz = inp.nx[rs], inp.ny[rs], inp.nz[rs]
-    px, py = inp.px, inp.py[rs]
-    t_grey = None
-    t_rgb = out_t[rs]
-    spec = out_spec[rs] if want_spec else None
-    scale = np.float32(1 / (hi - lo))
-    for i, (kind, where, colour, decay, light_spec) in enumerate(lights):
-        if kind == "point":
-            ax = np.float32(where[0]) - px  # (1, w)
-            ay = np.float32(where[1]) - py  # (h, 1)
-            lz = np.float32(where[2])
-            dist2 = ax * ax + ay * ay + lz * lz  # broadcast to (h, w)
-            inv = 1 / np.sqrt(np.maximum(dist2, np.float32(1e-12)))
-            cos = nx * ax
-            cos += ny * ay
-            cos += nz * lz
-            cos *= inv
+    if light.kind == "point":
+        lx, ly, lz = (np.float32(v) for v in light.position(at, layer_hw))
+        ax = lx - inp.px  # (1, w)
+        ay = ly - inp.py[rs]  # (h, 1)
+        inv = ax * ax + (ay * ay + lz * lz)  # dist², broadcast to (h, w)
+        np.sqrt(inv, out=inv)
+        dist = inv.copy() if light.decay > 0 else None
+        np.maximum(inv, np.float32(1e-12), out=inv)
+        np.divide(1, inv, out=inv)
+        cos = nx * ax
+        cos += ny * ay
+        cos += nz * lz
+        cos *= inv
+    else:
+        dx, dy, dz = (np.float32(v) for v in light.unit_direction())
+        cos = nx * dx
+        cos += ny * dy
+        cos += nz * dz
+        dist = None
+    b = out_b[rs]
+    if lo == 0 and hi == 1:
+        np.clip(cos, 0, 1, out=b)
+    else:
+        np.subtract(cos, np.float32(lo), out=b)
+        b *= np.float32(1 / (hi - lo))
+        np.clip(b, 0, 1, out=b)
+    if dist is not None:
+        dist *= np.float32(light.decay)
+        dist += 1
+        b /= dist
+    if shadow is not None:
+        b *= shadow[rs]
+    if want_spec:
+        if light.kind == "point":  # R_z = 2(n·l)n_z − l_z
+            rz = cos * nz
+            rz *= 2
+            rz -= lz * inv
         else:
-            dx, dy, dz = (np.float32(v) for v in where)
-            cos = nx * dx
-            cos += ny * dy
-            cos += nz * dz
-            inv = None
-        if lo == 0 and hi == 1:
-            b = np.clip(cos, 0, 1)
-        else:
-            b = cos - np.float32(lo)
-            b *= scale
-            np.clip(b, 0, 1, out=b)
-        weight = None
-        if kind == "point" and decay > 0:
-            dist = dist2 * inv
-            dist *= np.float32(decay)
-            dist += 1
-            weight = 1 / dist
-        if shadows is not None and shadows[i] is not None:
-            sh = shadows[i][rs]
-            weight = sh if weight is None else weight * sh
-        if weight is not None:
-            b *= weight
-        if colour[0] == colour[1] == colour[2]:
-            if t_grey is None:
-                t_grey = b * np.float32(colour[0])
-            else:
-                t_grey += b * np.float32(colour[0])
-        else:
-            for k in range(3):
-                t_rgb[:, :, k] += b * np.float32(colour[k])
-        if want_spec and light_spec:
-            # R_z = 2(n·l)n_z − l_z
-            if kind == "point":
-                rz = cos * nz
-                rz *= 2
-                rz -= lz * inv
-            else:
-                rz = cos * (2 * nz) - dz
-            np.maximum(rz, 0, out=rz)
-            hl = _power(rz, shininess)
-            if shadows is not None and shadows[i] is not None:
-                hl *= shadows[i][rs]
-            for k in range(3):
-                spec[:, :, k] += hl * np.float32(colour[k])
-    if t_grey is not None:
-        t_rgb += t_grey[:, :, None]
+            rz = cos * (2 * nz) - dz
+        np.maximum(rz, 0, out=rz)
+        hl = _power(rz, shininess)
+        if inp.inside is not None:
+            hl *= inp.inside[rs]  # a highlight only where there is an object
+        if shadow is not None:
+            hl *= shadow[rs]
+        out_s[rs] = hl
+
+
+def light_term(inp, light, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False, shadow=None):
+    """One light's colourless weight bᵢ·attenᵢ·shadowᵢ and its highlight over a region.
+
+    Returns
+    -------
+    b : (h, w) float32
+    spec : (h, w) float32 or None
+        max(Rᵢ_z, 0)^p·shadowᵢ, when `specular` and the light makes highlights.
+    """
+    lo, hi = style
+    h, w = inp.shape
+    want_spec = bool(specular) and light.specular
+    out_b = np.empty((h, w), np.float32)
+    out_s = np.empty((h, w), np.float32) if want_spec else None
+    _banded(h, lambda rs: _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shadow,
+                                      out_b, out_s))
+    return out_b, out_s
+
+
+def combine_terms(terms, lights, shape):
+    """T = Σ bᵢ·colourᵢ·Iᵢ and the highlight Σ specᵢ·colourᵢ·Iᵢ, (h, w, 3) float32 each."""
+    h, w = shape
+    out_t = np.zeros((h, w, 3), np.float32)
+    has_spec = any(s is not None for _, s in terms)
+    out_s = np.zeros((h, w, 3), np.float32) if has_spec else None
+
+    def run(rs):
+        for which, out in ((0, out_t), (1, out_s)):
+            if out is None:
+                continue
+            grey = None
+            target = out[rs]
+            for term, light in zip(terms, lights):
+                arr = term[which]
+                if arr is None:
+                    continue
+                colour = np.asarray(light.colour, np.float64) * light.intensity
+                a = arr[rs]
+                if colour[0] == colour[1] == colour[2]:
+                    if grey is None:
+                        grey = a * np.float32(colour[0])
+                    else:
+                        grey += a * np.float32(colour[0]) if colour[0] != 1 else a
+                else:
+                    for k in range(3):
+                        target[:, :, k] += a * np.float32(colour[k])
+            if grey is not None:
+                target += grey[:, :, None]
+
+    _banded(h, run)
+    return out_t, out_s
 
 
 def _power(x, p):
@@ -228,7 +266,7 @@ def _power(x, p):
 
 
 def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
-                  shadows=None):
+                  shadows=None, terms=None):
     """The bright weight T (SPEC §8) and, with `specular`, the highlight over a region.
 
     Parameters
@@ -244,27 +282,27 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
     specular : bool
     shadows : sequence of (h, w) float32 arrays or None, optional
         Per-light multipliers (shadowᵢ of SPEC §8); None or a None entry is 1.
+    terms : callable, optional
+        terms(i, light, build) -> (b, spec): where the per-light terms come from
+        (a cache; :class:`render.Compositor` keeps them so that dragging one light
+        recomputes that light alone). Default: build each.
 
     Returns
     -------
     T : (h, w, 3) float32
     spec : (h, w, 3) float32 or None
     """
-    lo, hi = style
-    prepared = _prepared(lights, at, layer_hw)
-    h, w = inp.shape
-    out_t = np.zeros((h, w, 3), np.float32)
-    want_spec = bool(specular) and any(light.specular for light in lights)
-    out_spec = np.zeros((h, w, 3), np.float32) if want_spec else None
-    if prepared:
-        bands = [slice(r, min(h, r + _BAND)) for r in range(0, h, _BAND)]
-        run = lambda rs: _band(inp, rs, prepared, lo, hi, shininess, want_spec, shadows, out_t, out_spec)  # noqa: E731
-        if len(bands) > 2:
-            list(_pool().map(run, bands))
-        else:
-            for rs in bands:
-                run(rs)
-    return out_t, out_spec
+    shadows = shadows or [None] * len(lights)
+    built = []
+    for i, light in enumerate(lights):
+        def build(light=light, shadow=shadows[i]):
+            return light_term(inp, light, at=at, layer_hw=layer_hw, style=style, shininess=shininess,
+                              specular=specular, shadow=shadow)
+        built.append(build() if terms is None else terms(i, light, build))
+    out_t, out_s = combine_terms(built, lights, inp.shape)
+    if specular and out_s is None:
+        out_s = np.zeros_like(out_t) if any(light.specular for light in lights) else None
+    return out_t, out_s
 
 
 def shaded_painting(inp, T, alpha_rgb):
@@ -275,17 +313,30 @@ def shaded_painting(inp, T, alpha_rgb):
     rgb : (h, w, 3) float32
     alpha : (h, w) float32
     """
-    d, b = inp.dark, inp.bright
-    rgb = b - d
-    rgb *= T
-    rgb += d
-    t_mean = np.clip(T.mean(axis=2), 0, 1)
-    alpha = inp.bright_alpha - inp.dark_alpha
-    alpha *= t_mean
-    alpha += inp.dark_alpha
-    if inp.control is not None:
-        alpha *= alpha_control(inp.control, alpha_rgb)
-    np.clip(alpha, 0, 1, out=alpha)
+    h, w = inp.shape
+    rgb = np.empty((h, w, 3), np.float32)
+    alpha = np.empty((h, w), np.float32)
+
+    def run(rs):
+        d, t = inp.dark[rs], T[rs]
+        out = rgb[rs]
+        np.subtract(inp.bright[rs], d, out=out)
+        out *= t
+        out += d
+        mean = t[:, :, 0] + t[:, :, 1]
+        mean += t[:, :, 2]
+        mean *= np.float32(1 / 3)
+        np.clip(mean, 0, 1, out=mean)
+        a = alpha[rs]
+        da = inp.dark_alpha[rs]
+        np.subtract(inp.bright_alpha[rs], da, out=a)
+        a *= mean
+        a += da
+        if inp.control is not None:
+            a *= alpha_control(inp.control[rs], alpha_rgb)
+        np.clip(a, 0, 1, out=a)
+
+    _banded(h, run)
     return rgb, alpha
 
 
