@@ -1,6 +1,7 @@
 """Render the README's gallery from the shipped samples, by running its commands.
 
     python samples/make_gallery.py          # updates docs/gallery/*.png
+    python samples/make_gallery.py --gif    # also remakes docs/gallery/bottle_circling.gif
 
 Every picture is made by the exact ``shapecomp`` command(s) the README prints
 under it (:data:`GALLERY`), run in-process; ``tests/test_gallery.py`` runs them
@@ -24,10 +25,13 @@ OUT = ROOT / "docs" / "gallery"
 #: how to assemble their outputs; the README's caption). "pass:NAME" takes that render pass
 #: from --passes out/NAME_passes instead of the composite; "strip:r0,r1,c0,c1" crops each
 #: command's output and sets them side by side.
+_LIT = ("shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png "
+        "--w 1 --specular --env-follows-light")
 GALLERY = {
-    "bottle": (["shapecomp samples/bottle/shape.png -o out/bottle.png"], None,
-               "the README's first command: the shipped bottle over the shipped photograph, "
-               "reflecting the shipped studio environment"),
+    "bottle": ([f"{_LIT} --light point:200,110,0.4 -o out/bottle.png"], None,
+               "the README's first command: the shipped bottle painted dark and bright "
+               "(samples/make_shading.py), lit by a point light at its upper left, over the shipped "
+               "photograph, reflecting the shipped studio environment, which follows the light"),
     "bottle_label": (["shapecomp samples/bottle/shape.png -f samples/bottle/foreground.png -o out/bottle_label.png"],
                      None, "with a painted foreground (the label) over the glass"),
     "bottle_frosted": (["shapecomp samples/bottle/shape.png --gloss 6 --translucency 3 -o out/bottle_frosted.png"],
@@ -47,7 +51,38 @@ GALLERY = {
     "wine": (["shapecomp samples/meshes/wine_bottle_shape.png --tint 0.55,0.05,0.1 --density 3 --scale 0.6 "
               "--at 200,0 -o out/wine.png"], None,
              "tinted glass: the mesh wine bottle, red where it is thick (Beer–Lambert)"),
+    "bottle_lights": ([f"{_LIT} --light point:{p} -o out/bottle_{n}.png"
+                       for n, p in (("left", "130,230,0.35"), ("top", "320,20,0.35"), ("right", "510,230,0.35"))],
+                      "strip:15,420,200,440",
+                      "painted shading (docs/shading.md): the same painted bottle under a light at its left, "
+                      "above it and at its right, cropped"),
 }
+
+
+#: The light-circling animation (docs/gallery/bottle_circling.gif): this command, cropped
+#: to the bottle (rows, columns) and written at half size.
+CIRCLING = (f"{_LIT} --light point:130,230,0.35 --sweep light_angle=0:330:12 --fps 6 -o out/bottle_circling.gif",
+            (15, 420, 200, 440))
+
+
+def circling_gif(path):
+    """Run :data:`CIRCLING` and write its frames, cropped and halved, as a looping GIF at `path`."""
+    import cv2
+    import imageio.v2 as imageio
+
+    from shapemaps.tools.shapecomp import main as shapecomp
+
+    command, (r0, r1, c0, c1) = CIRCLING
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "out").mkdir()
+        argv = [str(ROOT / a) if a.startswith("samples/") else str(Path(tmp) / a) if a.startswith("out/") else a
+                for a in shlex.split(command)[1:]]
+        if shapecomp(argv + ["-q"]) != 0:
+            raise RuntimeError(f"gallery command failed: {command}")
+        frames = imageio.mimread(argv[argv.index("-o") + 1])
+    small = [cv2.resize(np.ascontiguousarray(f[r0:r1, c0:c1, :3]), ((c1 - c0) // 2, (r1 - r0) // 2),
+                        interpolation=cv2.INTER_AREA) for f in frames]
+    imageio.mimsave(path, small, duration=1000 / 6, loop=0)
 
 
 def _strip(images, gap=4):
@@ -112,6 +147,10 @@ def main():
                 continue
         render.write_image(path, image, bits=8)
         print(f"{path}: written")
+    gif = OUT / "bottle_circling.gif"
+    if not gif.is_file() or "--gif" in sys.argv:
+        circling_gif(gif)
+        print(f"{gif}: written")
     if "--table" in sys.argv:
         print(readme_table())
 

@@ -189,3 +189,22 @@ def test_bad_scene_lights(files):
     (files / "scene.toml").write_text(many)
     assert shapecomp.main(["--scene", str(files / "scene.toml"), "-o", str(out)]) == 2
     assert not out.exists()
+
+
+def test_shipped_shading_samples():
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "samples"
+    sys.path.insert(0, str(root))
+    import make_shading
+
+    dark, bright, regions = make_shading.paint(render.read_shapemap(root / "bottle" / "shape.png"),
+                                               render.read_image(root / "bottle" / "foreground.png"))
+    for name, image in (("dark", dark), ("bright", bright), ("regions", regions)):
+        # the tracked 8-bit files are what the script paints (measured: 0.5/255, rounding)
+        assert np.abs(render.read_image(root / "bottle" / f"{name}.png") - image).max() <= 0.5 / 255 + 1e-6
+    scene = render.load_scene(root / "shading.toml")
+    assert len(scene.lights) == 2 and scene.layers[0].alpha_control.name == "regions.png"
+    out = render.render_scene(scene)
+    assert out.shape == (427, 640, 3) and np.isfinite(out).all()
