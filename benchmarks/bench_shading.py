@@ -27,6 +27,7 @@ import time
 import numpy as np
 
 import shapemaps.render as render
+from bench_composite import make_inputs as composite_inputs  # benchmarks/ is on sys.path when run
 
 SIZES = {"512": (512, 512), "1080p": (1080, 1920)}
 CASES = {
@@ -41,15 +42,7 @@ CASES = {
 
 
 def make_inputs(h, w):
-    r, c = np.mgrid[0:h, 0:w].astype(np.float32)
-    radius = 0.45 * min(h, w)
-    u = (c + 0.5 - w / 2) / radius
-    v = (h / 2 - r - 0.5) / radius
-    r2 = u * u + v * v
-    inside = (r2 < 1).astype(np.float32)
-    sm = np.dstack([u * inside, v * inside, np.sqrt(np.clip(1 - r2, 0, 1)), inside]).astype(np.float32)
-    bg = np.dstack([c / w, r / h, np.full_like(c, 0.5)]).astype(np.float32)
-    env = np.random.default_rng(0).random((256, 384, 3)).astype(np.float32)
+    sm, bg, env, _ = composite_inputs(h, w)  # the same ball and background as bench_composite.py
     dark = np.dstack([np.full((h, w, 3), 0.1, np.float32), np.full((h, w), 0.6, np.float32)])
     bright = np.dstack([np.full((h, w, 3), 0.9, np.float32), np.full((h, w), 0.9, np.float32)])
     return sm, bg, env, dark, bright
