@@ -95,7 +95,8 @@ def test_passes_recombine(files):
             "--alpha-control", files / "regions.png", "--alpha-rgb", "0.3,1,1", "--bits", "16"]
     assert run(files, *args, "--passes", folder, "-o", files / "out.png") == 0
     names = sorted(p.stem for p in folder.iterdir())
-    assert names == sorted(PASS_ORDER + SHADING_PASSES)
+    assert names == sorted(PASS_ORDER + ("diffuse", "bright_weight", "specular"))  # no shadows asked for
+    assert set(names) <= set(PASS_ORDER + SHADING_PASSES)
     p = {n: render.read_image(folder / f"{n}.png") for n in names}
     grey = lambda k: p[k] if p[k].ndim == 2 else p[k][..., 0]  # noqa: E731
     c, f, a = (grey(k)[..., None] for k in ("coverage", "fresnel", "alpha"))
