@@ -44,7 +44,9 @@ def _has_gl():
 
 
 def _has_krita():
-    return shutil.which("krita") is not None and shutil.which("xvfb-run") is not None
+    # kritarunner's scripts import PyQt5 from Debian's python3-pyqt5
+    return (all(shutil.which(p) for p in ("krita", "kritarunner", "xvfb-run", "xauth"))
+            and Path("/usr/lib/python3/dist-packages/PyQt5").is_dir())
 
 
 #: marker -> (is it there?, what installs it)
@@ -52,7 +54,7 @@ REQUIREMENTS = {
     "browser": (lambda: chromium_path() is not None,
                 "Chromium: " + _APT.format("chromium") + ", or set SHAPEMAPS_CHROMIUM to a Chromium binary"),
     "gl": (_has_gl, "Mesa's offscreen OpenGL (EGL): " + _APT.format("libegl1 libegl-mesa0 libgl1-mesa-dri")),
-    "krita": (_has_krita, "Krita under Xvfb: " + _APT.format("krita xvfb xauth")),
+    "krita": (_has_krita, "Krita under Xvfb: " + _APT.format("krita xvfb xauth python3-pyqt5")),
 }
 
 

@@ -107,7 +107,9 @@ def test_ora_output_reads_back_with_zipfile_and_xml(files, bg, depth):
     assert np.array_equal(decode(merged)[..., :3], plain) and (decode(merged)[..., 3] == 2**depth - 1).all()
     fg = decode(data["foreground"])
     assert fg.shape == (H, W, 4)
-    assert np.array_equal(fg[..., 3], decode(data["alpha"]))  # the foreground carries the alpha pass
+    alpha = decode(data["alpha"])
+    assert alpha.ndim == (3 if depth == 16 else 2)  # 16-bit grey passes are RGB, where the sRGB profile belongs
+    assert np.array_equal(fg[..., 3], alpha[..., 0] if alpha.ndim == 3 else alpha)  # the foreground carries α
 
 
 def decode(blob):

@@ -461,7 +461,8 @@ def write_ora(path, layers, *, size=None, bits=8, whole=False):
     The zip holds ``mimetype`` first and uncompressed, ``stack.xml``, one
     PNG per layer in ``data/``, ``mergedimage.png`` (the shown layers
     flattened) and ``Thumbnails/thumbnail.png`` (at most 256 px, 8-bit), as
-    OpenRaster 0.0.5 requires. 16-bit PNGs carry an sRGB ICC profile. Krita,
+    OpenRaster 0.0.5 requires. 16-bit PNGs carry an sRGB ICC profile (grey
+    16-bit layers are written as RGB, where that profile belongs). Krita,
     GIMP and MyPaint read it.
 
     Examples
@@ -484,7 +485,10 @@ def write_ora(path, layers, *, size=None, bits=8, whole=False):
     entries = []
 
     def png(image):
-        deep = bits == 16 if np.asarray(image).dtype.kind == "f" else np.asarray(image).dtype == np.uint16
+        image = np.asarray(image)
+        deep = bits == 16 if image.dtype.kind == "f" else image.dtype == np.uint16
+        if deep and (image.ndim == 2 or image.shape[2] in (1, 2)):
+            image = _rgba(image)[..., :3 if image.ndim == 2 or image.shape[2] == 1 else 4]  # an RGB profile
         return _encode_png(image, bits, icc=srgb_icc() if deep else None)
 
     for i, (parent, layer) in enumerate(_stacks(stack, layers)):
@@ -576,7 +580,8 @@ def write_psd(path, layers, *, size=None, bits=8):
 
     Float images are written at `bits` (8 or 16), integer ones must match it;
     grey layers become RGB. Groups (one level, as in :func:`write_ora`) are
-    written as PSD groups; psd-tools composites the merged image. Krita, GIMP and Photoshop read it.
+    written as PSD groups; psd-tools composites the merged image. A 16-bit
+    file carries an sRGB ICC profile (image resource 1039). Krita, GIMP and Photoshop read it.
 
     Examples
     --------
@@ -617,6 +622,11 @@ def write_psd(path, layers, *, size=None, bits=8):
         psd.remove(group)  # psd-tools puts the new group on top; it goes where its layers were
         psd.insert(at, group)
         group.visible = any(lay.shown for lay in layers if lay.groups[:1] == (name,))
+    if bits == 16:  # without a profile Krita reads a 16-bit PSD as linear light (off by up to 73 levels)
+        from psd_tools.constants import Resource
+        from psd_tools.psd.image_resources import ImageResource
+
+        psd.image_resources[Resource.ICC_PROFILE] = ImageResource(key=Resource.ICC_PROFILE.value, data=srgb_icc())
     with atomic_path(path) as tmp:  # psd-tools writes the merged image from the layers
         psd.save(tmp)
 
