@@ -245,6 +245,23 @@ class Compositor:
         return image
 
     # -- caches --------------------------------------------------------------
+    #: Cache kinds that depend on the background and environment only, never on the layer.
+    PLATE_CACHES = ("linear-background", "linear-environment", "pyramid-background", "pyramid-environment")
+
+    def share_plate(self, other):
+        """Use `other`'s caches of the background and environment (:data:`PLATE_CACHES`).
+
+        For a sequence of layers over one plate (a batch): build the blur
+        pyramids once. Both must hold the very same background and
+        environment arrays. Returns self.
+        """
+        if other.background is not self.background or other.environment is not self.environment:
+            raise ValueError("share_plate needs the same background and environment arrays")
+        for kind in self.PLATE_CACHES:
+            if kind in other._cache:
+                self._cache[kind] = other._cache[kind]
+        return self
+
     def _cached(self, kind, key, build):
         """Memoise `build()` under (kind, key), keeping the last two keys of each kind.
 

@@ -347,3 +347,139 @@ def test_messages_name_the_output_not_the_temporary_file(tmp_path):
         with atomic_path(tmp_path / "out.png") as tmp:
             raise render.ShapemapError(f"{tmp}: cannot encode")
     assert str(info.value) == f"{tmp_path / 'out.png'}: cannot encode"
+
+
+# -- batches: overlap, one plate, dead workers, a dead parent (item 7; issue 14) ---------------
+def _lens(k, h=40, w=48):
+    v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+    r = np.hypot(u - 16 - 3 * k, v - 20) / 12
+    inside = r < 1
+    return render.ShapeMap.from_channels(np.where(inside, (u - 16 - 3 * k) / 12, 0), np.where(inside, (20 - v) / 12, 0),
+                                         np.sqrt(np.clip(1 - r**2, 0, 1)), np.clip((1 - r) * 6, 0, 1))
+
+
+def test_batches_with_overlap_and_one_plate_write_the_same_bytes_as_serial_ones(tmp_path, monkeypatch):
+    from shapemaps.tools import batch
+
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    for k in range(6):
+        render.write_shapemap(shots / f"s{k}.png", _lens(k))
+    rng = np.random.default_rng(5)
+    render.write_image(tmp_path / "plate.png", rng.random((48, 56, 3)).astype(np.float32))
+    render.write_image(tmp_path / "env.png", rng.random((20, 20, 3)).astype(np.float32))
+    common = ["-b", str(tmp_path / "plate.png"), "-e", str(tmp_path / "env.png"), "--gloss", "1",
+              "--translucency", "1", "-q"]
+    outs = {}
+    for label, threads, jobs in (("serial", 1, "1"), ("overlap", 2, "1"), ("jobs2", 2, "2")):
+        monkeypatch.setattr(batch, "IO_THREADS", threads)
+        out = tmp_path / label
+        assert shapecomp.main([str(shots), "-o", str(out), "--jobs", jobs, *common]) == 0
+        outs[label] = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert len(outs["serial"]) == 6 and outs["serial"] == outs["overlap"] == outs["jobs2"]
+    for k in (0, 5):  # and a fresh process-free single run (no plate reused) agrees
+        assert shapecomp.main([str(shots / f"s{k}.png"), "-o", str(tmp_path / f"one{k}.png"), *common]) == 0
+        assert (tmp_path / f"one{k}.png").read_bytes() == outs["serial"][f"s{k}_comp.png"]
+
+
+def crash_on_a(args):
+    """A toy tool whose process dies on one input (a segfault in a native library, the OOM killer)."""
+    if Path(args.input).read_text() == "crash":
+        import os
+
+        os._exit(3)
+    from shapemaps.render._io import atomic_write_bytes
+
+    atomic_write_bytes(args.output, b"ok")
+    return 0
+
+
+def test_a_dead_workers_inputs_are_retried_once_and_written_ones_reported_as_written(tmp_path, capsys):
+    import argparse
+
+    from shapemaps.tools import batch
+
+    for name in "abcdef":
+        (tmp_path / f"{name}.txt").write_text("crash" if name == "a" else "fine")
+    parser = argparse.ArgumentParser(prog="toy")
+    parser.add_argument("input", nargs="+")
+    parser.add_argument("-o", "--output")
+    batch.add_batch_args(parser)
+    args = parser.parse_args([str(tmp_path / "*.txt"), "-o", str(tmp_path / "o"), "--jobs", "2", "--out-ext", ".txt"])
+    assert batch.run_batch(args, crash_on_a, "_x", extensions=None) == 1
+    err = capsys.readouterr().err
+    assert "a.txt: its worker process died twice" in err and "1 of 6 inputs failed" in err
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [f"{n}_x.txt" for n in "bcdef"]
+
+
+SLOW = '''
+import sys, time
+from pathlib import Path
+from shapemaps.render._io import atomic_write_bytes
+def slow(args):
+    time.sleep(60)
+    atomic_write_bytes(args.output, b"late")
+    return 0
+if __name__ == "__main__":
+    import argparse
+    from shapemaps.tools import batch
+    p = argparse.ArgumentParser(prog="toy")
+    p.add_argument("input", nargs="+")
+    p.add_argument("-o", "--output")
+    batch.add_batch_args(p)
+    args = p.parse_args(sys.argv[1:])
+    import toyslow
+    raise SystemExit(batch.run_batch(args, toyslow.slow, "_x", extensions=None))
+'''
+
+
+def _descendants(pid):
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = [int(c) for t in Path(f"/proc/{p}/task").iterdir()
+                    for c in (t / "children").read_text().split()]
+        except OSError:
+            kids = []
+        found += kids
+        todo += kids
+    return found
+
+
+def _alive(pid):
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("how", ["TERM", "KILL"])
+def test_workers_end_when_the_parent_dies(tmp_path, how):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "toyslow.py").write_text(SLOW)
+    for name in "abcd":
+        (tmp_path / f"{name}.txt").write_text("x")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "toyslow.py"), *[str(tmp_path / f"{n}.txt") for n in "abcd"],
+                             "-o", str(tmp_path / "o"), "--jobs", "2", "--out-ext", ".txt"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    kids = []
+    while len(kids) < 3 and time.monotonic() < deadline:  # two workers and the resource tracker
+        time.sleep(0.5)
+        kids = _descendants(proc.pid)
+    assert len(kids) >= 2, kids
+    proc.send_signal(signal.SIGTERM if how == "TERM" else signal.SIGKILL)
+    proc.wait(30)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.2)
+    alive = [k for k in kids if _alive(k)]
+    assert not alive, alive
+    assert not list((tmp_path / "o").iterdir())  # nothing half-written, no temp file

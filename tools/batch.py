@@ -67,7 +67,7 @@ def add_batch_args(parser):
     """
     parser.set_defaults(batch_prog=parser.prog)
     g = parser.add_argument_group(
-        "batches", "several inputs, a folder, a glob or a numbered sequence (frame_%%04d.png) make a "
+        "batches", "several inputs, a folder, a glob or a numbered sequence (frame_%04d.png) make a "
         "batch: -o is then an output folder and each input NAME.EXT becomes NAME<suffix>.png there")
     where = g.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=_jobs, default=1, metavar="N",
@@ -428,7 +428,7 @@ def _worker_init(parent=None):
         _watch_parent(parent)
 
 
-def run_many(handler, runs, threads=IO_THREADS):
+def run_many(handler, runs, threads):
     """``run_one`` over `runs` with `threads` in flight; Results in completion order (a list)."""
     if threads <= 1 or len(runs) == 1:
         return [run_one(handler, name, ns) for name, ns in runs]
@@ -479,7 +479,8 @@ def _stop(pool):
         proc.join(5)
 
 
-def _local(handler, runs, jobs, threads=IO_THREADS):
+def _local(handler, runs, jobs, threads=None):
+    threads = IO_THREADS if threads is None else threads
     if jobs <= 1 or len(runs) == 1:
         yield from _threads_local(handler, runs, threads)
         return

@@ -37,15 +37,19 @@ def sigterm_unwinds():
 
 
 def written_since(mark):
-    """What this process has written since ``len(WRITTEN)`` was `mark`, in one phrase."""
+    """What this process has written since ``len(WRITTEN)`` was `mark`, in one phrase.
+
+    >>> written_since(10 ** 9)
+    'nothing written'
+    """
     from ..render._io import WRITTEN
 
-    done = WRITTEN[mark:]
+    done = sorted(WRITTEN[mark:])
     if not done:
-        return "nothing was written"
+        return "nothing written"
     if len(done) == 1:
-        return f"1 file was written: {done[0]}"
-    return f"{len(done)} files were written: {done[0]} ... {done[-1]}"
+        return f"1 file written: {done[0]}"
+    return f"{len(done)} files written: {done[0]} ... {done[-1]}"
 
 
 def run_cli(parser, handler, argv=None):

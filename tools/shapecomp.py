@@ -1,6 +1,9 @@
 """`shapecomp`: composite a shape-mapped layer (or a scene) over a background."""
 
 import argparse
+import os
+import sys
+import threading
 from pathlib import Path
 
 from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor, resolve_params
@@ -16,7 +19,7 @@ from .sequence import MAX_FPS, MOVIE_SUFFIXES, frame_name, parse_sweep, swept_li
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
-from .paintfiles import PASS_ORDER, WRITERS, is_paintfile, refuse_kra, shapecomp_painting, sidecar_path, write_passes
+from .paintfiles import PASS_ORDER, SHADING_PASSES, WRITERS, is_paintfile, refuse_kra, shapecomp_painting, sidecar_path, write_passes
 from .clitools import IMAGE_OUTPUTS, colour, make_parser, pair, progress, run_cli
 
 EPILOG = """\
@@ -250,6 +253,7 @@ def _files(args):
     else:
         inputs = [args.shape, args.background or DEFAULT_BACKGROUND, args.environment or DEFAULT_ENVIRONMENT,
                   args.foreground, args.gloss_map]
+    inputs += [getattr(args, k, None) for k in ("dark", "bright", "alpha_control")]
     suffix = Path(args.output).suffix.lower()
     outputs, folders = [("-o", args.output, MOVIE_SUFFIXES if args.sweep else (*IMAGE_OUTPUTS, *WRITERS))], []
     if args.sweep and not suffix:
@@ -257,7 +261,7 @@ def _files(args):
         outputs = [("--sweep -o", Path(args.output) / frame_name(i)) for i in range(count)]
         folders.append(args.output)
     if args.passes:
-        outputs += [("--passes", Path(args.passes) / f"{name}.png") for name in PASS_ORDER]
+        outputs += [("--passes", Path(args.passes) / f"{name}.png") for name in PASS_ORDER + SHADING_PASSES]
         folders.append(args.passes)
     return inputs, outputs, folders
 
@@ -292,8 +296,9 @@ def _run(args):
     for path in inputs:
         if path is not None and not Path(path).is_file():
             raise ShapemapError(f"{path}: no such file")
-    comp = Compositor(args.shape, background, environment, args.foreground, dark=args.dark, bright=args.bright,
-                      alpha_control=args.alpha_control)
+    comp = over_plate(background, environment,
+                      lambda bg, env: Compositor(args.shape, bg, env, args.foreground, dark=args.dark,
+                                                 bright=args.bright, alpha_control=args.alpha_control))
     params = _params(args)
     if args.suggest_a:
         params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None)
@@ -301,6 +306,31 @@ def _run(args):
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
     bits = args.bits or image_bits(background)
     return _output(args, comp, params, bits, inputs)
+
+
+_PLATE = threading.local()
+
+
+def _file_key(path):
+    st = os.stat(path)
+    return os.path.realpath(path), st.st_mtime_ns, st.st_size
+
+
+def over_plate(background, environment, make):
+    """``make(background, environment)`` -> Compositor, sharing the last one's plate when the files are the same.
+
+    A batch of shape maps over one plate (or a sequence whose plate does not
+    change) then reads the background and the environment and builds their
+    blur pyramids once per thread, not once per frame (issue 14). Each thread
+    keeps its own last plate; a file that changed on disk is read again.
+    """
+    key = (_file_key(background), _file_key(environment))
+    last = getattr(_PLATE, "last", None)
+    if last is not None and last[0] == key:
+        return make(last[1].background, last[1].environment).share_plate(last[1])
+    comp = make(background, environment)
+    _PLATE.last = (key, comp)
+    return comp
 
 
 def _output(args, comp, params, bits, inputs):
@@ -344,7 +374,19 @@ def main(argv=None):
 
 
 def _batch(args):
-    """One composite, or a batch of them (render.batch): NAME.png -> NAME_comp.png."""
+    """One composite, or a batch of them (render.batch): NAME.png -> NAME_comp.png; says what it
+    wrote unless -q."""
+    from ..render._io import WRITTEN
+    from .clitools import written_since
+
+    mark = len(WRITTEN)
+    status = _run_batch(args)
+    if status == 0 and not args.quiet:
+        print(f"shapecomp: {written_since(mark)}", file=sys.stderr)
+    return status
+
+
+def _run_batch(args):
     return run_batch(args, _run, "_comp", input="shape", paired=("background",), also={"passes": ""},
                      files=_files, check=_check)
 

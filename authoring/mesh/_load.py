@@ -75,6 +75,8 @@ def _read(path):
         scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:  # parsers raise anything on corrupt input
         first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        if isinstance(exc, ImportError):  # trimesh guesses a corrupt file's text encoding with an
+            first = f"not a valid {kind.upper()} file"  # optional module (charset_normalizer)
         raise ShapemapError(f"{path}: cannot read the mesh ({first})") from exc
     # trimesh's processing would silently drop NaN vertices: check before it runs
     for geom in scene.geometry.values():
