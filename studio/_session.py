@@ -232,7 +232,8 @@ class Studio:
                         "reflection": list(render.REFLECTION_MODES),
                         "edge": list(render.EDGE_MODES),
                         "optics": list(render.OPTICS_MODES),
-                        "back": list(render.BACK_MODES)},
+                        "back": list(render.BACK_MODES),
+                        "shadow_height": ["thickness", "field"]},
             "inputs": {slot: None if i is None else {"name": i.name, "width": i.size[0], "height": i.size[1],
                                                     "bits": i.bits}
                        for slot, i in inputs.items()},

@@ -19,7 +19,8 @@ COLORMAPS = {
     "grey": [(0.0, "#000000"), (1.0, "#ffffff")],
 }
 
-#: name -> (label, colour map, unit); ranges are fixed except the offset's (0 to its maximum).
+#: name -> (label, colour map, unit); ranges are fixed except the offset's (0 to its maximum)
+#: and the curl's (symmetric, :func:`symmetric_range`).
 VIEWS = {
     "composite": ("composite", None, ""),
     "lights": ("lights only (the bright weight T over black)", None, ""),
@@ -29,6 +30,7 @@ VIEWS = {
     "coverage": ("coverage c", "grey", ""),
     "f": ("Fresnel weight f", "sequential", ""),
     "offset": ("refraction offset |a·d·s·m·(x, y)|", "sequential", "px"),
+    "curl": ("curl of the field (0: a real surface)", "diverging", "/ shorter side"),
 }
 _FIXED_RANGES = {"x": (-1.0, 1.0), "y": (-1.0, 1.0), "d": (0.0, 1.0), "coverage": (0.0, 1.0), "f": (0.0, 1.0)}
 
@@ -46,6 +48,19 @@ def colormap_lut(name, size=256):
     rgb = np.array([[int(h[i:i + 2], 16) / 255 for i in (1, 3, 5)] for _, h in stops])
     t = np.linspace(0, 1, size)
     return np.stack([np.interp(t, pos, rgb[:, k]) for k in range(3)], axis=1).astype(np.float32)
+
+
+def symmetric_range(values, floor=0.05):
+    """(−R, R) with R the 99th percentile of |values| (at least `floor`): a diverging map's range.
+
+    Examples
+    --------
+    >>> symmetric_range(np.array([0.0, 0.01]))
+    (-0.05, 0.05)
+    """
+    top = float(np.percentile(np.abs(values), 99)) if np.size(values) else 0.0
+    top = max(top, floor)
+    return -top, top
 
 
 def colorize(values, lo, hi, cmap):
@@ -125,10 +140,14 @@ def false_colour(view, shape, background, params, *, fresnel=None, unit=1.0):
         values = fresnel
     elif view == "offset":
         values = place(offset_length(shape, params, unit=unit), hw, at, tile)
+    elif view == "curl":
+        values = place(render.field_curl(shape, w=params["w"]), hw, at, tile)
     else:
         values = place({"x": shape.x, "y": shape.y, "d": shape.d, "coverage": shape.c}[view], hw, at, tile)
     if view in _FIXED_RANGES:
         lo, hi = _FIXED_RANGES[view]
+    elif view == "curl":
+        lo, hi = symmetric_range(values[cov > 0])
     else:
         lo, hi = 0.0, float(values[cov > 0].max()) if (cov > 0).any() else 1.0
         hi = hi if hi > 0 else 1.0

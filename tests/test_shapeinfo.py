@@ -83,3 +83,22 @@ def test_batch(tmp_path, capsys):
     written = json.loads((tmp_path / "info" / "b_info.json").read_text())
     assert written["convention"] == "directx"
     assert (tmp_path / "curl" / "a_curl.png").is_file()
+
+
+def test_studio_curl_view():
+    from pathlib import Path
+
+    import shapemaps.render as render
+    from shapemaps.studio._views import VIEWS, false_colour
+
+    assert "curl" in VIEWS and len(VIEWS) == 8  # the composite and seven false-colour views
+    samples = Path(__file__).resolve().parents[1] / "samples"
+    bg = np.full((300, 300, 3), 0.5, np.float32)
+    params = render.resolve_params({"at": (20, 20)})
+    ranges = {}
+    for name in ("sphere", "impossible"):
+        sm = render.read_shapemap(samples / name / "shape.png")
+        image, ranges[name] = false_colour("curl", sm, bg, params)
+        assert image.shape == (300, 300, 3)
+    assert ranges["sphere"] == (-0.05, 0.05)  # the floor: its curl is all but zero
+    assert ranges["impossible"][1] > 2  # measured 2.66

@@ -154,13 +154,11 @@ def picture(values, inside, *, kind, span=None):
     import cv2
     import numpy as np
 
-    from ..studio._views import colorize
+    from ..studio._views import colorize, symmetric_range
 
     if kind == "curl":
-        vals = np.abs(values[inside])
-        top = float(np.percentile(vals, 99)) if vals.size else 0.0
-        top = max(top, 0.05) if span is None else float(span)
-        lo, hi, cmap, label = -top, top, "diverging", "curl per shorter side"
+        lo, hi = symmetric_range(values[inside]) if span is None else (-float(span), float(span))
+        cmap, label = "diverging", "curl per shorter side"
     else:
         hi = max(float(values.max()), 1e-6)
         lo, cmap, label = 0.0, "sequential", "height px"
