@@ -315,8 +315,8 @@ class Compositor:
         work = bg[region].copy()
         darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
         if darken is not None:
-            out *= darken[:, :, None]
-            work *= darken[region][:, :, None]
+            cv2.multiply(out, darken, dst=out)
+            cv2.multiply(work, darken[region], dst=work)
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:

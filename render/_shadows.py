@@ -130,7 +130,7 @@ def directional_visibility(height, direction, *, radius=0.0, bias=BIAS):
     theta = math.atan2(lz, flat)
     alpha = math.atan(max(0.0, float(radius)))
     slope = math.tan(max(theta - alpha, -1.55)) if alpha > 0 else math.tan(theta)
-    # the sweep runs along the rows of a turned grid: k (columns) away from the light, s across
+    # the sweep runs down the columns of a turned grid: k (rows) away from the light, s across
     ac, ar = -lx / flat, ly / flat  # away from the light in (col, row); rows grow downwards, y up
     pc, pr = -ar, ac
     K = int(math.ceil(abs(w * ac) + abs(h * ar))) + 4
@@ -139,66 +139,77 @@ def directional_visibility(height, direction, *, radius=0.0, bias=BIAS):
     kc, sc = (K - 1) / 2, (S - 1) / 2
     # whole-pixel offsets, so that a light along an axis resamples nothing
     tx, ty = round(cx - kc * ac - sc * pc), round(cy - kc * ar - sc * pr)
-    to_src = np.array([[ac, pc, tx], [ar, pr, ty]], np.float64)  # (k, s) -> (col, row)
+    to_src = np.array([[pc, ac, tx], [pr, ar, ty]], np.float64)  # (s, k) -> (col, row)
     # G = H + k·slope, built on the layer (k is affine in col and row), then turned
     g = height + (np.float32(slope * ac) * (np.arange(w, dtype=np.float32) - np.float32(tx)))[None, :]
     g += (np.float32(slope * ar) * (np.arange(h, dtype=np.float32) - np.float32(ty)))[:, None]
-    rot = cv2.warpAffine(g, to_src, (K, S), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                         borderMode=cv2.BORDER_REPLICATE)
-    across = np.arange(S, dtype=np.float64)
-    _before_entry(rot, tx + across * pc, ty + across * pr, ac, ar, w, h)
-    vis, track = _sweep(rot, bias, track=alpha > 0)
+    padded, mask = _padded(g)
+    shifted = to_src + [[0, 0, _PAD], [0, 0, _PAD]]
+    rot = cv2.warpAffine(padded, shifted, (S, K), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    inside = cv2.warpAffine(mask, shifted, (S, K), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    vis, track = _sweep(rot, inside, bias, track=alpha > 0)
     if track is not None:
-        ss, kk, excess, dist = track
+        kk, ss, excess, dist = track
         need = np.float32(slope) + excess / dist  # the slope that clears the occluder
         vis = np.ones(rot.shape, np.float32)
-        vis[ss, kk] = _disk_above((np.arctan(need) - np.float32(theta)) / np.float32(alpha))
-    out = cv2.warpAffine(vis, to_src, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        vis[kk, ss] = _disk_above((np.arctan(need) - np.float32(theta)) / np.float32(alpha))
+    out = cv2.warpAffine(vis, to_src, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                         borderValue=255 if vis.dtype == np.uint8 else 1)
     return out if out.dtype == np.float32 else out.astype(np.float32) * np.float32(1 / 255)
 
 
-def _before_entry(g, oc, orow, dc, dr, w, h):
-    """Set each row of `g` to −∞ before its line enters the layer (outside points never occlude).
+_PAD = 2
 
-    Row s of `g` samples the layer along (oc[s] + k·dc, orow[s] + k·dr), k = 0, 1, …
-    (a scalar or per-row direction); the layer is [−½, w − ½] × [−½, h − ½].
+
+def _padded(a):
+    """`a` with a border of :data:`_PAD` edge pixels, and a uint8 mask of the original (255).
+
+    Resampled with a constant border (OpenCV's replicate border is 10x slower),
+    the edge pixels still interpolate against their own values.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lows = []
-        for o, d, size in ((oc, dc, w), (orow, dr, h)):
-            d = np.broadcast_to(np.asarray(d, np.float64), o.shape)
-            a, b = (-0.5 - o) / d, (size - 0.5 - o) / d
-            lo = np.where(d == 0, np.where((o >= -0.5) & (o <= size - 0.5), -np.inf, np.inf), np.minimum(a, b))
-            lows.append(lo)
-    entry = np.ceil(np.maximum(lows[0], lows[1]) - 1e-9)
-    entry = np.clip(np.nan_to_num(entry, nan=g.shape[1], posinf=g.shape[1], neginf=0), 0, g.shape[1])
-    mask = np.arange(g.shape[1])[None, :] < entry[:, None]
-    np.copyto(g, _FAR, where=mask)
+    padded = cv2.copyMakeBorder(a, _PAD, _PAD, _PAD, _PAD, cv2.BORDER_REPLICATE)
+    mask = np.zeros(padded.shape, np.uint8)
+    mask[_PAD:-_PAD, _PAD:-_PAD] = 255
+    return padded, mask
 
 
-def _sweep(g, bias, *, lift=None, track=False):
-    """The running-maximum test along the rows of `g` (see the module docstring).
+def _running_max(a):
+    """The running maximum down the rows of `a`, in place.
 
-    Samples before a row enters the layer are −∞ (:func:`_before_entry`).
-    `lift` (1, n), if given, turns the excess of `g` into pixels for the bias
+    Row by row: each step is one vectorised maximum of two rows, 5x quicker
+    than ``np.maximum.accumulate`` along either axis (measured at 2200x1820).
+    """
+    for i in range(1, a.shape[0]):
+        np.maximum(a[i - 1], a[i], out=a[i])
+    return a
+
+
+def _sweep(g, inside, bias, *, lift=None, track=False):
+    """The running-maximum test down the columns of `g` (see the module docstring).
+
+    Samples outside the layer (`inside` = 0) never occlude and are lit.
+    `lift` (n, 1), if given, turns the excess of `g` into pixels for the bias
     test (point lights). Returns ``lit`` (uint8, 255 = lit) and, with
     `track`, the shadowed samples' (rows, columns, excess of g over them,
     distance in samples to their occluder).
     """
-    run = np.maximum.accumulate(g, axis=1)  # along rows: 3x quicker than down columns
+    np.copyto(g, _FAR, where=inside == 0)
+    run = _running_max(g.copy())
     excess = np.empty_like(g)
-    excess[:, 0] = _FAR
-    cv2.subtract(run[:, :-1], g[:, 1:], dst=excess[:, 1:])
+    excess[0] = _FAR
+    cv2.subtract(run[:-1], g[1:], dst=excess[1:])
     lit = cv2.compare(excess if lift is None else excess * lift, float(bias), cv2.CMP_LE)
+    cv2.max(lit, cv2.bitwise_not(inside), dst=lit)
     if not track:
         return lit, None
     # where the running maximum was last taken: the occluder of each pixel
-    k = np.arange(g.shape[1], dtype=np.int32)[None, :]
-    where = np.where(g >= run, k, np.int32(0))
-    np.maximum.accumulate(where, axis=1, out=where)
-    ss, kk = np.nonzero(lit == 0)
-    dist = (kk - where[ss, kk - 1]).astype(np.float32)
-    return lit, (ss, kk, excess[ss, kk], np.maximum(dist, 1))
+    k = np.arange(g.shape[0], dtype=np.int32)[:, None]
+    where = _running_max(np.where(g >= run, k, np.int32(0)))
+    kk, ss = np.nonzero(lit == 0)
+    dist = (kk - where[kk - 1, ss]).astype(np.float32)
+    return lit, (kk, ss, excess[kk, ss], np.maximum(dist, 1))
 
 
 def point_visibility(height, position, *, radius=0.0, bias=BIAS):
@@ -246,7 +257,7 @@ def point_visibility(height, position, *, radius=0.0, bias=BIAS):
         nc = min(max(lc, -0.5), w - 0.5)
         nr = min(max(lr, -0.5), h - 0.5)
         r_min = max(0.0, math.hypot(nc - lc, nr - lr) - 1)
-    # Polar grid: rows are rays (angle), columns radii (1 px steps). Angular step: 1 px at
+    # Polar grid: columns are rays (angle), rows radii (1 px steps). Angular step: 1 px at
     # the farthest point, but at most h + w rays (about one per two pixels of the layer's rim).
     n_r = int(math.ceil(r_max - r_min)) + 2
     n_a = max(8, min(int(math.ceil(span * r_max)), h + w))
@@ -254,24 +265,27 @@ def point_visibility(height, position, *, radius=0.0, bias=BIAS):
     phis = phi0 + (np.arange(n_a, dtype=np.float64) + 0.5) * d_phi
     r0 = math.floor(r_min)
     radii = r0 + np.arange(n_r, dtype=np.float64)
-    cos_p, sin_p = np.cos(phis)[:, None], np.sin(phis)[:, None]
-    map_c = (lc + radii[None, :] * cos_p).astype(np.float32)
-    map_r = (lr + radii[None, :] * sin_p).astype(np.float32)
-    polar = cv2.remap(height, map_c, map_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    inv_r = (1 / np.maximum(radii, 0.5)).astype(np.float32)[None, :]
+    cos_p, sin_p = np.cos(phis)[None, :], np.sin(phis)[None, :]
+    map_c = (lc + radii[:, None] * cos_p).astype(np.float32)
+    map_r = (lr + radii[:, None] * sin_p).astype(np.float32)
+    padded, mask = _padded(height)
+    map_c += np.float32(_PAD)
+    map_r += np.float32(_PAD)
+    polar = cv2.remap(padded, map_c, map_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    inside = cv2.remap(mask, map_c, map_r, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    inv_r = (1 / np.maximum(radii, 0.5)).astype(np.float32)[:, None]
     g = cv2.multiply(cv2.subtract(polar, float(lz - rho)), np.broadcast_to(inv_r, polar.shape).copy())
-    _before_entry(g, lc + r0 * cos_p[:, 0], lr + r0 * sin_p[:, 0], cos_p[:, 0], sin_p[:, 0], w, h)
-    r_row = np.maximum(radii, 0.5).astype(np.float32)[None, :]
-    vis, track = _sweep(g, bias, lift=r_row, track=rho > 0)
+    r_row = np.maximum(radii, 0.5).astype(np.float32)[:, None]
+    vis, track = _sweep(g, inside, bias, lift=r_row, track=rho > 0)
     if track is not None:
         # the ray from the point (r_p) over its occluder (r_b) meets the light's axis at
         # z_need = z_low + r_p·r_b·excess/(r_p − r_b), excess in g = (H − z_low)/r
-        aa, kk, excess, dist = track
-        r_p = r_row[0, kk]
+        kk, aa, excess, dist = track
+        r_p = r_row[kk, 0]
         r_b = np.maximum(r_p - dist, np.float32(0.5))
         z_need = np.float32(lz - rho) + r_p * r_b * excess / dist
-        vis = np.ones(g.shape, np.float32)
-        vis[aa, kk] = _disk_above((z_need - np.float32(lz)) / np.float32(rho))
+        vis = np.ones(g.shape, np.float32)  # outside: lit
+        vis[kk, aa] = _disk_above((z_need - np.float32(lz)) / np.float32(rho))
     # back to the layer: each pixel's angle and radius on the polar grid
     jj = np.arange(w, dtype=np.float32)[None, :] - np.float32(lc)
     ii = np.arange(h, dtype=np.float32)[:, None] - np.float32(lr)
@@ -279,13 +293,14 @@ def point_visibility(height, position, *, radius=0.0, bias=BIAS):
     ang -= np.float32(phi0)
     if above:
         ang = np.mod(ang, np.float32(2 * math.pi))
-        vis = np.vstack([vis[-1:], vis, vis[:1]])  # the seam at ±π
-        rows = ang / np.float32(d_phi) + np.float32(0.5)
+        vis = np.hstack([vis[:, -1:], vis, vis[:, :1]])  # the seam at ±π
+        col = ang / np.float32(d_phi) + np.float32(0.5)
     else:
         ang = np.mod(ang + np.float32(math.pi), np.float32(2 * math.pi)) - np.float32(math.pi)
-        rows = ang / np.float32(d_phi) - np.float32(0.5)
-    cols = cv2.magnitude(np.broadcast_to(jj, (h, w)).copy(), np.broadcast_to(ii, (h, w)).copy()) - np.float32(r0)
-    out = cv2.remap(vis, cols, rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        col = ang / np.float32(d_phi) - np.float32(0.5)
+    row = cv2.magnitude(np.broadcast_to(jj, (h, w)).copy(), np.broadcast_to(ii, (h, w)).copy()) - np.float32(r0)
+    out = cv2.remap(vis, col, row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=255 if vis.dtype == np.uint8 else 1)
     return out if out.dtype == np.float32 else out.astype(np.float32) * np.float32(1 / 255)
 
 
@@ -521,7 +536,7 @@ def light_multipliers(comp, lay, p, inputs):
 
 
 def background_factor(comp, lay, p):
-    """1 − opacity·(the lights' weighted shadow of the layer on the background plane), (H, W); or None.
+    """1 − opacity·(the lights' weighted shadow of the layer on the background plane), (H, W, 3); or None.
 
     Each light casts :func:`background_shadow`; they are averaged with weights
     intensity·mean(colour), so a region shadowed from one of two equal lights
@@ -547,7 +562,8 @@ def background_factor(comp, lay, p):
             weights += wgt
         if weights <= 0:
             return None
-        return 1 - np.float32(p["bg_shadow"] / weights) * total
+        factor = 1 - np.float32(p["bg_shadow"] / weights) * total
+        return cv2.merge([factor, factor, factor])  # (H, W, 3), for cv2.multiply
 
     return comp._cached("bg-shadow", key, build)
 

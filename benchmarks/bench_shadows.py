@@ -1,0 +1,103 @@
+"""Shadows, ambient occlusion and heights from the field (issue 13).
+
+    python benchmarks/bench_shadows.py                # 1080p layer, 1024² heights
+    python benchmarks/bench_shadows.py --repeat 9
+
+The layer is 1920x1080, a glass ball of diameter 0.9 of the shorter side on a
+covered plane (its relief d·L·m/2 with L = 1 is a 486 px dome). Each case times
+the function alone on that height (median wall time and process CPU time over
+--repeat runs, in turn, so load changes hit all alike): hard and soft shadows
+from a directional light (sweep), from a point light above the layer (polar
+sweep, at half resolution over 1 Mpx), AO (8 directions x 4 samples, half
+resolution for radii over 16 px), and height_from_field on a 1024² sphere.
+"A drag of a with shadows" is a warm Compositor rendering with a light, cast
+shadows, AO and the background shadow on, changing only `a`: the shadows come
+from the cache. Targets (issue 13): hard directional <= 30 ms, point <= 120 ms,
+soft <= 2x hard, AO <= 150 ms, height_from_field <= 1.5 s. The machine is
+shared: the load average is printed beside the figures.
+"""
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+
+import shapemaps.render as render
+from shapemaps.render import Compositor, Light
+from shapemaps.render._shadows import ambient_occlusion, directional_visibility, point_visibility
+
+
+def ball(h, w, frac=0.9):
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    R = frac * min(h, w) / 2
+    u, v = (xx + 0.5 - w / 2) / R, (h / 2 - yy - 0.5) / R
+    r2 = u * u + v * v
+    inside = r2 < 1
+    sm = np.zeros((h, w, 4), np.float32)
+    sm[..., 3] = 1
+    sm[inside, 0], sm[inside, 1] = u[inside], v[inside]
+    sm[..., 2] = np.sqrt(np.maximum(0, 1 - r2))
+    return sm
+
+
+def timed(fns, repeat):
+    wall = {k: [] for k in fns}
+    cpu = {k: [] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return {k: (statistics.median(wall[k]) * 1e3, statistics.median(cpu[k]) * 1e3) for k in fns}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--no-heights", action="store_true", help="skip height_from_field (the slow one)")
+    args = ap.parse_args()
+    h, w = 1080, 1920
+    sm = ball(h, w)
+    height = render.relief_height(sm[..., 2], sm[..., 3], object_depth=1.0, m=h)
+    direction = (1.0, 0.6, 0.8)
+    light_px = (1500.0, 200.0, 1.2 * h)
+    cases = {
+        "directional, hard": lambda: directional_visibility(height, direction),
+        "directional, soft (radius 0.05)": lambda: directional_visibility(height, direction, radius=0.05),
+        "point, hard": lambda: point_visibility(height, light_px),
+        "point, soft (radius 0.05 m)": lambda: point_visibility(height, light_px, radius=0.05 * h),
+        "AO, radius 0.05 m (54 px)": lambda: ambient_occlusion(height, radius=0.05 * h),
+        "AO, radius 12 px": lambda: ambient_occlusion(height, radius=12),
+    }
+    bg = np.full((h, w, 3), 0.5, np.float32)
+    dark = np.dstack([np.full((h, w, 3), 0.1, np.float32), np.ones((h, w), np.float32)])
+    bright = np.ones((h, w, 4), np.float32)
+    comp = Compositor(sm, bg, dark=dark, bright=bright)
+    params = dict(lights=[Light(kind="directional", direction=direction)], shadows=True, ao=0.5, bg_shadow=0.4,
+                  no_reflection=True)
+    comp.render(a=0.1, **params)
+    a_values = iter(np.linspace(-0.5, 0.5, 10 * args.repeat + 10))
+    cases["a drag with shadows, AO, bg shadow (warm)"] = lambda: comp.render(a=float(next(a_values)), **params)
+    base = Compositor(sm, bg, dark=dark, bright=bright)
+    base.render(a=0.1, lights=params["lights"], no_reflection=True)
+    b_values = iter(np.linspace(-0.5, 0.5, 10 * args.repeat + 10))
+    cases["a drag, no shadows (warm)"] = lambda: base.render(a=float(next(b_values)), lights=params["lights"],
+                                                             no_reflection=True)
+    print(f"load average {os.getloadavg()}, {os.cpu_count()} cores; 1080p layer; median of {args.repeat}")
+    for name, (wall, cpu) in timed(cases, args.repeat).items():
+        print(f"  {name:45s} {wall:8.1f} ms wall {cpu:8.1f} ms CPU")
+    if not args.no_heights:
+        sphere = ball(1024, 1024, frac=1.0)
+        sphere[..., 3] = sphere[..., 2] > 0
+        sphere[sphere[..., 3] == 0, :2] = 0
+        (wall, cpu), = timed({"h": lambda: render.height_from_field(sphere)}, max(1, args.repeat // 2)).values()
+        n = int(sphere[..., 3].sum())
+        print(f"  {'height_from_field, 1024² sphere (' + str(n) + ' px)':45s} {wall:8.1f} ms wall {cpu:8.1f} ms CPU")
+    print(f"load average {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
