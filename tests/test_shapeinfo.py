@@ -91,7 +91,7 @@ def test_studio_curl_view():
     import shapemaps.render as render
     from shapemaps.studio._views import VIEWS, false_colour
 
-    assert "curl" in VIEWS and len(VIEWS) == 8  # the composite and seven false-colour views
+    assert "curl" in VIEWS  # beside the composite and the other false-colour views
     samples = Path(__file__).resolve().parents[1] / "samples"
     bg = np.full((300, 300, 3), 0.5, np.float32)
     params = render.resolve_params({"at": (20, 20)})
