@@ -27,7 +27,9 @@ from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight,
 from ._heights import field_curl, field_slopes, height_from_field
 from ._shadows import ambient_occlusion, background_shadow, light_visibility, relief_height
 from ._io import atomic_path, check_output_path
-from ._lights import LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, Light, as_lights
+from ._lights import (LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, MOCK3D_LIGHT_KEYS, MOCK3D_MAX_LIGHTS, Light,
+                      Mock3DLight, as_lights)
+from ._mock3d import MOCK3D_IMAGES, MOCK3D_RANGES, MOCK3D_UNIFORMS, Mock3DSettings, Mock3DWarning, mock3d_settings
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES
@@ -52,6 +54,15 @@ __all__ = [
     "Layer",
     "Light",
     "MAX_LIGHTS",
+    "MOCK3D_IMAGES",
+    "MOCK3D_LIGHT_KEYS",
+    "MOCK3D_MAX_LIGHTS",
+    "MOCK3D_RANGES",
+    "MOCK3D_UNIFORMS",
+    "Mock3DLight",
+    "Mock3DSettings",
+    "Mock3DWarning",
+    "mock3d_settings",
     "OPTICS_MODES",
     "Scene",
     "gloss_from_map",

@@ -19,6 +19,7 @@ from ._color import linear_to_srgb, srgb_to_linear
 from ._dtype import check_image, split_alpha
 from ._errors import ShapemapError
 from ._format import as_shapemap, read_image
+from ._mock3d import mock3d_settings, render_mock3d
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
@@ -66,7 +67,10 @@ DEFAULTS = {
     "lights_only": False,
     # shadows, SPEC §8 (render/_shadows.py, docs/shading.md)
     **_shadows.SHADOW_DEFAULTS,
+    "profile": "native",  # or "mock3d": the authors' program's arithmetic (render/_mock3d.py, docs/mock3d.md)
+    "mock3d": None,  # the mock3d profile's uniforms and lights (render.mock3d_settings)
 }
+PROFILES = ("native", "mock3d")
 REFLECTION_MODES = ("sphere", "plane")
 #: Plane-mode reflection: r_z is clamped from below, so grazing and backward rays
 #: (n_z < 1/√2) hit the plane at most 1/RZ_MIN·D away instead of at infinity.
@@ -161,6 +165,9 @@ def resolve_params(params, *, names=None):
     p["env_center"] = V.pair(p["env_center"], name("env_center"), lo=-V.MAX_COORD, hi=V.MAX_COORD)
     p["at"] = V.pair(p["at"], name("at"), kind=int, lo=-V.MAX_COORD, hi=V.MAX_COORD)
     _shading.check_shading_params(p, name)
+    p["profile"] = V.choice(p["profile"], name("profile"), PROFILES)
+    if p["profile"] == "mock3d" or p["mock3d"] is not None:
+        p["mock3d"] = mock3d_settings(p["mock3d"])
     return p
 
 
@@ -203,6 +210,7 @@ class Compositor:
     def __init__(self, shape, background, environment=None, foreground=None, *, dark=None, bright=None,
                  alpha_control=None):
         self.shape = as_shapemap(shape)
+        self.shape_source = shape if isinstance(shape, (str, Path)) else None  # the mock3d profile reads it raw
         self.background, _ = split_alpha(_load(background, "background"))
         if environment is None:
             self.environment = self.background
@@ -302,6 +310,8 @@ class Compositor:
         out : (H, W, 3) float32 in [0, 1]
         """
         p = resolve_params(params)
+        if p["profile"] == "mock3d":
+            return render_mock3d(self, p["mock3d"])
         if p["lights_only"]:
             return self._lights_only(p)
         linear = p["linear"]

@@ -276,3 +276,106 @@ def as_lights(lights):
         else:
             raise ShapemapError(f"a light must be a table of keys or a --light string; got {light!r}")
     return tuple(out)
+
+
+# -- Mock3D's lights (the `mock3d` profile, MOCK3D.md) ---------------------------
+
+#: At most this many lights in a Mock3D scene (the page's limit).
+MOCK3D_MAX_LIGHTS = 14
+#: The keys of a light in a Mock3D scene's ``[[lights]]`` (the page's own names).
+MOCK3D_LIGHT_KEYS = ("mouseXY", "pointLightDis", "color", "intensity", "decay", "diffuse", "specular")
+
+
+def _strict_bool(value, key):
+    if not isinstance(value, bool):
+        raise ShapemapError(f"light `{key}` must be true or false; got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Mock3DLight:
+    """A light of the authors' program, Mock3D, as its page holds it (MOCK3D.md).
+
+    Parameters
+    ----------
+    mouseXY : (float, float), default (0.3, -0.3)
+        The cursor relative to the canvas centre in canvas units, y down; the
+        light sits twice as far from the centre.
+    pointLightDis : float, default 0.5
+        Height above the canvas: the light's z is pointLightDis + 0.05.
+    color : (float, float, float), default white
+    intensity : float, default 1
+        Diffuse weight (the highlight ignores it).
+    decay : float, default 0
+        The diffuse weight is divided by 1 + 4·decay·distance.
+    diffuse, specular : bool, default True
+        Whether the light shades the paintings / makes a highlight.
+
+    Examples
+    --------
+    >>> light = Mock3DLight(mouseXY=(0.25, -0.1))
+    >>> light.position()
+    (0.5, 0.2, 0.55)
+    >>> light.to_light((100, 100)).to_dict()["at"]
+    [99.5, 29.5]
+    """
+
+    mouseXY: tuple = (0.3, -0.3)
+    pointLightDis: float = 0.5
+    color: tuple = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    decay: float = 0.0
+    diffuse: bool = True
+    specular: bool = True
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen)
+        set_("mouseXY", _vector(self.mouseXY, "mouseXY", 2, low=-1e4, high=1e4))
+        set_("pointLightDis", _number(self.pointLightDis, "pointLightDis", low=0, high=1e4))
+        set_("color", _vector(self.color, "color", 3, low=0, high=1e4))
+        set_("intensity", _number(self.intensity, "intensity", low=0, high=1e4))
+        set_("decay", _number(self.decay, "decay", low=0, high=1e4))
+        set_("diffuse", _strict_bool(self.diffuse, "diffuse"))
+        set_("specular", _strict_bool(self.specular, "specular"))
+
+    @classmethod
+    def from_dict(cls, mapping):
+        """A light from a Mock3D scene's ``[[lights]]`` table (keys: :data:`MOCK3D_LIGHT_KEYS`)."""
+        if not isinstance(mapping, dict):
+            raise ShapemapError(f"a light must be a table of keys; got {mapping!r}")
+        unknown = set(mapping) - set(MOCK3D_LIGHT_KEYS)
+        if unknown:
+            raise ShapemapError(f"unknown light key(s) {', '.join(sorted(map(str, unknown)))}; "
+                                f"known: {', '.join(MOCK3D_LIGHT_KEYS)}")
+        for key in ("mouseXY", "color"):  # a string would pass _vector's "1,2" form; TOML wants arrays
+            if key in mapping and isinstance(mapping[key], str):
+                raise ShapemapError(f"light `{key}` must be an array of numbers; got {mapping[key]!r}")
+        return cls(**mapping)
+
+    def to_dict(self):
+        """The scene-file form."""
+        return {"mouseXY": list(self.mouseXY), "pointLightDis": self.pointLightDis, "color": list(self.color),
+                "intensity": self.intensity, "decay": self.decay, "diffuse": self.diffuse,
+                "specular": self.specular}
+
+    def position(self):
+        """The light in the page's canvas units: (2·mx, −2·my, pointLightDis + 0.05), centre at 0."""
+        mx, my = self.mouseXY
+        return (2 * mx, -2 * my, self.pointLightDis + 0.05)
+
+    def to_light(self, canvas_hw):
+        """The nearest :class:`Light` (SPEC §8) for a canvas of (h, w) pixels.
+
+        The position maps exactly onto the canvas (col, row); the height, in
+        canvas units in Mock3D, becomes layer shorter sides through
+        √(h·w)/min(h, w) (exact for a square canvas). Mock3D's decay divides
+        by 1 + 4·decay·distance, so the native decay is 4·decay (distances in
+        shorter sides; exact for a square). The highlight follows `specular`;
+        a light without `diffuse` has no native equivalent (it keeps its
+        intensity; :func:`render.mock3d_to_native` notes it).
+        """
+        h, w = canvas_hw
+        x, y, z = self.position()
+        scale = math.sqrt(h * w) / min(h, w)
+        return Light(kind="point", at=((x + 0.5) * w - 0.5, (0.5 - y) * h - 0.5), height=z * scale,
+                     colour=self.color, intensity=self.intensity, decay=4 * self.decay, specular=self.specular)

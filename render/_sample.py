@@ -21,7 +21,7 @@ def edge_mode(edge):
         raise ShapemapError(f"`edge` must be one of {', '.join(EDGE_MODES)}; got {edge!r}") from None
 
 
-def sample(image, cols, rows, *, edge="clamp"):
+def sample(image, cols, rows, *, edge="clamp", exact=False):
     """Sample `image` bilinearly at (cols, rows), pixel centres at integer coordinates.
 
     Parameters
@@ -30,6 +30,9 @@ def sample(image, cols, rows, *, edge="clamp"):
     cols, rows : (h, w) float32
         Sample positions in pixels.
     edge : {'clamp', 'reflect', 'wrap'}
+    exact : bool
+        Weigh the four neighbours by the exact fractions (numpy, slower)
+        instead of OpenCV's 1/32-pixel steps; positions may then be float64.
 
     Returns
     -------
@@ -47,6 +50,8 @@ def sample(image, cols, rows, *, edge="clamp"):
     array([[0.5, 3. ]], dtype=float32)
     """
     border = edge_mode(edge)
+    if exact:
+        return _sample_exact(image, cols, rows, border)
     if border == cv2.BORDER_WRAP:
         # remap's wrap handles any offset, but far-off coordinates lose float precision.
         h, w = image.shape[:2]
@@ -56,3 +61,32 @@ def sample(image, cols, rows, *, edge="clamp"):
     if out.ndim == 2:
         out = out[:, :, None]
     return out
+
+
+def _edge_index(index, n, border):
+    """Integer indices mapped into [0, n) by an OpenCV border code."""
+    if border == cv2.BORDER_REPLICATE:
+        return np.clip(index, 0, n - 1)
+    if border == cv2.BORDER_WRAP:
+        return np.mod(index, n)
+    k = np.mod(index, 2 * n)  # BORDER_REFLECT: ...c b a | a b c...
+    return np.where(k < n, k, 2 * n - 1 - k)
+
+
+def _sample_exact(image, cols, rows, border):
+    """Bilinear lookup with exact weights, the GPU's texture filter without its sub-texel rounding."""
+    image = np.asarray(image)
+    if image.ndim == 2:
+        image = image[:, :, None]
+    h, w = image.shape[:2]
+    cols = np.asarray(cols, np.float64)
+    rows = np.asarray(rows, np.float64)
+    c0, r0 = np.floor(cols), np.floor(rows)
+    fc = (cols - c0).astype(np.float32)[..., None]
+    fr = (rows - r0).astype(np.float32)[..., None]
+    c0, r0 = c0.astype(np.intp), r0.astype(np.intp)
+    ca, cb = _edge_index(c0, w, border), _edge_index(c0 + 1, w, border)
+    ra, rb = _edge_index(r0, h, border), _edge_index(r0 + 1, h, border)
+    top = image[ra, ca] * (1 - fc) + image[ra, cb] * fc
+    bottom = image[rb, ca] * (1 - fc) + image[rb, cb] * fc
+    return (top * (1 - fr) + bottom * fr).astype(np.float32)
