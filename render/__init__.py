@@ -29,7 +29,9 @@ from ._shadows import ambient_occlusion, background_shadow, light_visibility, re
 from ._io import atomic_path, check_output_path
 from ._lights import (LIGHT_KEYS, LIGHT_KINDS, LIGHT_SYNTAX, MAX_LIGHTS, MOCK3D_LIGHT_KEYS, MOCK3D_MAX_LIGHTS, Light,
                       Mock3DLight, as_lights)
-from ._mock3d import MOCK3D_IMAGES, MOCK3D_RANGES, MOCK3D_UNIFORMS, Mock3DSettings, Mock3DWarning, mock3d_settings
+from ._mock3d import (MOCK3D_IMAGES, MOCK3D_RANGES, MOCK3D_UNIFORMS, Mock3DSettings, Mock3DWarning,
+                      mock3d_compositor, mock3d_settings)
+from ._mock3d_scene import Mock3DScene, mock3d_to_native
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from ._snell import BACK_MODES, OPTICS_MODES
@@ -60,9 +62,12 @@ __all__ = [
     "MOCK3D_RANGES",
     "MOCK3D_UNIFORMS",
     "Mock3DLight",
+    "Mock3DScene",
     "Mock3DSettings",
     "Mock3DWarning",
+    "mock3d_compositor",
     "mock3d_settings",
+    "mock3d_to_native",
     "OPTICS_MODES",
     "Scene",
     "gloss_from_map",

@@ -278,21 +278,24 @@ def alpha_control_factor(rgb, alpha_rgb):
 
 # -- inputs and the profile's render (called from Compositor.render) --------------
 
-def _rgba(image):
-    """An image as the page's RGBA texture: grey repeated, alpha 1 where absent (float32)."""
+def _rgba(image, dtype=np.float32):
+    """An image as the page's RGBA texture: grey repeated, alpha 1 where absent."""
     c = image.shape[2]
     rgb = np.repeat(image[..., :1], 3, axis=2) if c in (1, 2) else image[..., :3]
-    alpha = image[..., c - 1:c] if c in (2, 4) else np.ones(image.shape[:2] + (1,), np.float32)
-    return np.concatenate([rgb, alpha], axis=2).astype(np.float32)
+    alpha = image[..., c - 1:c] if c in (2, 4) else np.ones(image.shape[:2] + (1,), dtype)
+    return np.concatenate([rgb, alpha], axis=2).astype(dtype)
 
 
 def shape_rgba(source, shape):
     """The shape map's raw RGBA in [0, 1] as the page reads it (mask 1 where the file has no alpha).
 
-    `source` is the path the compositor was given (read raw, not through
-    the native reader, whose no-alpha rule is c = [d > 0]), or None: then the
-    float map (x, y, d, c) is encoded back as ((x + 1)/2, (y + 1)/2, d, c).
+    `source` is the RGBA itself (:func:`mock3d_compositor` keeps it), the
+    path the compositor was given (read raw, not through the native reader,
+    whose no-alpha rule is c = [d > 0]), or None: then the float map
+    (x, y, d, c) is encoded back as ((x + 1)/2, (y + 1)/2, d, c).
     """
+    if isinstance(source, np.ndarray):
+        return source
     if source is not None and Path(source).suffix.lower() not in (".npy", ".npz"):
         from ._format import _read_raw
 
@@ -301,21 +304,85 @@ def shape_rgba(source, shape):
     return np.stack([(x + 1) / 2, (y + 1) / 2, d, c], axis=-1).astype(np.float32)
 
 
-def _canvas_image(image, hw, name):
-    """dark / bright / alpha control on the canvas: as they are, or stretched (with a warning)."""
-    if image is None:
-        return None
+class Mock3DWarning(UserWarning):
+    """An input the page accepts but an artist may not mean (e.g. a painting of another size)."""
+
+
+def _load(image, name):
+    from ._format import read_image
+
+    if isinstance(image, (str, Path)):
+        image = read_image(image)
+    return check_image(image, name=name, channels=(1, 2, 3, 4))
+
+
+def _painting(image, hw, name):
+    """A painting as the page's RGBA texture on the canvas: as it is, or stretched (with a warning)."""
+    image = _rgba(_load(image, name))
     if image.shape[:2] != tuple(hw):
         warnings.warn(f"the {name} image is {image.shape[1]}x{image.shape[0]} but the shape map is "
                       f"{hw[1]}x{hw[0]}; it is stretched over the canvas, as Mock3D does", Mock3DWarning,
-                      stacklevel=4)
-        s, t = canvas_st(hw)
-        return lookup(image, s, t)
+                      stacklevel=3)
+        image = lookup(image, *canvas_st(hw))
     return image
 
 
-class Mock3DWarning(UserWarning):
-    """An input the page accepts but an artist may not mean (e.g. a painting of another size)."""
+def mock3d_compositor(shape, dark, bright, reflection, refraction, alpha=None):
+    """A :class:`render.Compositor` holding a Mock3D scene's six images.
+
+    Parameters
+    ----------
+    shape : path or (h, w, 3|4) array
+        The page's normal map (rgb = (d + 1)/2), read raw; without alpha the
+        mask is 1 everywhere. Its size is the canvas's.
+    dark, bright : path or array
+        The paintings (RGBA; alpha 1 where absent). Another size than the
+        shape map is stretched over the canvas, with a :class:`Mock3DWarning`.
+    reflection, refraction : path or array, any size
+        Stretched over the unit square as the page does.
+    alpha : path or array, optional
+        The alpha-control region image (omitted: white). Stretched like dark.
+
+    Returns
+    -------
+    Compositor
+        Render it with ``render(profile="mock3d", mock3d=...)``.
+
+    Examples
+    --------
+    >>> flat = np.zeros((4, 6, 3), np.float32); flat[..., :] = (0.5, 0.5, 1.0)
+    >>> grey = np.full((4, 6, 3), 0.5, np.float32)
+    >>> comp = mock3d_compositor(flat, grey, grey, grey, grey)
+    >>> comp.render(profile="mock3d", mock3d={"logIOR": 0.3}).shape
+    (4, 6, 3)
+    """
+    from ._composite import Compositor
+
+    if isinstance(shape, (str, Path)):
+        from ._format import _read_raw
+
+        shape = _read_raw(shape)
+    checked = check_image(shape, name="shape", channels=(1, 2, 3, 4))  # float32: for the checks
+    shape = np.asarray(shape)
+    if shape.dtype.kind == "u":  # the codes exactly, in float64 (the rim divides by a small d_z)
+        shape = shape.astype(np.float64) / np.iinfo(shape.dtype).max
+    rgba = _rgba(shape.reshape(checked.shape), np.float64)
+    hw = rgba.shape[:2]
+    as_map = np.dstack([2 * rgba[..., 0] - 1, 2 * rgba[..., 1] - 1, rgba[..., 2], rgba[..., 3]])
+    paintings = {name: None if image is None else _painting(image, hw, name)
+                 for name, image in (("dark", dark), ("bright", bright), ("alpha", alpha))}
+    comp = Compositor(as_map.astype(np.float32), _load(refraction, "refraction"), _load(reflection, "reflection"),
+                      dark=paintings["dark"], bright=paintings["bright"], alpha_control=paintings["alpha"])
+    comp.shape_source = rgba  # the exact codes: d / d_z amplifies any rounding near the rim
+    return comp
+
+
+def _as_rgba(image):
+    """A compositor's painting (an array, or an (rgb, alpha) pair) as float64 RGBA."""
+    if isinstance(image, tuple):
+        rgb, alpha = image
+        image = np.dstack([rgb, np.ones(rgb.shape[:2], np.float32) if alpha is None else alpha])
+    return _rgba(check_image(image, name="painting", channels=(1, 2, 3, 4))).astype(np.float64)
 
 
 def render_mock3d(comp, settings):
@@ -335,9 +402,13 @@ def render_mock3d(comp, settings):
 
     d, n, s, t, mask = comp._cached("mock3d-geometry", None, geometry)
     def paintings():
-        images = (("dark", dark), ("bright", bright), ("alpha", getattr(comp, "alpha_control", None)))
-        return tuple(None if img is None else _canvas_image(_rgba(img), hw, name).astype(np.float64)
-                     for name, img in images)
+        images = (dark, bright, getattr(comp, "alpha_control", None))
+        out = tuple(None if img is None else _as_rgba(img) for img in images)
+        for img, name in zip(out, ("dark", "bright", "alpha_control")):
+            if img is not None and img.shape[:2] != tuple(hw):
+                raise ShapemapError(f"the {name} image is {img.shape[1]}x{img.shape[0]} but the shape map is "
+                                    f"{hw[1]}x{hw[0]}; render.mock3d_compositor stretches it as Mock3D does")
+        return out
 
     dark, bright, region = comp._cached("mock3d-paintings", None, paintings)
     background = comp._cached("mock3d-background", None, lambda: lookup(comp.background, s, t))

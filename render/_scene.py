@@ -31,7 +31,8 @@ to front; each layer refracts the composite of everything behind it::
     at = [320, 100]                         # composite pixels (col, row)
     height = 0.5
 
-Relative paths are relative to the TOML file.
+Relative paths are relative to the TOML file. A file with ``profile =
+"mock3d"`` is a Mock3D scene instead (render/_mock3d_scene.py, docs/mock3d.md).
 """
 
 import sys
@@ -89,7 +90,7 @@ def load_scene(path):
 
     Returns
     -------
-    Scene
+    Scene, or Mock3DScene for a file with ``profile = "mock3d"`` (render/_mock3d_scene.py)
     """
     path = Path(path)
     try:
@@ -101,6 +102,13 @@ def load_scene(path):
     except RecursionError:
         raise ShapemapError(f"{path}: not a valid TOML file (nested too deeply)") from None
     base = path.parent
+    profile = doc.pop("profile", "native")
+    if profile == "mock3d":
+        from ._mock3d_scene import load_mock3d_scene
+
+        return load_mock3d_scene(path, {"profile": profile, **doc})
+    if profile != "native":
+        raise ShapemapError(f"{path}: `profile` must be \"native\" or \"mock3d\"; got {profile!r}")
 
     def file(value, what):
         if not isinstance(value, str):
@@ -178,7 +186,9 @@ def render_scene(scene):
     from ._format import read_image
 
     if not isinstance(scene, Scene):
-        scene = load_scene(scene)
+        scene = scene if hasattr(scene, "settings") else load_scene(scene)
+        if hasattr(scene, "settings"):  # a Mock3DScene
+            return scene.render()
     image = read_image(scene.background)
     environment = read_image(scene.environment)
     for layer in scene.layers:

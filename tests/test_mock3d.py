@@ -87,15 +87,9 @@ CASES = {
 
 
 def profile(imgs, uniforms, lights):
-    comp = render.Compositor(_as_map(imgs["shape"]), imgs["refraction"], imgs["reflection"],
-                             dark=imgs["dark"], bright=imgs["bright"], alpha_control=imgs["alpha"])
+    comp = render.mock3d_compositor(imgs["shape"], imgs["dark"], imgs["bright"], imgs["reflection"],
+                                    imgs["refraction"], imgs["alpha"])
     return comp.render(profile="mock3d", mock3d={**uniforms, "lights": lights})
-
-
-def _as_map(rgba):
-    """The page's RGBA as the float shape map (x, y, d, c) the compositor takes (mask 1 without alpha)."""
-    c = rgba[..., 3] if rgba.shape[2] == 4 else np.ones(rgba.shape[:2], np.float32)
-    return np.dstack([2 * rgba[..., 0] - 1, 2 * rgba[..., 1] - 1, rgba[..., 2], c]).astype(np.float32)
 
 
 def compare(out, truth, dz, shape):
@@ -154,8 +148,8 @@ def test_paintings_of_another_size_are_stretched_with_a_warning():
 
 def test_a_light_drag_reuses_the_light_independent_lookups():
     imgs = images()
-    comp = render.Compositor(_as_map(imgs["shape"]), imgs["refraction"], imgs["reflection"],
-                             dark=imgs["dark"], bright=imgs["bright"], alpha_control=imgs["alpha"])
+    comp = render.mock3d_compositor(imgs["shape"], imgs["dark"], imgs["bright"], imgs["reflection"],
+                                    imgs["refraction"], imgs["alpha"])
     u = {**BASE, **CASES["plane+"]}
     comp.render(profile="mock3d", mock3d={**u, "lights": LIGHTS})
     refraction = comp._cache["mock3d-refraction"]

@@ -28,6 +28,8 @@ examples:
   shapecomp samples/sphere/shape.png -b photo.jpg -e sky.png --ior 1.5 --gloss 3 --at 120,40 -o out.png
   shapecomp samples/sphere/shape.png --sweep a=-1:1:24 --fps 12 -o sweep.gif
   shapecomp --scene samples/scene.toml -o scene.png
+  shapecomp --scene samples/mock3d/ball.toml -o ball.png      # a Mock3D scene (docs/mock3d.md)
+  shapecomp --scene samples/mock3d/ball.toml --to-native native.toml
   shapecomp samples/sphere/shape.png --optics snell --ior 1.5 --w 1 --bg-distance 2 --adaptive-blur 0 -o glass.png
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
@@ -68,7 +70,7 @@ def build_parser():
                    "taken frame by frame (default: the shipped photograph)")
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
-    p.add_argument("-o", "--output", required=True,
+    p.add_argument("-o", "--output",
                    help="output image (.png, .tif: 8/16-bit; .jpg, .webp, .bmp: 8-bit; .ora/.psd: the composite, its "
                         "passes and its inputs as layers, readable again as SHAPE); "
                         "with --sweep a .gif, .mp4 or a folder; for a batch, a folder")
@@ -164,6 +166,8 @@ def build_parser():
                    help="write the bright weight T alone over black (where the lights fall)")
     g = p.add_argument_group("scenes and sweeps")
     g.add_argument("--scene", metavar="TOML", help="render a multi-layer scene file instead of SHAPE")
+    g.add_argument("--to-native", metavar="TOML", help="with a Mock3D --scene (profile = \"mock3d\"): write the "
+                   "nearest native scene, with notes of what has no native equivalent, instead of rendering")
     g.add_argument("--sweep", metavar="NAME=START:STOP:COUNT",
                    help="render COUNT frames with NAME from START to STOP (e.g. a=-1:1:24; "
                         "light_angle=0:360:24 circles light 0)")
@@ -333,6 +337,22 @@ def over_plate(background, environment, make):
     return comp
 
 
+def _to_native(args):
+    """--to-native: a Mock3D scene's nearest native scene, written instead of a render."""
+    from ..render._mock3d_scene import Mock3DScene, mock3d_to_native
+
+    if not args.scene or args.shape:
+        raise ShapemapError("--to-native converts a Mock3D --scene; give --scene TOML and no SHAPE")
+    if args.output:
+        raise ShapemapError("--to-native writes a scene file, not an image; leave out -o")
+    scene = load_scene(args.scene)
+    if not isinstance(scene, Mock3DScene):
+        raise ShapemapError(f"{args.scene} is a native scene already (--to-native needs profile = \"mock3d\")")
+    check_output_path(args.to_native, [args.scene, *scene.inputs()])
+    mock3d_to_native(scene, args.to_native)
+    return 0
+
+
 def _output(args, comp, params, bits, inputs):
     """Write the sweep, the composite, or the composite with its passes (.ora or --passes)."""
     if args.sweep:
@@ -387,6 +407,11 @@ def _batch(args):
 
 
 def _run_batch(args):
+    if args.to_native:
+        _check(args)
+        return _to_native(args)
+    if not args.output:
+        raise ShapemapError("-o/--output is required")
     return run_batch(args, _run, "_comp", input="shape", paired=("background",), also={"passes": ""},
                      files=_files, check=_check)
 
