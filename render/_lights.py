@@ -88,6 +88,17 @@ def _bool(value, key):
     raise ShapemapError(f"light `{key}` must be true or false (on/off); got {value!r}")
 
 
+def _light_table(mapping, known):
+    """`mapping` if it is a table with only `known` keys; else the error naming the others."""
+    if not isinstance(mapping, dict):
+        raise ShapemapError(f"a light must be a table of keys; got {mapping!r}")
+    unknown = set(mapping) - set(known)
+    if unknown:
+        raise ShapemapError(f"unknown light key(s) {', '.join(sorted(map(str, unknown)))}; "
+                            f"known: {', '.join(known)}")
+    return mapping
+
+
 @dataclass(frozen=True)
 class Light:
     """A point or directional light (SPEC §8).
@@ -160,13 +171,7 @@ class Light:
     @classmethod
     def from_dict(cls, mapping):
         """A light from a scene's ``[[lights]]`` table or studio JSON (keys: :data:`LIGHT_KEYS`)."""
-        if not isinstance(mapping, dict):
-            raise ShapemapError(f"a light must be a table of keys; got {mapping!r}")
-        unknown = set(mapping) - set(LIGHT_KEYS)
-        if unknown:
-            raise ShapemapError(f"unknown light key(s) {', '.join(sorted(map(str, unknown)))}; "
-                                f"known: {', '.join(LIGHT_KEYS)}")
-        return cls(**mapping)
+        return cls(**_light_table(mapping, LIGHT_KEYS))
 
     @classmethod
     def parse(cls, text):
@@ -341,12 +346,7 @@ class Mock3DLight:
     @classmethod
     def from_dict(cls, mapping):
         """A light from a Mock3D scene's ``[[lights]]`` table (keys: :data:`MOCK3D_LIGHT_KEYS`)."""
-        if not isinstance(mapping, dict):
-            raise ShapemapError(f"a light must be a table of keys; got {mapping!r}")
-        unknown = set(mapping) - set(MOCK3D_LIGHT_KEYS)
-        if unknown:
-            raise ShapemapError(f"unknown light key(s) {', '.join(sorted(map(str, unknown)))}; "
-                                f"known: {', '.join(MOCK3D_LIGHT_KEYS)}")
+        _light_table(mapping, MOCK3D_LIGHT_KEYS)
         for key in ("mouseXY", "color"):  # a string would pass _vector's "1,2" form; TOML wants arrays
             if key in mapping and isinstance(mapping[key], str):
                 raise ShapemapError(f"light `{key}` must be an array of numbers; got {mapping[key]!r}")

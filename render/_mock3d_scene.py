@@ -151,9 +151,10 @@ def native_scene(scene, out_dir):
     if kx != ky:
         notes.append(f"FGscaleX {u['FGscaleX']:g} != FGscaleY {u['FGscaleY']:g}: the native plane has one "
                      f"scale; their mean is used")
-    notes.append(f"FGscale stretches the reflection image by 1/{k:g} about the canvas centre; the native "
-                 f"plane spans it once over the layer (only the offsets are scaled: env_distance = "
-                 f"{k:g}·FGdis)")
+    if k != 1:
+        notes.append(f"FGscale stretches the reflection image by 1/{k:g} about the canvas centre; the native "
+                     f"plane spans it once over the layer (only the offsets are scaled: env_distance = "
+                     f"{k:g}·FGdis)")
     lights = [light.to_light((h, w)) for light in m.lights]
     dark, bright = scene.images["dark"], scene.images["bright"]
     style = (u["styleBright"], u["styleDark"])
@@ -171,7 +172,7 @@ def native_scene(scene, out_dir):
         "adaptive_blur": 0.0,
         "reflection": "plane",
         "env_distance": k * u["FGdis"] * (1 if u["reflMap"] == 1 else 0.5),
-        "env_center": [-u["FGshiftX"], -u["FGshiftY"]],
+        "env_center": [0.0 - u["FGshiftX"], 0.0 - u["FGshiftY"]],
         "fresnel_t": "euclid",
         "fresnel_lo": _fresnel_curve(-1.0, u),
         "fresnel_hi": _fresnel_curve(1.0, u),

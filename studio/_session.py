@@ -419,6 +419,10 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
         if shape is not None:
             raise render.ShapemapError("give either SHAPE or --scene, not both")
         sc = render.load_scene(scene)
+        if isinstance(sc, render.Mock3DScene):
+            raise render.ShapemapError(
+                f"{scene} is a Mock3D scene (profile = \"mock3d\") and the studio edits native ones: "
+                f"`shapecomp --scene {scene} --to-native native.toml` writes the nearest, then open that")
         top = sc.layers[-1]
         shape = top.shape
         layer_files = {slot: getattr(top, slot, None) for slot in LAYER_SLOTS}

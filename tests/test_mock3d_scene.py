@@ -192,3 +192,10 @@ def test_shipped_sample_renders(tmp_path):
     image = render.render_scene(scene)
     assert image.shape == (240, 320, 3)
     assert main(["--scene", str(toml), "--to-native", str(tmp_path / "ball_native.toml")]) == 0
+
+
+def test_the_studio_names_the_way_to_a_native_scene(tmp_path):
+    from shapemaps.studio._session import studio_from_files
+
+    with pytest.raises(render.ShapemapError, match="Mock3D scene.*--to-native"):
+        studio_from_files(None, scene=write_scene(tmp_path))

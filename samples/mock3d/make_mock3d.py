@@ -1,6 +1,6 @@
 """Generate the shipped Mock3D scene: a painted glass ball with a label band (docs/mock3d.md).
 
-    python samples/mock3d/make_mock3d.py            # writes the six images and ball.toml here
+    python samples/mock3d/make_mock3d.py     # the six images, ball.toml and ball_native.toml here
     shapecomp --scene samples/mock3d/ball.toml -o ball.png
 
 The six images are the page's: dark and bright paintings, the shape map (a
@@ -170,6 +170,7 @@ def write_all(out=HERE, *, w=W, h=H):
                         ("reflect", reflection()), ("bg", background())):
         render.write_image(out / f"{name}.png", image.astype(np.float32), bits=8)
     (out / "ball.toml").write_text(TOML, encoding="utf-8")
+    render.mock3d_to_native(render.load_scene(out / "ball.toml"), out / "ball_native.toml")
     return out / "ball.toml"
 
 
