@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._dtype import as_float32, check_image
+from . import _validate as V
+from ._dtype import check_image
 from ._errors import ShapemapError
 from ._lights import MOCK3D_MAX_LIGHTS, Mock3DLight
 from ._sample import sample
@@ -59,6 +60,7 @@ MOCK3D_RANGES = {
     "alphaB": (0, 1),
 }
 _ENFORCED = ("logIOR", "fresnelB", "fresnelC")  # beyond these the page's arithmetic breaks down
+_BOUND = 1e6  # every other number: finite and at most this large (render/_validate.py's rule)
 REFL_MAPS = {1: "plane", 2: "hemisphere"}
 #: The images of a Mock3D scene, in the page's order; all but alpha are required.
 MOCK3D_IMAGES = ("dark", "bright", "shape", "reflection", "refraction", "alpha")
@@ -121,21 +123,16 @@ def mock3d_settings(value=None, **uniforms):
     for name, default in MOCK3D_UNIFORMS.items():
         v = value.get(name, default)
         if isinstance(default, bool):
-            if not isinstance(v, bool):
-                raise ShapemapError(f"`{name}` must be true or false; got {v!r}")
+            v = V.boolean(v, f"`{name}`")
         elif name == "reflMap":
             if isinstance(v, bool) or v not in REFL_MAPS:
                 raise ShapemapError(f"`reflMap` must be 1 (plane) or 2 (hemisphere); got {v!r}")
             v = int(v)
         else:
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            if isinstance(v, str):  # a scene's number is a TOML number (V.number would parse a flag's text)
                 raise ShapemapError(f"`{name}` must be a number; got {v!r}")
-            v = float(v)
-            if not math.isfinite(v):
-                raise ShapemapError(f"`{name}` must be finite; got {v!r}")
-            lo, hi = MOCK3D_RANGES[name]
-            if name in _ENFORCED and not lo <= v <= hi:
-                raise ShapemapError(f"`{name}` must lie in [{lo}, {hi}]; got {v:g}")
+            lo, hi = MOCK3D_RANGES[name] if name in _ENFORCED else (-_BOUND, _BOUND)
+            v = V.number(v, f"`{name}`", lo=lo, hi=hi)
         out.append((name, v))
     if lights is None:
         lights = [Mock3DLight()]

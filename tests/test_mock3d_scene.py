@@ -100,7 +100,7 @@ BAD = [
     ("image-key", None, "unknown image.*normal.*known: dark"),
     ("missing-image", None, "no `bright` image"),
     ("absent-file", None, "the refraction image .*nope.png does not exist"),
-    ("logIOR", None, "`logIOR` must lie in \\[-1, 1\\]"),
+    ("logIOR", None, "`logIOR` must be in \\[-1, 1\\]"),
     ("type", None, "`BGdis` must be a number"),
     ("bool", None, "`checkFresnel` must be true or false"),
     ("15-lights", None, "1 to 14 lights; got 15"),
