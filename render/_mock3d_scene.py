@@ -176,7 +176,6 @@ def native_scene(scene, out_dir):
         "fresnel_t": "euclid",
         "fresnel_lo": _fresnel_curve(-1.0, u),
         "fresnel_hi": _fresnel_curve(1.0, u),
-        "lights": [light.to_dict() for light in lights],
         "style": list(style),
         "alpha_rgb": [u["alphaR"], u["alphaG"], u["alphaB"]],
         "specular": any(light.specular for light in m.lights),
@@ -223,7 +222,7 @@ def native_scene(scene, out_dir):
     if scene.images.get("alpha") is not None:
         layer["alpha_control"] = rel(scene.images["alpha"])
     doc = {"background": rel(scene.images["refraction"]), "environment": rel(scene.images["reflection"]),
-           "bits": 8, "layers": [{**layer, **params}]}
+           "bits": 8, "layers": [{**layer, **params}], "lights": [light.to_dict() for light in lights]}
     return doc, notes
 
 

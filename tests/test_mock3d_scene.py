@@ -169,12 +169,12 @@ def test_to_native_writes_the_nearest_native_scene(tmp_path, capsys):
     # k = 2(1 − mean FGscale) = 2(1 − 0.4) = 1.2; hemisphere: half the plane's distance
     assert layer["env_distance"] == pytest.approx(1.2 * 0.4 * 0.5)
     assert layer["env_follows_light"] == pytest.approx(0.3)
-    lights = [render.Light.from_dict(li) for li in layer["lights"]]
+    lights = [render.Light.from_dict(li) for li in doc["lights"]]  # scene-wide [[lights]]
     assert len(lights) == 3 and lights[0].at == pytest.approx(((2 * 0.34 + 0.5) * 24 - 0.5, (0.5 - 2 * 0.0746) * 17 - 0.5))
     assert lights[0].decay == pytest.approx(4 * 0.3)
     lo, hi = render.parse_curve(layer["fresnel_lo"]), render.parse_curve(layer["fresnel_hi"])
     assert lo[0][0] == 0 and lo[-1][0] == 1 and hi[-1][0] == 1
-    if "lights" in render.DEFAULTS:  # the native §8 parameters (issue 11) read the file back
+    if "dark" in render.Layer.__dataclass_fields__:  # native scenes with §8 paintings (issue 11) read it back
         scene = render.load_scene(out)
         assert isinstance(scene, render.Scene) and render.render_scene(scene).shape == (17, 24, 3)
 

@@ -52,7 +52,7 @@ def main():
              (comp.render(profile="mock3d", mock3d={**u, "lightsOnly": True}), "lightsOnly"),
              (comp.render(profile="mock3d", mock3d={**u, "checkFresnel": True}), "checkFresnel")]
     native = SAMPLE / "ball_native.toml"
-    if "lights" in render.DEFAULTS and native.exists():  # the native painted shading (SPEC §8) is there
+    if "dark" in render.Layer.__dataclass_fields__ and native.exists():  # the native painted shading (SPEC §8) is there
         views.append((render.render_scene(native), "nearest native (--to-native)"))
     tiles = [_tile(v, label) for v, label in views]
     while len(tiles) % 2:
