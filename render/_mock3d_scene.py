@@ -123,21 +123,34 @@ def _fresnel_curve(log_ior, u):
     return ",".join(f"{a:.4g}:{b:.4f}" for a, b in zip(t, np.clip(f, 0, 1)))
 
 
-def native_scene(scene, out_dir):
-    """The nearest native scene of a :class:`Mock3DScene`: (TOML dict, notes).
+def background_file(out):
+    """Where --to-native writes the refraction image stretched to the canvas, beside `out`."""
+    out = Path(out)
+    return out.with_name(out.stem + "_background.png")
 
-    Paths are made relative to `out_dir` (where the native TOML will live).
+
+def native_scene(scene, out):
+    """The nearest native scene of a :class:`Mock3DScene`: (TOML dict, notes, background or None).
+
+    Paths are made relative to the folder of `out` (where the native TOML
+    will live). A refraction image of another size than the shape map comes
+    back stretched to the canvas (the native composite has the background's
+    size), to be written at :func:`background_file`.
     """
-    from ._format import _read_raw
+    from ._format import _read_raw, read_image
+    from ._mock3d import canvas_st, lookup
 
-    from ._format import read_image
-
+    out_dir = Path(out).parent
     m = scene.settings
     u = dict(m.uniforms)
     for file in scene.inputs():  # an unreadable image fails here, before anything is written
         read_image(file)
     shape_raw = _read_raw(scene.images["shape"])
     h, w = shape_raw.shape[:2]
+    refraction = read_image(scene.images["refraction"])
+    stretched = None
+    if refraction.shape[:2] != (h, w):
+        stretched = lookup(refraction[..., :3] if refraction.shape[2] >= 3 else refraction, *canvas_st((h, w)))
     notes = []
 
     def rel(p):
@@ -221,9 +234,15 @@ def native_scene(scene, out_dir):
     layer = {"shape": rel(scene.images["shape"]), "dark": rel(dark), "bright": rel(bright)}
     if scene.images.get("alpha") is not None:
         layer["alpha_control"] = rel(scene.images["alpha"])
-    doc = {"background": rel(scene.images["refraction"]), "environment": rel(scene.images["reflection"]),
+    background = scene.images["refraction"]
+    if stretched is not None:
+        background = background_file(out)
+        notes.append(f"the refraction image is {refraction.shape[1]}x{refraction.shape[0]}; the page stretches "
+                     f"it over the {w}x{h} canvas and a native composite has its background's size, so "
+                     f"{background.name} holds it stretched")
+    doc = {"background": rel(background), "environment": rel(scene.images["reflection"]),
            "bits": 8, "layers": [{**layer, **params}], "lights": [light.to_dict() for light in lights]}
-    return doc, notes
+    return doc, notes, stretched
 
 
 def mock3d_to_native(scene, out):
@@ -238,8 +257,12 @@ def mock3d_to_native(scene, out):
 
     from ._io import atomic_write_bytes
 
+    from ._format import image_bits, write_image
+
     out = Path(out)
-    doc, notes = native_scene(scene, out.parent)
+    doc, notes, stretched = native_scene(scene, out)
+    if stretched is not None:
+        write_image(background_file(out), stretched, bits=image_bits(scene.images["refraction"]))
     name = scene.path.name if scene.path is not None else "a mock3d scene"
     head = [f"# The nearest native scene (SPEC §4/§8) of {name}, written by shapecomp --to-native.",
             "# What has no native equivalent:"]

@@ -159,7 +159,9 @@ def test_to_native_writes_the_nearest_native_scene(tmp_path, capsys):
     text = out.read_text()
     assert "# What has no native equivalent:" in text and "hemisphere" in text and "swapped" in text
     doc = tomllib.loads(text)
-    assert doc["background"] == "../bg.png" and doc["environment"] == "../refl.png"
+    # the 20x31 refraction image, stretched to the 24x17 canvas as the page does, beside the scene
+    assert doc["background"] == "native_background.png" and doc["environment"] == "../refl.png"
+    assert render.read_image(out.parent / "native_background.png").shape == (17, 24, 3)
     layer = doc["layers"][0]
     assert layer["shape"] == "../shape.png" and layer["alpha_control"] == "../alpha.png"
     assert layer["dark"] == "../bright.png" and layer["bright"] == "../dark.png"  # styleBright > styleDark

@@ -339,7 +339,7 @@ def over_plate(background, environment, make):
 
 def _to_native(args):
     """--to-native: a Mock3D scene's nearest native scene, written instead of a render."""
-    from ..render._mock3d_scene import Mock3DScene, mock3d_to_native
+    from ..render._mock3d_scene import Mock3DScene, background_file, mock3d_to_native
 
     if not args.scene or args.shape:
         raise ShapemapError("--to-native converts a Mock3D --scene; give --scene TOML and no SHAPE")
@@ -348,7 +348,8 @@ def _to_native(args):
     scene = load_scene(args.scene)
     if not isinstance(scene, Mock3DScene):
         raise ShapemapError(f"{args.scene} is a native scene already (--to-native needs profile = \"mock3d\")")
-    check_output_path(args.to_native, [args.scene, *scene.inputs()])
+    for out in (args.to_native, background_file(args.to_native)):
+        check_output_path(out, [args.scene, *scene.inputs()])
     mock3d_to_native(scene, args.to_native)
     return 0
 
