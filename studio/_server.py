@@ -346,7 +346,7 @@ class StudioServer(PooledHTTPServer):
             if exc.errno == errno.EACCES:
                 raise render.ShapemapError(f"--port {port}: not allowed to listen there; "
                                            "--port 0 picks a free one") from None
-            if exc.errno == errno.EADDRNOTAVAIL:
+            if exc.errno in (errno.EADDRNOTAVAIL, errno.EAFNOSUPPORT):
                 raise render.ShapemapError(f"--host {host}: not an address of this machine") from None
             raise
         self.studio = studio

@@ -452,18 +452,17 @@ def test_off_loopback_a_token_is_required(small_studio):
 
 def test_ipv6_loopback_serves():
     import socket
+    import threading
 
-    if not socket.has_ipv6:
-        pytest.skip("no IPv6 on this machine")
+    st = studio.Studio(small_inputs(np.random.default_rng(1)), preview_pixels=1500)
     try:
         with socket.socket(socket.AF_INET6) as s:
             s.bind(("::1", 0))
-    except OSError:
-        pytest.skip("no IPv6 loopback on this machine")
-    st = studio.Studio(small_inputs(np.random.default_rng(1)), preview_pixels=1500)
+    except OSError:  # a machine without IPv6: the studio says so in one line
+        with pytest.raises(render.ShapemapError, match="--host ::1: not an address of this machine"):
+            _server.StudioServer(st, "::1", 0)
+        return
     srv = _server.StudioServer(st, "::1", 0)
-    import threading
-
     threading.Thread(target=srv.serve_forever, daemon=True).start()
     try:
         assert srv.token is None and srv.url.startswith("http://[::1]:")

@@ -65,6 +65,8 @@ def _run(args):
 
     if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
         raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")
+    if not 0 <= args.port <= 65535:  # before any file is read
+        raise ShapemapError(f"--port {args.port}: a port is 0 to 65535 (--port 0 picks a free one)")
     studio = studio_from_files(args.shape, args.background, args.environment, args.foreground,
                                gloss_map=args.gloss_map, scene=args.scene, dark=args.dark, bright=args.bright,
                                alpha_control=args.alpha_control, lights=args.light,
