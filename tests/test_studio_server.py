@@ -443,7 +443,8 @@ def test_off_loopback_a_token_is_required(small_studio):
         assert "HttpOnly" in resp.getheader("Set-Cookie") and cookie.endswith(srv.token)
         assert request(srv, "GET", "/api/state", headers={"Cookie": cookie})[0].status == 200  # the page's fetches
         assert request(srv, "GET", "/api/state", headers={"X-Shapestudio-Token": srv.token})[0].status == 200
-        resp, _ = request(srv, "POST", "/api/export", {"params": {}}, headers={"Cookie": cookie[:-1] + "x"})
+        wrong = cookie[:-1] + ("x" if cookie[-1] != "x" else "y")  # one character off
+        resp, _ = request(srv, "POST", "/api/export", {"params": {}}, headers={"Cookie": wrong})
         assert resp.status == 403
     finally:
         srv.shutdown()
