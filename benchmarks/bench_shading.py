@@ -14,6 +14,8 @@ that cover the whole frame (so the shading is evaluated on every pixel).
   highlight, is recomputed; refraction and reflection come from the cache);
   "warm render" is the whole frame, "warm shading" the shading in it (light 0's
   terms, the sum over the lights, S and α_FI: the other lights' terms are cached);
+  "(CPU time)" is that shading's processor time summed over the threads: on a shared,
+  loaded machine it is the steadier figure (on two idle cores the wall time is about half);
 - all lights: the whole shading from scratch (every light's terms).
 
 Target (issue 11): warm, four point lights with specular, ≤ 30 ms at 1080p on
@@ -60,24 +62,29 @@ def time_case(inputs, templates, specular, repeat):
     comp = render.Compositor(sm, bg, env, dark=dark, bright=bright)
     comp.render(lights=lights_at(templates, 0), **params)
     cold = time.perf_counter() - t0
-    shading_times, render_times = [], []
+    shading_times, render_times, shading_cpu = [], [], []
     original = comp._shading
     spent = []
 
+    cpu = []
+
     def timed(*args, **kwargs):
-        s = time.perf_counter()
+        s, c = time.perf_counter(), time.process_time()
         out = original(*args, **kwargs)
         spent.append(time.perf_counter() - s)
+        cpu.append(time.process_time() - c)
         return out
 
     comp._shading = timed
     try:
         for step in range(1, repeat + 1):
             spent.clear()
+            cpu.clear()
             s = time.perf_counter()
             comp.render(lights=lights_at(templates, step), **params)
             render_times.append(time.perf_counter() - s)
             shading_times.append(sum(spent))
+            shading_cpu.append(sum(cpu))
     finally:
         del comp._shading
     # the whole shading from scratch: every light's terms, T, S, α_FI and the highlight
@@ -85,12 +92,12 @@ def time_case(inputs, templates, specular, repeat):
     p = render.resolve_params(dict(lights=lights_at(templates, 99), **params))
     full = []
     for _ in range(repeat):
-        for kind in [k for k in comp._cache if k == "shading" or k.startswith("light-")]:
+        for kind in [k for k in comp._cache if k == "shading" or k.startswith("light")]:
             comp._cache.pop(kind)
         s = time.perf_counter()
         comp._shading(lay, p)
         full.append(time.perf_counter() - s)
-    return cold, min(render_times), min(shading_times), min(full)
+    return cold, min(render_times), min(shading_times), min(shading_cpu), min(full)
 
 
 def main():
@@ -102,10 +109,12 @@ def main():
     inputs = make_inputs(h, w)
     print(f"painted shading, {w}x{h} layer, best of {args.repeat}; load average {os.getloadavg()}, "
           f"{os.cpu_count()} CPUs")
-    print(f"{'case':32s} {'cold':>9s} {'warm render':>12s} {'warm shading':>13s} {'all lights':>11s}")
+    print(f"{'case':32s} {'cold':>9s} {'warm render':>12s} {'warm shading':>13s} {'(CPU time)':>12s} "
+          f"{'all lights':>11s}")
     for name, (templates, specular) in CASES.items():
-        cold, warm, weight, shading = time_case(inputs, templates, specular, args.repeat)
-        print(f"{name:32s} {cold * 1e3:7.1f}ms {warm * 1e3:10.1f}ms {weight * 1e3:11.1f}ms {shading * 1e3:9.1f}ms")
+        cold, warm, weight, weight_cpu, shading = time_case(inputs, templates, specular, args.repeat)
+        print(f"{name:32s} {cold * 1e3:7.1f}ms {warm * 1e3:10.1f}ms {weight * 1e3:11.1f}ms "
+              f"{weight_cpu * 1e3:10.1f}ms {shading * 1e3:9.1f}ms")
     print(f"load average after: {os.getloadavg()}")
 
 

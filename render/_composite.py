@@ -381,15 +381,23 @@ class Compositor:
 
         geometry = (p["at"], p["tile"], p["w"], p["style"], p["specular"] and p["shininess"], shadow_key)
 
+        def moves(light):
+            return (light.kind, light.at, light.height, light.direction, light.decay, light.specular)
+
         def term(i, light, build):
             """One light's terms, cached by what moves it (not its colour or intensity)."""
-            what = (light.kind, light.at, light.height, light.direction, light.decay, light.specular)
-            return self._cached(f"light-{i}", geometry + what, build)
+            return self._cached(f"light-{i}", geometry + moves(light), build)
+
+        def others(k, build):
+            """The sum over every light but light k (the one being dragged), cached."""
+            rest = tuple((j, moves(light), light.colour, light.intensity) for j, light in enumerate(p["lights"])
+                         if j != k)
+            return self._cached("lights-but-one", geometry + (k, rest), build)
 
         def build():
             T, spec = _shading.bright_weight(inputs, p["lights"], at=p["at"], layer_hw=lay.hw, style=p["style"],
                                              shininess=p["shininess"], specular=p["specular"], shadows=shadows,
-                                             terms=term)
+                                             terms=term, others=others)
             result = _Shading(inputs.region, T, spec)
             if self.dark is not None:
                 result.rgb, result.alpha = _shading.shaded_painting(inputs, T, p["alpha_rgb"])

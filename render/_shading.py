@@ -215,12 +215,16 @@ def light_term(inp, light, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, s
     return out_b, out_s
 
 
-def combine_terms(terms, lights, shape):
-    """T = Σ bᵢ·colourᵢ·Iᵢ and the highlight Σ specᵢ·colourᵢ·Iᵢ, (h, w, 3) float32 each."""
+def combine_terms(terms, lights, shape, base=None):
+    """T = Σ bᵢ·colourᵢ·Iᵢ and the highlight Σ specᵢ·colourᵢ·Iᵢ, (h, w, 3) float32 each.
+
+    `base`, a (T, spec) pair from an earlier call (e.g. the sum over the other
+    lights), is added to the sums.
+    """
     h, w = shape
-    out_t = np.zeros((h, w, 3), np.float32)
-    has_spec = any(s is not None for _, s in terms)
-    out_s = np.zeros((h, w, 3), np.float32) if has_spec else None
+    has_spec = any(s is not None for _, s in terms) or (base is not None and base[1] is not None)
+    out_t = np.empty((h, w, 3), np.float32)
+    out_s = np.empty((h, w, 3), np.float32) if has_spec else None
 
     def run(rs):
         for which, out in ((0, out_t), (1, out_s)):
@@ -228,6 +232,10 @@ def combine_terms(terms, lights, shape):
                 continue
             grey = None
             target = out[rs]
+            if base is not None and base[which] is not None:
+                target[...] = base[which][rs]
+            else:
+                target[...] = 0
             for term, light in zip(terms, lights):
                 arr = term[which]
                 if arr is None:
@@ -240,8 +248,7 @@ def combine_terms(terms, lights, shape):
                     else:
                         grey += a * np.float32(colour[0]) if colour[0] != 1 else a
                 else:
-                    for k in range(3):
-                        target[:, :, k] += a * np.float32(colour[k])
+                    target += a[:, :, None] * colour.astype(np.float32)
             if grey is not None:
                 target += grey[:, :, None]
 
@@ -266,7 +273,7 @@ def _power(x, p):
 
 
 def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
-                  shadows=None, terms=None):
+                  shadows=None, terms=None, others=None):
     """The bright weight T (SPEC §8) and, with `specular`, the highlight over a region.
 
     Parameters
@@ -286,6 +293,9 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
         terms(i, light, build) -> (b, spec): where the per-light terms come from
         (a cache; :class:`render.Compositor` keeps them so that dragging one light
         recomputes that light alone). Default: build each.
+    others : callable, optional
+        others(k, build) -> (T, spec) of every light but light k (a cache): when
+        exactly light k was rebuilt, T is that plus light k's term alone.
 
     Returns
     -------
@@ -293,13 +303,21 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
     spec : (h, w, 3) float32 or None
     """
     shadows = shadows or [None] * len(lights)
-    built = []
+    built, rebuilt = [], []
     for i, light in enumerate(lights):
-        def build(light=light, shadow=shadows[i]):
+        def build(light=light, shadow=shadows[i], i=i):
+            rebuilt.append(i)
             return light_term(inp, light, at=at, layer_hw=layer_hw, style=style, shininess=shininess,
                               specular=specular, shadow=shadow)
         built.append(build() if terms is None else terms(i, light, build))
-    out_t, out_s = combine_terms(built, lights, inp.shape)
+    if others is not None and len(lights) > 1 and len(rebuilt) == 1:
+        # one light moved (a drag): the others' sum comes from the cache, then this light is added
+        k = rebuilt[0]
+        rest = [j for j in range(len(lights)) if j != k]
+        base = others(k, lambda: combine_terms([built[j] for j in rest], [lights[j] for j in rest], inp.shape))
+        out_t, out_s = combine_terms([built[k]], [lights[k]], inp.shape, base=base)
+    else:
+        out_t, out_s = combine_terms(built, lights, inp.shape)
     if specular and out_s is None:
         out_s = np.zeros_like(out_t) if any(light.specular for light in lights) else None
     return out_t, out_s

@@ -252,3 +252,19 @@ def test_bad_paintings():
         render.Compositor(sm, GREY, foreground=plain(48, 0.5), bright=plain(48, 1.0))
     with pytest.raises(render.ShapemapError, match="alpha_control image"):
         render.Compositor(sm, GREY, alpha_control=np.zeros((10, 10, 3), np.float32))
+
+
+def test_dragging_one_of_several_lights_gives_the_fresh_result():
+    # the drag path (the other lights' sum from the cache, plus the moved one) against a new Compositor
+    sm = ball()
+    lights = ["point:10,10,0.5:colour=1,0.5,0.2", "point:30,40,0.3:i=0.6", "dir:1,1,1:colour=0.2,0.4,1"]
+    params = dict(specular=True, shininess=30, **FLAT)
+    comp = render.Compositor(sm, GREY, dark=plain(48, 0.1), bright=plain(48, 0.9))
+    comp.render(lights=lights, **params)
+    for x in (12, 20, 28):  # light 1 dragged
+        moved = [lights[0], f"point:{x},40,0.3:i=0.6", lights[2]]
+        fresh = render.Compositor(sm, GREY, dark=plain(48, 0.1), bright=plain(48, 0.9))
+        a, b = comp.render_passes(lights=moved, **params), fresh.render_passes(lights=moved, **params)
+        # measured: max |diff| 0 (the drag path is taken: "lights-but-one" is in the cache)
+        for name in ("composite", "bright_weight", "specular"):
+            assert np.abs(a[name] - b[name]).max() <= 1e-6
