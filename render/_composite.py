@@ -656,6 +656,7 @@ class _Layout:
         x0, y0 = at
         self.m = min(h, w)
         self.hw = (h, w)
+        self.tiled = bool(tile)
         self.at = (x0, y0)
         if tile:
             r0, r1, c0, c1 = 0, H, 0, W
@@ -676,7 +677,7 @@ class _Layout:
         if self.box is None:
             return
         self.box_rows, self.box_cols = self._indices(self.box)
-        data = shape.data[self.box_rows[:, None], self.box_cols[None, :]]
+        data = self._take(shape.data, self.box)
         grid_r, grid_c = np.meshgrid(np.arange(self.box[0].start, self.box[0].stop, dtype=np.float32),
                                      np.arange(self.box[1].start, self.box[1].stop, dtype=np.float32),
                                      indexing="ij")
@@ -684,6 +685,8 @@ class _Layout:
 
     def _take(self, layer_array, box=None):
         rows, cols = (self.rows, self.cols) if box is None else self._indices(box)
+        if not self.tiled and len(rows) and len(cols):  # untiled: a slice (a view), not a gather
+            return layer_array[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
         return layer_array[rows[:, None], cols[None, :]]
 
     def _indices(self, box):
@@ -712,7 +715,7 @@ class _Layout:
 
     def crop_box(self, layer_array):
         """A per-layer-pixel (h, w) array cut to the coverage box."""
-        return np.asarray(layer_array, np.float32)[self.box_rows[:, None], self.box_cols[None, :]]
+        return np.ascontiguousarray(self._take(np.asarray(layer_array, np.float32), self.box))
 
     def normal(self, w):
         """The unit normal of SPEC §3 for flattening w, over the box."""

@@ -52,14 +52,15 @@ class ShapeMap:
         data = np.asarray(data, dtype=np.float32)
         if data.ndim != 3 or data.shape[2] not in (3, 4) or 0 in data.shape[:2]:
             raise ShapemapError(f"a shape map must be (H, W, 4) (x, y, d, c); got shape {data.shape}")
-        if not np.isfinite(data).all():
-            raise ShapemapError("the shape map contains NaN or infinite values")
         if data.shape[2] == 3:
+            if not np.isfinite(data).all():
+                raise ShapemapError("the shape map contains NaN or infinite values")
             data = np.dstack([data, (data[:, :, 2] > 0).astype(np.float32)])
-        if (data.flags.c_contiguous and data[:, :, :2].min() >= -1 and data[:, :, :2].max() <= 1
-                and data[:, :, 2:].min() >= 0 and data[:, :, 2:].max() <= 1):
-            out = data.view()  # in range already: a read-only view, no copy of a large map
+        if data.flags.c_contiguous and _in_range(data):
+            out = data.view()  # in range already (so finite): a read-only view, no copy of a large map
         else:
+            if not np.isfinite(data).all():
+                raise ShapemapError("the shape map contains NaN or infinite values")
             out = np.empty(data.shape, np.float32)
             np.clip(data[:, :, :2], -1, 1, out=out[:, :, :2])
             np.clip(data[:, :, 2:], 0, 1, out=out[:, :, 2:])
@@ -95,6 +96,15 @@ def as_shapemap(shape):
     if isinstance(shape, (str, Path)):
         return read_shapemap(shape)
     return ShapeMap(shape)
+
+
+def _in_range(data):
+    """x, y in [-1, 1] and d, c in [0, 1] everywhere (NaN is not), in one pass."""
+    h, w = data.shape[:2]
+    if h * w >= 2**31:
+        return False
+    inside = cv2.inRange(data, np.array([-1, -1, 0, 0], np.float64), np.array([1, 1, 1, 1], np.float64))
+    return cv2.countNonZero(inside) == h * w
 
 
 def decode_shapemap(image, *, convention="opengl"):

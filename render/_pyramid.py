@@ -31,9 +31,16 @@ _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
 
 
 def _to_codes(image, out):
-    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535), in one pass."""
+    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535).
+
+    `out` has a fourth channel (unused) when `image` has three: OpenCV's
+    bilinear remap of four 16-bit channels is twice as fast as of three.
+    """
     flat = image.reshape(image.shape[0], -1)
-    if out.flags.c_contiguous:
+    if out.shape[2] != image.shape[2]:  # RGB into RGBA storage
+        codes = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(image.shape)
+        cv2.cvtColor(codes, cv2.COLOR_RGB2RGBA, dst=out)
+    elif out.flags.c_contiguous:
         cv2.multiply(flat, 65535.0, dst=out.reshape(flat.shape), dtype=cv2.CV_16U)  # saturates and rounds
     else:
         out[...] = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(out.shape)
@@ -80,8 +87,14 @@ def _stored_variance(k):
 
 def _to_float(codes, channels):
     """uint16 codes (as remap returns them) -> float32 (h, w, channels) values."""
+    if codes.ndim == 3 and codes.shape[2] != channels:  # RGBA storage of RGB
+        codes = cv2.cvtColor(codes, cv2.COLOR_RGBA2RGB)
     h = codes.shape[0]
     return cv2.multiply(codes.reshape(h, -1), float(_UNIT), dtype=cv2.CV_32F).reshape(h, -1, channels)
+
+
+def _stored_channels(channels):
+    return 4 if channels == 3 else channels
 
 
 _POOL = None
@@ -102,13 +115,15 @@ def _gaussian(image, sigma, border):
     """cv2.GaussianBlur in row bands on the worker threads (OpenCV runs it on one core).
 
     Each band is blurred with a halo of rows that covers the kernel and then
-    cropped, so the result is bit for bit the one-call blur.
+    cropped, so the result is bit for bit the one-call blur. Bands are at most
+    about 512 rows, so that the bands' own copies stay small beside the image.
     """
     h = image.shape[0]
     n = _threads()
     if n == 1 or image.size < 1 << 19:
         return cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
     halo = int(math.ceil(4 * sigma)) + 2
+    n = max(n, h // max(512, 16 * halo))
     cuts = [h * i // n for i in range(n + 1)]
     out = np.empty_like(image)
 
@@ -214,7 +229,7 @@ class BlurPyramid:
         first touch, so what no window fills costs no memory; and since a position's
         atlas coordinate does not depend on the window, neither does its lookup."""
         if self._levels is None:
-            c = self._image.shape[2]
+            c = _stored_channels(self._image.shape[2])
             height, width = self._atlas_hw
             self._atlas = None
             if height < 32000 and width < 32000:  # remap's fixed-point coordinates stop at 32767
@@ -286,33 +301,50 @@ class BlurPyramid:
         out : (h, w, C) float32
             With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
         """
+        band = max(1, _BAND_PIXELS // max(1, cols.shape[1]))
+        if cols.shape[0] <= band:
+            return self._sample(cols, rows, sigma)
+        # Many lookups (8K): build once for all, then look up a band of rows at a
+        # time, so that the temporaries are a band's, not the whole box's.
+        need = _levels_needed(sigma)
+        if need is not None:
+            bounds = None
+            for r in range(0, cols.shape[0], band):
+                b = _bounds(*self._fold(cols[r : r + band], rows[r : r + band]))
+                bounds = b if bounds is None else (min(bounds[0], b[0]), max(bounds[1], b[1]),
+                                                   min(bounds[2], b[2]), max(bounds[3], b[3]))
+            self._ensure(bounds, need[1], need[0])
+        out = None
+        for r in range(0, cols.shape[0], band):
+            part = self._sample(cols[r : r + band], rows[r : r + band],
+                                sigma if np.ndim(sigma) == 0 else sigma[r : r + band])
+            if out is None:
+                out = np.empty(cols.shape + part.shape[2:], np.float32)
+            out[r : r + band] = part
+        return out
+
+    def _sample(self, cols, rows, sigma):
+        need = _levels_needed(sigma)
+        if need is None:  # σ = 0: the image itself
+            return sample(self._image, cols, rows, edge=self.edge)
+        kmin, top = need
+        fc, fr = self._fold(cols, rows)
+        win = self._ensure(_bounds(fc, fr), top, kmin)
         if np.ndim(sigma) == 0:
             lam = min(float(level_of_sigma(float(sigma))), float(_TOP))
             k = min(int(math.floor(lam)), _TOP - 1)
             frac = lam - k
             if k == 0:
                 out = sample(self._image, cols, rows, edge=self.edge)
-                if frac == 0:
-                    return out
-            fc, fr = self._fold(cols, rows)
-            win = self._ensure(_bounds(fc, fr), k + 1 if frac > 0 else k, max(k, 1))
-            if k > 0:
+            else:
                 out = win.sample_level(k, fc, fr)
             if frac > 0:
                 out = cv2.addWeighted(out, 1 - frac, win.sample_level(k + 1, fc, fr), frac, 0)
             return out.reshape(cols.shape + (-1,))
         s2 = cv2.multiply(sigma, sigma)
-        top_lam = float(level_of_sigma(math.sqrt(float(s2.max()))))
-        if top_lam == 0:
-            return sample(self._image, cols, rows, edge=self.edge)
-        if top_lam > _TOP:
+        if top == _TOP:
             np.minimum(s2, np.float32(sigma_of_level(_TOP) ** 2), out=s2)
-            top_lam = _TOP
-        top = int(math.ceil(top_lam))
         lo, frac = _levels_of_variance(s2)
-        kmin = int(lo.min())
-        fc, fr = self._fold(cols, rows)
-        win = self._ensure(_bounds(fc, fr), top, kmin)
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
         return win.trilinear(lo, frac, fc, fr)
@@ -330,6 +362,24 @@ class BlurPyramid:
             t = np.mod(x + 0.5, 2 * n, dtype=np.float32)
             out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
         return out
+
+
+#: Lookups of more pixels than this are made a band of rows at a time.
+_BAND_PIXELS = 1 << 21
+
+
+def _levels_needed(sigma):
+    """(kmin, top): the stored levels that lookups with blur `sigma` (a number or
+    a float32 array) use; None when σ = 0 everywhere (the image itself)."""
+    if np.ndim(sigma) == 0:
+        lam = min(float(level_of_sigma(float(sigma))), float(_TOP))
+        k = min(int(math.floor(lam)), _TOP - 1)
+        top = k + 1 if lam > k else k
+        return None if top == 0 else (max(k, 1), top)
+    smin, smax = cv2.minMaxLoc(sigma)[:2]
+    top = min(int(math.ceil(float(level_of_sigma(smax)))), _TOP)
+    kmin = min(int(math.floor(float(level_of_sigma(smin)))), top)
+    return None if top == 0 else (kmin, top)
 
 
 def _bounds(fc, fr):
@@ -447,13 +497,13 @@ class _Window:
         img = self.levels[k]
         src = img[:, :, 0] if img.shape[2] == 1 else img
         codes = cv2.remap(src, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return _to_float(codes, img.shape[2])
+        return _to_float(codes, self.pyr._image.shape[2])
 
     def trilinear(self, lo, frac, fc, fr):
         """Every pixel's lower and upper level, each fetched by one remap of the atlas."""
         scale, bx, by = self._tables()
         atlas = self.pyr._atlas
-        channels = atlas.shape[2]
+        channels = self.pyr._image.shape[2]
         atlas = atlas[:, :, 0] if channels == 1 else atlas
         samples = []
         for k in (lo, lo + np.uint8(1)):

@@ -101,3 +101,18 @@ def test_window_and_level_cap_against_the_oracle(edge, sigma, at):
     full = (BIG.shape[0] + 128, BIG.shape[1] + 128)
     if edge == "clamp":  # clamp never needs the far side: the window is part of the image
         assert (box[1] - box[0]) < full[0] or (box[3] - box[2]) < full[1]
+
+
+@pytest.mark.parametrize("edge", EDGES)
+def test_lookups_in_bands_change_nothing(edge, monkeypatch):
+    """Many lookups (8K) are made a band of rows at a time: the same values."""
+    import shapemaps.render._pyramid as pyramid
+
+    rr, cc = np.mgrid[0:40, 0:50].astype(np.float32)
+    cols, rows = cc * 4 + rng.random(cc.shape, np.float32) * 9, rr * 3 - 20
+    sigma = (rng.random(cc.shape) * 10).astype(np.float32)
+    whole = [render.BlurPyramid(BIG, edge=edge).sample(cols, rows, s) for s in (sigma, 2.5, 0.0)]
+    monkeypatch.setattr(pyramid, "_BAND_PIXELS", 7 * 50)  # bands of 7 rows
+    banded = [render.BlurPyramid(BIG, edge=edge).sample(cols, rows, s) for s in (sigma, 2.5, 0.0)]
+    for a, b in zip(whole, banded):
+        assert np.array_equal(a, b)
