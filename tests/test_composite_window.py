@@ -116,3 +116,23 @@ def test_lookups_in_bands_change_nothing(edge, monkeypatch):
     banded = [render.BlurPyramid(BIG, edge=edge).sample(cols, rows, s) for s in (sigma, 2.5, 0.0)]
     for a, b in zip(whole, banded):
         assert np.array_equal(a, b)
+
+
+def test_shapemap_range_check_in_one_pass():
+    """ShapeMap keeps an in-range map as a view and clips one out of range on any
+    channel's either bound; NaN and infinity are refused (the check is one cv2.inRange)."""
+    from shapemaps.render import ShapemapError
+
+    good = np.dstack([np.full((6, 7, 2), -1.0), np.zeros((6, 7, 1)), np.ones((6, 7, 1))]).astype(np.float32)
+    assert np.shares_memory(render.ShapeMap(good).data, good)
+    for ch, value in [(0, -1.01), (1, 1.5), (2, -0.2), (3, 1.2)]:
+        bad = good.copy()
+        bad[2, 3, ch] = value
+        sm = render.ShapeMap(bad)
+        assert not np.shares_memory(sm.data, bad)
+        assert sm.data[2, 3, ch] == np.clip(value, -1 if ch < 2 else 0, 1)
+    for value in (np.nan, np.inf):
+        bad = good.copy()
+        bad[1, 1, 2] = value
+        with pytest.raises(ShapemapError, match="NaN or infinite"):
+            render.ShapeMap(bad)
