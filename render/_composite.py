@@ -322,11 +322,12 @@ class Compositor:
         if region is None:
             return out
         bg = self._colors("background", linear)
-        work = bg[region].copy()
+        work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
         darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
         if darken is not None:
             cv2.multiply(out, darken, dst=out)
-            cv2.multiply(work, darken[region], dst=work)
+            if linear:  # in sRGB `work` is a view of `out`, darkened with it
+                cv2.multiply(work, darken[region], dst=work)
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:
@@ -336,7 +337,8 @@ class Compositor:
         if linear:
             work = linear_to_srgb(work)
         np.clip(work, 0, 1, out=work)
-        out[region] = work
+        if linear:
+            out[region] = work
         return out
 
     def _foreground_layer(self, lay, p, fg_box):

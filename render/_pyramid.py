@@ -31,11 +31,8 @@ _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
 
 
 def _to_codes(image, out):
-    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535).
-
-    `out` has a fourth channel (unused) when `image` has three: OpenCV's
-    bilinear remap of four 16-bit channels is twice as fast as of three.
-    """
+    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535)
+    (`out` may have a fourth channel, unused, where `image` has three)."""
     flat = image.reshape(image.shape[0], -1)
     if out.shape[2] != image.shape[2]:  # RGB into RGBA storage
         codes = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(image.shape)
@@ -93,9 +90,6 @@ def _to_float(codes, channels):
     return cv2.multiply(codes.reshape(h, -1), float(_UNIT), dtype=cv2.CV_32F).reshape(h, -1, channels)
 
 
-def _stored_channels(channels):
-    return 4 if channels == 3 else channels
-
 
 _POOL = None
 
@@ -137,9 +131,17 @@ def _gaussian(image, sigma, border):
     return out
 
 
+#: A level of more values than this is blurred in place, on one core (8K: saves
+#: two copies of the level, about 400 MB).
+_IN_PLACE_VALUES = 1 << 26
+
+
 def _blur(image, sigma, border):
+    """`image` blurred by σ = sigma pixels; a large one is overwritten in place."""
     if sigma <= 0:
         return image
+    if image.size >= _IN_PLACE_VALUES and border != cv2.BORDER_WRAP and image.flags.c_contiguous:
+        return cv2.GaussianBlur(image, (0, 0), sigma, dst=image, borderType=border).reshape(image.shape)
     if border == cv2.BORDER_WRAP:  # GaussianBlur has no wrap: pad periodically, blur, crop
         pad = int(math.ceil(4 * sigma))
         big = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_WRAP)
@@ -223,13 +225,14 @@ class BlurPyramid:
         self._offsets, self._atlas_hw = _pack(self._sizes)
         self._levels = None  # per level, the whole (padded) level: views into the atlas if there is one
         self._built = None  # the _Window built so far
+        self._lookups = 0
 
-    def _storage(self):
+    def _storage(self, channels=None):
         """The levels' storage, laid out for the whole image. np.zeros maps pages on
         first touch, so what no window fills costs no memory; and since a position's
         atlas coordinate does not depend on the window, neither does its lookup."""
         if self._levels is None:
-            c = _stored_channels(self._image.shape[2])
+            c = channels or self._image.shape[2]
             height, width = self._atlas_hw
             self._atlas = None
             if height < 32000 and width < 32000:  # remap's fixed-point coordinates stop at 32767
@@ -239,6 +242,21 @@ class BlurPyramid:
             else:
                 self._levels = [np.zeros((hk, wk, c), np.uint16) for hk, wk in self._sizes]
         return self._levels
+
+    def _rgba(self):
+        """Re-store RGB levels as RGBA when the pyramid is looked up a second time
+        (warm): OpenCV's remap of four 16-bit channels is twice as fast as of three,
+        with the same values; the first (cold) lookup does not pay for the copy."""
+        self._lookups += 1
+        win = self._built
+        if self._lookups != 2 or win is None or self._image.shape[2] != 3:
+            return
+        rgb, self._levels = self._levels, None
+        self._storage(channels=4)
+        for k in range(win.kmin, win.top + 1):
+            f = factor_of_level(k)
+            (h, w), y, x = win._size(k), win.box[0] // f, win.box[2] // f
+            cv2.cvtColor(rgb[k][y : y + h, x : x + w], cv2.COLOR_RGB2RGBA, dst=self._levels[k][y : y + h, x : x + w])
 
     def _window(self, bounds, top):
         """The padded-image window (y0, y1, x0, x1) that lookups within `bounds`
@@ -277,13 +295,14 @@ class BlurPyramid:
         return self._built
 
     def level(self, k):
-        """The image at level k (built on first use, then kept); k ≥ 1 includes the margin."""
+        """The image at level k, built over the whole image (kept); k ≥ 1 includes the margin."""
         if k == 0:
             return self._image
         if k > _TOP:
             raise ValueError(f"blur beyond level {_TOP} (sigma 128) is not supported")
         h, w = self._image.shape[:2]
-        return self._ensure((-_PAD, h + _PAD, -_PAD, w + _PAD), k, k).levels[k]
+        self._ensure((-_PAD, h + _PAD, -_PAD, w + _PAD), k, k)
+        return np.array(self._levels[k][:, :, : self._image.shape[2]])  # uint16 codes, a copy
 
     # -- lookups ---------------------------------------------------------------
     def sample(self, cols, rows, sigma=0.0):
@@ -301,6 +320,7 @@ class BlurPyramid:
         out : (h, w, C) float32
             With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
         """
+        self._rgba()
         band = max(1, _BAND_PIXELS // max(1, cols.shape[1]))
         if cols.shape[0] <= band:
             return self._sample(cols, rows, sigma)
@@ -414,7 +434,7 @@ class _Window:
 
     def __init__(self, pyr, box, kmin, top):
         self.pyr, self.box, self.kmin, self.top = pyr, box, kmin, 0
-        self.levels = pyr._storage()
+        pyr._storage()
         self.newest = self._base()
         self._store(0)
         self.extend(top)
@@ -449,7 +469,7 @@ class _Window:
         f = factor_of_level(k)
         h, w = self._size(k)
         y, x = self.box[0] // f, self.box[2] // f
-        _to_codes(self.newest, self.levels[k][y : y + h, x : x + w])
+        _to_codes(self.newest, self.pyr._levels[k][y : y + h, x : x + w])
 
     def extend(self, top):
         """Continue the cascade up to level `top`."""
@@ -494,7 +514,7 @@ class _Window:
         f = factor_of_level(k)
         ac = fc * np.float32(1 / f) + np.float32((_PAD + 0.5) / f - 0.5)
         ar = fr * np.float32(1 / f) + np.float32((_PAD + 0.5) / f - 0.5)
-        img = self.levels[k]
+        img = self.pyr._levels[k]
         src = img[:, :, 0] if img.shape[2] == 1 else img
         codes = cv2.remap(src, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         return _to_float(codes, self.pyr._image.shape[2])

@@ -105,7 +105,8 @@ def test_window_and_level_cap_against_the_oracle(edge, sigma, at):
 
 @pytest.mark.parametrize("edge", EDGES)
 def test_lookups_in_bands_change_nothing(edge, monkeypatch):
-    """Many lookups (8K) are made a band of rows at a time: the same values."""
+    """Many lookups (8K) are made a band of rows at a time, and large levels blurred
+    in place: the same values."""
     import shapemaps.render._pyramid as pyramid
 
     rr, cc = np.mgrid[0:40, 0:50].astype(np.float32)
@@ -113,6 +114,7 @@ def test_lookups_in_bands_change_nothing(edge, monkeypatch):
     sigma = (rng.random(cc.shape) * 10).astype(np.float32)
     whole = [render.BlurPyramid(BIG, edge=edge).sample(cols, rows, s) for s in (sigma, 2.5, 0.0)]
     monkeypatch.setattr(pyramid, "_BAND_PIXELS", 7 * 50)  # bands of 7 rows
+    monkeypatch.setattr(pyramid, "_IN_PLACE_VALUES", 1000)  # every level in place
     banded = [render.BlurPyramid(BIG, edge=edge).sample(cols, rows, s) for s in (sigma, 2.5, 0.0)]
     for a, b in zip(whole, banded):
         assert np.array_equal(a, b)
