@@ -508,3 +508,16 @@ def test_the_pixel_cap_can_be_lowered(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("SHAPEMAPS_MAX_PIXELS", "1000")
     assert main([str(path), "-o", str(tmp_path / "out.png"), "-q"]) == 2
     assert "40x30 is more than the 1,000 pixels" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bg, suffix", [("bg16.png", ".ora"), ("bg.png", ".ora"), ("bg16.png", ".psd")])
+def test_a_result_file_is_the_background_of_the_next_object(files, bg, suffix):
+    """-b takes a layered file's merged image: a second object over result.ora is the same as over result.png."""
+    result, plain = files / f"result{suffix}", files / "result.png"
+    assert main(comp(files, "-o", result, bg=bg)) == 0
+    assert main(comp(files, "-o", plain, bg=bg)) == 0
+    second = [str(files / "shape.png"), "--at", "2,3", "-e", str(files / "env.png"), "-q"]
+    assert main([*second, "-b", str(result), "-o", str(files / "two.png")]) == 0
+    assert main([*second, "-b", str(plain), "-o", str(files / "want.png")]) == 0
+    assert render.image_bits(files / "two.png") == render.image_bits(plain)
+    assert (files / "two.png").read_bytes() == (files / "want.png").read_bytes()

@@ -761,6 +761,30 @@ def layered_codes(path, *, roles, layer=None, painting=None):
     return _rgba(merged)
 
 
+def picture(path):
+    """An image input as the compositor takes it: a layered file's merged image (float32 RGBA), else `path`.
+
+    So ``-b``, ``-e`` and ``-f`` take an .ora/.psd too (e.g. a ``result.ora`` as the background of the
+    next object).
+    """
+    if not isinstance(path, (str, os.PathLike)) or not is_paintfile(path):
+        return path  # None, an array, or an image file
+    codes = layered_codes(path, roles=())
+    return as_float32(codes)
+
+
+def picture_bits(path):
+    """Bit depth of an image input (:func:`picture`): a layered file's, else the image file's."""
+    if is_paintfile(path):
+        refuse_kra(path)
+        suffix = Path(path).suffix.lower()
+        merged = merged_ora(path) if suffix == ".ora" else merged_psd(path)
+        if merged is not None:
+            return 16 if merged.dtype == np.uint16 else 8
+        return read_painting(path).bits
+    return image_bits(path)
+
+
 def add_layer_arg(parser, role):
     """``--layer NAME``: which layer of an .ora/.psd input a producer reads."""
     parser.add_argument("--layer", metavar="NAME",
@@ -847,11 +871,11 @@ def shapecomp_painting(args, params):
         merged["gloss"] = gloss_from_map(read_image(args.gloss_map), merged.get("gloss", 0.0))
     comp = Compositor(
         inputs["shape"],
-        args.background or inputs["background"],
-        args.environment or inputs["environment"],
-        args.foreground or inputs["foreground"],
+        picture(args.background) if args.background else inputs["background"],
+        picture(args.environment) if args.environment else inputs["environment"],
+        picture(args.foreground) if args.foreground else inputs["foreground"],
     )
-    bits = args.bits or bits or (image_bits(args.background) if args.background else painting.bits)
+    bits = args.bits or bits or (picture_bits(args.background) if args.background else painting.bits)
     return comp, merged, bits
 
 
@@ -962,6 +986,6 @@ def _pass_names(passes):
 
 __all__ = ["INPUTS_GROUP", "Layer", "Painting", "PASS_ORDER", "READERS", "ROLES", "SHADING_PASSES", "WRITERS", "add_layer_arg",
            "flatten", "input_layers", "is_paintfile", "layered_codes", "max_pixels", "merged_ora",
-           "merged_psd", "painting_inputs", "pass_layers", "png_header", "read_input_codes", "read_ora",
+           "merged_psd", "painting_inputs", "pass_layers", "picture", "picture_bits", "png_header", "read_input_codes", "read_ora",
            "read_painting", "read_psd", "read_sidecar", "refuse_kra", "result_layers", "shapecomp_painting",
            "sidecar_path", "srgb_icc", "write_ora", "write_passes", "write_psd"]

@@ -19,7 +19,8 @@ from .sequence import MAX_FPS, MOVIE_SUFFIXES, frame_name, parse_sweep, swept_li
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
-from .paintfiles import PASS_ORDER, SHADING_PASSES, WRITERS, is_paintfile, refuse_kra, shapecomp_painting, sidecar_path, write_passes
+from .paintfiles import (PASS_ORDER, SHADING_PASSES, WRITERS, is_paintfile, picture, picture_bits, refuse_kra,
+                         shapecomp_painting, sidecar_path, write_passes)
 from .clitools import IMAGE_OUTPUTS, colour, make_parser, pair, progress, run_cli
 
 EPILOG = """\
@@ -66,7 +67,8 @@ def build_parser():
                    help="shape map (PNG 8/16-bit, TIFF, .npy/.npz), or an .ora/.psd painting whose layers are "
                         "named shape, background, environment, foreground (parameters in a same-name .toml); "
                         "several, a folder, a glob or a sequence frame_%%04d.png make a batch")
-    p.add_argument("-b", "--background", help="background image, or a numbered sequence plate_%%04d.png "
+    p.add_argument("-b", "--background", help="background image (an .ora/.psd: its merged image), or a "
+                   "numbered sequence plate_%%04d.png "
                    "taken frame by frame (default: the shipped photograph)")
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
@@ -301,14 +303,15 @@ def _run(args):
         if path is not None and not Path(path).is_file():
             raise ShapemapError(f"{path}: no such file")
     comp = over_plate(background, environment,
-                      lambda bg, env: Compositor(args.shape, bg, env, args.foreground, dark=args.dark,
-                                                 bright=args.bright, alpha_control=args.alpha_control))
+                      lambda bg, env: Compositor(args.shape, picture(bg), picture(env), picture(args.foreground),
+                                                 dark=args.dark, bright=args.bright,
+                                                 alpha_control=args.alpha_control))
     params = _params(args)
     if args.suggest_a:
         params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None)
     if args.gloss_map:
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
-    bits = args.bits or image_bits(background)
+    bits = args.bits or picture_bits(background)
     return _output(args, comp, params, bits, inputs)
 
 
