@@ -77,26 +77,29 @@ def _run_jobs(d):
     (d / "home").mkdir(exist_ok=True)
     _our_files(d)
     (d / "home").chmod(0o700)
-    # job NAME COMMAND...: its output in NAME.log, its exit status in NAME.rc (124: the time limit, i.e. a
-    # dialog); Qt's xcb plugin sometimes fails to connect to a fresh Xvfb (exit 134): that is tried again
-    lines = ["set -u", "job() { name=$1; shift; for try in 1 2; do timeout 120 \"$@\" > $name.log 2>&1; rc=$?;"
-             " [ $rc = 134 ] || break; sleep 1; done; echo $rc > $name.rc; }"]
+    # job NAME LIMIT COMMAND...: its output in NAME.log, its exit status in NAME.rc (124: LIMIT seconds passed,
+    # i.e. a dialog). The first start builds Krita's resource database in the fresh HOME (9 s when quiet, minutes
+    # on a loaded machine): it gets the long limit. Qt's xcb plugin sometimes fails to connect to a fresh Xvfb
+    # (exit 134): that is tried again.
+    lines = ["set -u", "job() { name=$1; limit=$2; shift 2; for try in 1 2; do timeout $limit \"$@\" > $name.log 2>&1;"
+             " rc=$?; [ $rc = 134 ] || break; sleep 1; done; echo $rc > $name.rc; }"]
     for bits in (8, 16):
-        lines.append(f"job build{bits} kritarunner -s build_painting -f main {_spec(d, bits)}")
+        lines.append(f"job build{bits} {600 if bits == 8 else 240} kritarunner -s build_painting -f main "
+                     f"{_spec(d, bits)}")
     for name in OURS:
-        lines.append(f"job {name} krita --export --export-filename {name}.png {name}")
-    lines.append("job convert16 kritarunner -s export16 -f main r16.ora r16.ora.u16.png")
+        lines.append(f"job {name} 240 krita --export --export-filename {name}.png {name}")
+    lines.append("job convert16 240 kritarunner -s export16 -f main r16.ora r16.ora.u16.png")
     (d / "jobs.sh").write_text("\n".join(lines) + "\n")
     # kritarunner's Python is Debian's: PyQt5 comes from python3-pyqt5, whatever venv runs the tests
     env = dict(os.environ, HOME=str(d / "home"), XDG_RUNTIME_DIR=str(d / "home"),
                PYTHONPATH=os.pathsep.join([str(SCRIPTS), "/usr/lib/python3/dist-packages"]))
     subprocess.run(["xvfb-run", "-a", "-n", str(100 + os.getpid() % 800), "bash", "jobs.sh"], cwd=d, env=env,
-                   timeout=1500, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                   timeout=2400, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def _rc(d, job):
     rc = (d / f"{job}.rc").read_text().strip() if (d / f"{job}.rc").exists() else "missing"
-    assert rc == "0", f"{job}: exit {rc} ({'a dialog: Krita waited' if rc == '124' else 'failed'}); log: " + (
+    assert rc == "0", f"{job}: exit {rc} ({'timed out: a dialog?' if rc == '124' else 'failed'}); log: " + (
         (d / f"{job}.log").read_text()[-800:] if (d / f"{job}.log").exists() else "none")
 
 
