@@ -433,7 +433,8 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
         if len(sc.layers) > 1:
             from ._inputs import input_from_array
 
-            below = render.render_scene(render.Scene(sc.background, sc.environment, sc.layers[:-1]))
+            below = render.render_scene(render.Scene(sc.background, sc.environment, sc.layers[:-1],
+                                                     lights=getattr(sc, "lights", ())))
             bg = input_from_array(below, "background", name=f"{Path(scene).name} (layers below the top)")
         else:
             bg = read(sc.background, "background")

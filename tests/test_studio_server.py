@@ -489,3 +489,33 @@ def test_cli_port_errors_name_the_port(capsys):
         assert shapestudio(["--port", str(port), "--no-browser"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and f"--port {port}: the port is in use" in err and "--port 0" in err
+
+
+def test_scene_with_paintings_and_lights_opens_as_it_renders(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(f"""
+[[layers]]
+shape = "{(ROOT / 'samples' / 'sphere' / 'shape.png').as_posix()}"
+at = [40, 30]
+specular = true
+[[layers]]
+shape = "{(BOTTLE / 'shape.png').as_posix()}"
+dark = "{(BOTTLE / 'dark.png').as_posix()}"
+bright = "{(BOTTLE / 'bright.png').as_posix()}"
+alpha_control = "{(BOTTLE / 'regions.png').as_posix()}"
+alpha_rgb = [0.4, 1.0, 0.9]
+[[lights]]
+kind = "point"
+at = [120, 90]
+height = 0.7
+""")
+    st = studio.studio_from_files(None, scene=scene)
+    inputs = st.inputs()[0]
+    assert inputs["foreground"] is None and all(inputs[k] is not None for k in ("dark", "bright", "alpha_control"))
+    assert st.params["lights"] == (render.Light(at=(120, 90), height=0.7),)
+    got, _ = st.render(st.params)
+    # the lower layer (lit by the scene's light, with its highlight) is baked to 16 bits: within a code
+    assert_allclose(got, render.render_scene(scene), atol=1.5 / 65535)
+    lit = render.Light(at=(500, 90), height=0.7)
+    moved, _ = st.render({**st.params, "lights": (lit,)})
+    assert np.abs(moved - got).max() > 0.1  # the studio's light moves the top layer's shading
