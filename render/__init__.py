@@ -23,6 +23,15 @@ from ._format import (
     write_image,
     write_shapemap,
 )
+from ._imageio import (
+    DEFAULT_MAX_PIXELS,
+    MAX_PIXELS_ENV,
+    ImageInfo,
+    check_size,
+    max_pixels,
+    pixel_limit,
+    probe_image,
+)
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_weight, parse_curve
 from ._heights import field_curl, field_slopes, height_from_field
 from ._shadows import ambient_occlusion, background_shadow, light_visibility, relief_height
@@ -41,6 +50,13 @@ from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 __all__ = [
     "BACK_MODES",
     "BlurPyramid",
+    "DEFAULT_MAX_PIXELS",
+    "ImageInfo",
+    "MAX_PIXELS_ENV",
+    "check_size",
+    "max_pixels",
+    "pixel_limit",
+    "probe_image",
     "Compositor",
     "DEFAULTS",
     "DEFAULT_BACKGROUND",

@@ -6,20 +6,21 @@ r = x, g = y with the middle code exactly zero (8-bit x = (r - 128) / 127,
 16-bit x = (r - 32768) / 32767), b = d, alpha = c.
 """
 
-import io
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from ._color import linear_to_srgb, srgb_to_linear
 from ._dtype import as_float32, check_image
 from ._errors import ShapemapError
-from ._io import atomic_path
+from ._imageio import decode, encode_exr, encode_png, encode_tiff, file_info, read_file
+from ._io import atomic_path, atomic_write_bytes
 
 # The code of x = 0 and the codes per unit of x, per integer depth.
 _ZERO = {np.dtype(np.uint8): (128, 127), np.dtype(np.uint16): (32768, 32767)}
 _BITS = {8: np.uint8, 16: np.uint16}
-IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif")
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".exr")
 ARRAY_SUFFIXES = (".npy", ".npz")
 
 
@@ -197,24 +198,28 @@ def _check_convention(convention):
 
 
 def read_shapemap(path, *, convention="opengl"):
-    """Read a shape map from PNG (8/16-bit), TIFF, .npy or .npz.
+    """Read a shape map from PNG (8/16-bit), TIFF, OpenEXR, .npy or .npz.
 
-    .npy / .npz hold the float (x, y, d[, c]) array itself (.npz: the first
-    array, or the one named ``shapemap``); image files hold the encoding.
+    .npy / .npz and OpenEXR files hold the float (x, y, d[, c]) values
+    themselves (.npz: the first array, or the one named ``shapemap``; EXR: R,
+    G, B[, A] = x, y, d[, c], no colour conversion); other images hold the
+    encoding of SPEC §2. The file is read once and sized from its header
+    before it is decoded (see :func:`render.check_size`).
 
     Returns
     -------
     ShapeMap
     """
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix in ARRAY_SUFFIXES:
-        data = _read_array(path)
-        if convention == "directx":
-            data = data.astype(np.float32, copy=True)
-            data[:, :, 1] *= -1
-        return ShapeMap(data)
-    image = _read_raw(path)
+    image, info = read_file(path)
+    if info.is_array or info.format == "exr":
+        if image.ndim != 3 or image.shape[2] not in (3, 4):
+            raise ShapemapError(f"{path}: a float shape map must be (H, W, 3 or 4) (x, y, d[, c]); "
+                                f"got shape {image.shape}")
+        if _check_convention(convention) == "directx":
+            image = image.astype(np.float32, copy=True)
+            image[:, :, 1] *= -1
+        return ShapeMap(image)
     if image.ndim == 2 or image.shape[2] not in (3, 4):
         raise ShapemapError(f"{path}: a shape map must be an RGB or RGBA image; this one has "
                             f"{1 if image.ndim == 2 else image.shape[2]} channel(s)")
@@ -222,7 +227,15 @@ def read_shapemap(path, *, convention="opengl"):
 
 
 def write_shapemap(path, shape, *, bits=16, convention="opengl"):
-    """Write a shape map: 16-bit RGBA PNG/TIFF by default, or .npy/.npz floats.
+    """Write a shape map: 16-bit RGBA PNG/TIFF by default, OpenEXR, or .npy/.npz floats.
+
+    Parameters
+    ----------
+    path : str or Path
+        The suffix chooses the format: .png, .tif/.tiff (the encoding of
+        SPEC §2), .exr (the float x, y, d, c as R, G, B, A), .npy/.npz.
+    bits : {8, 16, 32}
+        PNG/TIFF: 8 or 16 bits per channel. OpenEXR: 32 writes float, else half.
 
     The file is written to a temporary name and renamed, so an interrupted
     write never leaves a half-written map.
@@ -237,47 +250,57 @@ def write_shapemap(path, shape, *, bits=16, convention="opengl"):
             else:
                 np.savez_compressed(tmp, shapemap=sm.data)
         return
+    if suffix == ".exr":
+        data = sm.data
+        if _check_convention(convention) == "directx":
+            data = data * np.array([1, -1, 1, 1], np.float32)
+        atomic_write_bytes(path, encode_exr(data, half=_exr_half(bits)))
+        return
     if suffix not in (".png", ".tif", ".tiff"):
-        raise ShapemapError(f"{path}: shape maps are written as .png, .tif, .tiff, .npy or .npz")
+        raise ShapemapError(f"{path}: shape maps are written as .png, .tif, .tiff, .exr, .npy or .npz")
     _write_raw(path, encode_shapemap(sm, bits=bits, convention=convention))
 
 
-def _read_array(path):
-    try:
-        loaded = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise ShapemapError(f"{path}: cannot read array file ({exc})") from None
-    if isinstance(loaded, np.lib.npyio.NpzFile):
-        with loaded:
-            names = loaded.files
-            if not names:
-                raise ShapemapError(f"{path}: the .npz file holds no array")
-            loaded = loaded["shapemap" if "shapemap" in names else names[0]]
-    if loaded.dtype.kind != "f":
-        raise ShapemapError(f"{path}: an array shape map must be float; got {loaded.dtype}")
-    return loaded
+def _exr_half(bits):
+    if bits not in (8, 16, 32):
+        raise ShapemapError(f"`bits` must be 8, 16 or 32; got {bits!r}")
+    return bits != 32
 
 
 def _read_raw(path):
     """Read an image file as stored: (H, W) or (H, W, C) uint8/uint16/float, RGB order."""
-    path = Path(path)
-    if not path.is_file():
-        raise ShapemapError(f"{path}: no such file")
-    return decode_image(path.read_bytes(), name=str(path))
+    return read_file(path)[0]
 
 
-def decode_image(data, *, name="image", max_pixels=None):
+def _display(image, info):
+    """OpenEXR holds linear light: encode its colour channels as sRGB in [0, 1] (alpha kept)."""
+    if info.format != "exr":
+        return image
+    image = np.array(image, np.float32)
+    colour = image if image.ndim == 2 else image[:, :, : 3 if image.shape[2] >= 3 else 1]
+    colour[...] = np.clip(linear_to_srgb(colour), 0, 1)
+    return np.clip(image, 0, 1, out=image) if image.ndim == 3 else image
+
+
+def decode_image(data, *, name="image", max_pixels=None, srgb=True):
     """Decode image file bytes to the array as stored, in RGB(A) order.
+
+    The image is sized from its header first and refused, before anything
+    is decoded, if it cannot be sized or is over the pixel cap.
 
     Parameters
     ----------
     data : bytes
-        PNG, TIFF, JPEG, TGA, BMP, WebP or GIF file contents.
+        PNG, TIFF, JPEG, TGA, BMP, WebP, GIF, OpenEXR, .npy or .npz file contents.
     name : str
         Names the image in error messages.
     max_pixels : int, optional
-        Refuse larger images before decoding them; Pillow's decompression-bomb
-        guard then counts as a refusal too.
+        The pixel cap (default :func:`render.max_pixels`: ``SHAPEMAPS_MAX_PIXELS``
+        or 400 000 000).
+    srgb : bool
+        OpenEXR holds linear light; with True (the default) its colour
+        channels are encoded as sRGB in [0, 1] like every other image (alpha
+        is kept). False returns the EXR's floats as stored.
 
     Returns
     -------
@@ -290,55 +313,8 @@ def decode_image(data, *, name="image", max_pixels=None):
     >>> raw.shape, raw.dtype.name, int(raw[0, 0, 0])
     ((2, 3, 3), 'uint8', 7)
     """
-    import warnings
-
-    from PIL import Image, UnidentifiedImageError
-
-    if not data:
-        raise ShapemapError(f"{name}: the file is empty")
-    try:
-        with warnings.catch_warnings():
-            if max_pixels is not None:
-                warnings.simplefilter("error", Image.DecompressionBombWarning)
-            im = Image.open(io.BytesIO(data))
-            with im:
-                if max_pixels is not None and im.size[0] * im.size[1] > max_pixels:
-                    raise ShapemapError(f"{name}: {im.size[0]}x{im.size[1]} is more than the "
-                                        f"{max_pixels:,} pixels allowed")
-                use_pil = im.mode in ("P", "PA", "LA", "1") or im.format in ("GIF", "TGA")
-    except ShapemapError:
-        raise
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
-        raise ShapemapError(f"{name}: refused as a possible decompression bomb ({exc})") from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
-        use_pil = False  # OpenCV may still read it (some TIFFs); else the error comes below
-    image = None if use_pil else cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        return _read_pil(io.BytesIO(data), name)
-    if image.ndim == 3 and image.shape[2] in (3, 4):
-        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
-    return np.ascontiguousarray(image)
-
-
-def _read_pil(file, name):
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(file) as im:
-            if im.mode in ("P", "PA"):
-                im = im.convert("RGBA" if ("transparency" in im.info or im.mode == "PA") else "RGB")
-            elif im.mode == "1":
-                im = im.convert("L")
-            elif im.mode == "CMYK":
-                im = im.convert("RGB")
-            elif im.mode in ("I;16", "I;16B", "I;16L"):
-                return np.array(im, dtype=np.uint16)
-            return np.array(im)
-    except UnidentifiedImageError:
-        raise ShapemapError(f"{name}: not an image this toolkit can read "
-                            "(PNG, TIFF, JPEG, TGA, BMP, WebP, GIF)") from None
-    except (OSError, ValueError, SyntaxError) as exc:
-        raise ShapemapError(f"{name}: cannot read image ({exc})") from None
+    image, info = decode(data, name=name, max_pixels=max_pixels)
+    return _display(image, info) if srgb else image
 
 
 def encode_image(codes, suffix=".png", *, name="image"):
@@ -353,20 +329,29 @@ def encode_image(codes, suffix=".png", *, name="image"):
     Returns
     -------
     data : bytes
+        PNG: libpng (imagecodecs) at zlib level 1 with the Up filter; TIFF:
+        tifffile, Adobe deflate level 1 with the horizontal predictor
+        (see benchmarks/bench_io.py for why).
     """
     image = np.asarray(codes)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
-    if image.ndim == 3 and image.shape[2] in (3, 4):
-        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
-    image = np.ascontiguousarray(image)
+    if image.dtype not in (np.uint8, np.uint16) or image.ndim not in (2, 3) or 0 in image.shape:
+        raise ShapemapError(f"{name}: images are written from (H, W[, C]) uint8/uint16 codes; "
+                            f"got {image.dtype} of shape {image.shape}")
     ext = ".tif" if suffix.lower() == ".tiff" else suffix.lower()
+    if ext == ".png":
+        return encode_png(image)
+    if ext == ".tif":
+        return encode_tiff(image)
     if ext in (".jpg", ".jpeg", ".webp", ".bmp") and image.dtype != np.uint8:
         raise ShapemapError(f"{name}: {ext} holds 8 bits only; use --bits 8 or a .png/.tif output")
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        image = image[:, :, [2, 1, 0, 3][: image.shape[2]]]
     try:
-        ok, data = cv2.imencode(ext, image)
+        ok, data = cv2.imencode(ext, np.ascontiguousarray(image))
     except cv2.error as exc:
-        raise ShapemapError(f"{name}: cannot encode {ext} ({exc})") from None
+        raise ShapemapError(f"{name}: cannot encode {ext} ({exc})".splitlines()[0]) from None
     if not ok:
         raise ShapemapError(f"{name}: cannot encode {ext}")
     return data.tobytes()
@@ -375,10 +360,7 @@ def encode_image(codes, suffix=".png", *, name="image"):
 def _write_raw(path, image):
     """Encode an RGB(A)/grey integer image by suffix and write it atomically."""
     path = Path(path)
-    data = encode_image(image, path.suffix, name=str(path))
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
+    atomic_write_bytes(path, encode_image(image, path.suffix, name=str(path)))
 
 
 def read_image(path):
@@ -388,44 +370,46 @@ def read_image(path):
     ----------
     path : str or Path
         PNG (8/16-bit, grey, RGB, RGBA, palette), TIFF, JPEG, TGA, BMP, WebP,
-        GIF, or .npy float (H, W[, C]) in [0, 1].
+        GIF, OpenEXR (linear light: encoded as sRGB on reading, values above
+        1 clipped), or .npy/.npz float (H, W[, C]) in [0, 1]. The file is read
+        once and sized from its header before it is decoded.
 
     Returns
     -------
     image : (H, W, C) float32 in [0, 1]
-        C is 1 (grey), 3 (RGB) or 4 (RGBA); alpha is kept. ``image.info``
-        is not available; the source depth is returned by :func:`image_bits`.
+        C is 1 (grey), 2 (grey, alpha), 3 (RGB) or 4 (RGBA); alpha is kept.
+        The source depth is returned by :func:`image_bits` (from this read,
+        without looking at the file again).
     """
     path = Path(path)
-    if path.suffix.lower() == ".npy":
-        return check_image(_read_array(path), name=str(path), channels=(1, 2, 3, 4))
-    raw = _read_raw(path)
-    return check_image(raw, name=str(path), channels=(1, 2, 3, 4))
+    raw, info = read_file(path)
+    return check_image(_display(raw, info), name=str(path), channels=(1, 2, 3, 4))
 
 
 def image_bits(path):
-    """Bit depth of an image file as stored: 8 or 16 (floats count as 16)."""
-    path = Path(path)
-    if path.suffix.lower() == ".npy":
-        return 16
-    from PIL import Image, UnidentifiedImageError
+    """Bit depth of an image file as stored: 8 or 16 (floats count as 16).
 
-    try:
-        with Image.open(path) as im:
-            if im.mode.startswith("I;16") or im.mode in ("I", "F"):
-                return 16
-            if path.suffix.lower() not in (".png", ".tif", ".tiff"):
-                return 8
-    except (UnidentifiedImageError, OSError):
-        pass
-    return 16 if _read_raw(path).dtype != np.uint8 else 8
+    Learnt from the file's header (or from the read that decoded it last),
+    never by decoding the image.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "deep.png"
+    >>> write_image(p, np.zeros((2, 2, 3), np.float32), bits=16)
+    >>> image_bits(p)
+    16
+    """
+    return file_info(path).bits
 
 
 def write_image(path, image, *, bits=8):
-    """Write a float image in [0, 1] (H, W[, C]) as 8- or 16-bit, atomically.
+    """Write a float image in [0, 1] (H, W[, C]) as 8- or 16-bit, or as OpenEXR, atomically.
 
     Values are clipped to [0, 1] and rounded. JPEG, WebP and BMP take 8 bits
-    only; PNG and TIFF take both.
+    only; PNG and TIFF take both. An ``.exr`` path writes linear light (the
+    colour channels decoded from sRGB, alpha as it is), half floats, or
+    floats with ``bits=32``; :func:`read_image` gives the image back.
 
     Examples
     --------
@@ -435,11 +419,20 @@ def write_image(path, image, *, bits=8):
     >>> read_image(p)[0, 0]
     array([0.5019608], dtype=float32)
     """
-    if bits not in _BITS:
-        raise ShapemapError(f"`bits` must be 8 or 16; got {bits!r}")
+    path = Path(path)
     image = as_float32(image)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
+    if path.suffix.lower() == ".exr":
+        half = _exr_half(bits)
+        image = np.array(image, np.float32)
+        colour = image if image.ndim == 2 else image[:, :, : 3 if image.shape[2] >= 3 else 1]
+        colour[...] = srgb_to_linear(np.clip(colour, 0, 1))
+        atomic_write_bytes(path, encode_exr(image, half=half))
+        return
+    if bits not in _BITS:
+        raise ShapemapError(f"`bits` must be 8 or 16 (32: .exr only); got {bits!r}")
     top = np.iinfo(_BITS[bits]).max
     data = np.rint(np.clip(image, 0, 1) * top).astype(_BITS[bits])
     _write_raw(path, data)
+

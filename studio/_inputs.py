@@ -21,9 +21,9 @@ SLOTS = ("shape", "background", "environment", "foreground", "gloss_map", "dark"
 LAYER_SLOTS = ("foreground", "gloss_map", "dark", "bright", "alpha_control")
 #: The painted shading's paintings (SPEC §8): they replace the foreground.
 PAINTING_SLOTS = ("dark", "bright")
-#: Default cap on the pixels of one input (a 40-megapixel image is ~0.5 GB as float32 RGBA).
-MAX_PIXELS = 40_000_000
-_NPY_MAGIC = b"\x93NUMPY"
+#: Default cap on the pixels of one input: None is the toolkit's one cap (render.max_pixels(),
+#: ``--max-pixels`` / ``SHAPEMAPS_MAX_PIXELS``), checked from the header before decoding.
+MAX_PIXELS = None
 
 
 @dataclass
@@ -86,17 +86,19 @@ def display_rgba(image):
     return cv2.cvtColor(codes, cv2.COLOR_RGB2RGBA)
 
 
-def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS):
-    """Decode image bytes (or a .npy array) to the array as stored, in RGB(A) order.
+def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS, srgb=True):
+    """Decode image bytes (or a .npy/.npz array) to the array as stored, in RGB(A) order.
 
     Parameters
     ----------
     data : bytes
     name : str
         For error messages only.
-    max_pixels : int
-        Larger images are refused before they are decoded. Pillow's own
-        decompression-bomb guard stays on (its warning counts as a refusal).
+    max_pixels : int, optional
+        Images over it are refused from their header, before they are decoded
+        (default: the toolkit's cap, ``render.max_pixels()``).
+    srgb : bool
+        OpenEXR (linear light) is encoded as sRGB, as ``render.read_image`` does; False keeps its floats.
 
     Returns
     -------
@@ -108,32 +110,7 @@ def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS):
     >>> raw.shape, raw.dtype.name, int(raw[0, 0, 0])
     ((2, 3, 3), 'uint8', 7)
     """
-    if not data:
-        raise render.ShapemapError(f"{name}: the file is empty")
-    if data[:6] == _NPY_MAGIC:
-        return _decode_npy(data, name, max_pixels)
-    return render.decode_image(data, name=name, max_pixels=max_pixels)
-
-
-def _decode_npy(data, name, max_pixels):
-    buf = io.BytesIO(data)
-    try:
-        version = np.lib.format.read_magic(buf)
-        read_header = {(1, 0): np.lib.format.read_array_header_1_0,
-                       (2, 0): np.lib.format.read_array_header_2_0}.get(version)
-        if read_header is None:
-            raise ValueError(f"unsupported .npy version {version}")
-        shape = read_header(buf)[0]
-        if len(shape) < 2 or shape[0] * shape[1] > max_pixels:
-            raise render.ShapemapError(f"{name}: a .npy input must be (H, W[, C]) with at most "
-                                       f"{max_pixels:,} pixels; got shape {shape}")
-        buf.seek(0)
-        array = np.load(buf, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise render.ShapemapError(f"{name}: not a valid .npy file ({exc})") from None
-    if array.dtype.kind != "f":
-        raise render.ShapemapError(f"{name}: a .npy input must hold floats; got {array.dtype}")
-    return array
+    return render.decode_image(data, name=name, max_pixels=max_pixels, srgb=srgb)
 
 
 def load_input(data, slot, *, name="upload", max_pixels=MAX_PIXELS):
@@ -144,7 +121,7 @@ def load_input(data, slot, *, name="upload", max_pixels=MAX_PIXELS):
     """
     if slot not in SLOTS:
         raise render.ShapemapError(f"unknown input slot {slot!r}; expected one of {', '.join(SLOTS)}")
-    raw = decode_raw(data, name=name, max_pixels=max_pixels)
+    raw = decode_raw(data, name=name, max_pixels=max_pixels, srgb=slot != "shape")
     try:
         if slot == "shape":
             if raw.dtype.kind == "f":

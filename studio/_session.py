@@ -137,15 +137,15 @@ class Studio:
         Size of the preview rendered while dragging.
     workers : int
         Renders that may run at once (one compositor cache each).
-    max_pixels : int
-        Largest input accepted, in pixels.
+    max_pixels : int, optional
+        Largest input accepted, in pixels (default: the toolkit's cap, render.max_pixels()).
     """
 
     def __init__(self, inputs, *, params=None, preview_pixels=PREVIEW_PIXELS, workers=2,
-                 max_pixels=40_000_000, max_upload=64 << 20):
+                 max_pixels=None, max_upload=64 << 20):
         self._inputs = {}
         self.preview_pixels = int(preview_pixels)
-        self.max_pixels = int(max_pixels)
+        self.max_pixels = None if max_pixels is None else int(max_pixels)
         self.max_upload = int(max_upload)
         self.notes = []
         self._lock = threading.Lock()
@@ -410,7 +410,7 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
         path = Path(path)
         if not path.is_file():
             raise render.ShapemapError(f"{path}: no such file")
-        return load_input(path.read_bytes(), slot, name=path.name, max_pixels=kwargs.get("max_pixels", 40_000_000))
+        return load_input(path.read_bytes(), slot, name=path.name, max_pixels=kwargs.get("max_pixels"))
 
     params = None
     layer_files = {"foreground": foreground, "gloss_map": gloss_map, "dark": dark, "bright": bright,

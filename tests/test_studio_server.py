@@ -119,10 +119,10 @@ def test_bad_files_are_refused_with_their_name():
         load_input(b"\x89PNG\r\n\x1a\n" + b"junk" * 20, "background", name="junk.png")
     with pytest.raises(render.ShapemapError, match="empty"):
         load_input(b"", "shape", name="e.png")
-    with pytest.raises(render.ShapemapError, match="decompression bomb"):  # Pillow's guard: > 2 x 89.5 MP
-        load_input(png_header(20_000, 20_000), "background", name="bomb.png")
-    with pytest.raises(render.ShapemapError, match="more than the 40,000,000 pixels"):  # our own cap
-        load_input(png_header(8000, 6000), "background", name="big.png")
+    with pytest.raises(render.ShapemapError, match="bomb.png: 20000x30000 .* more than the 400,000,000 pixels"):
+        load_input(png_header(20_000, 30_000), "background", name="bomb.png")  # the one cap, from the header
+    with pytest.raises(render.ShapemapError, match="more than the 40,000,000 pixels"):  # a studio's own cap
+        load_input(png_header(8000, 6000), "background", name="big.png", max_pixels=40_000_000)
     with pytest.raises(render.ShapemapError, match="RGB or RGBA"):
         load_input(encode_png(np.zeros((4, 4), np.uint8)), "shape", name="grey.png")
     buf = io.BytesIO()

@@ -39,12 +39,12 @@ from ..render._errors import ShapemapError
 from .clitools import check_suffix, error_line, progress
 
 #: Files a folder or a glob contributes unless a tool says otherwise: images, arrays, paintings.
-IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".npy", ".npz",
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".gif", ".exr", ".npy", ".npz",
                   ".ora", ".psd")
 #: What the shape-map producers read: images, .npy arrays and paintings (no .npz: that is a shape map).
 PICTURE_SUFFIXES = tuple(s for s in IMAGE_SUFFIXES if s != ".npz")
 #: Output extensions an input keeps; any other input writes ``.png``.
-KEPT_SUFFIXES = (".png", ".tif", ".tiff")
+KEPT_SUFFIXES = (".png", ".tif", ".tiff", ".exr")
 _GLOB_CHARS = re.compile(r"[*?[]")
 _PRINTF = re.compile(r"%(0?)(\d*)d")
 _HASHES = re.compile(r"#+")

@@ -72,17 +72,22 @@ def run_cli(parser, handler, argv=None):
         returns 0. Nothing raises SystemExit, so in-process callers and tests
         get the status as a value.
     """
+    from ..render._imageio import pixel_limit
     from ..render._io import WRITTEN
 
     mark = len(WRITTEN)
     try:
         with sigterm_unwinds():
             args = parser.parse_args(argv)
-            status = handler(args)
+            with pixel_limit(getattr(args, "max_pixels", None)):
+                status = handler(args)
     except SystemExit as exc:  # argparse (--help, usage errors) and parser.exit
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except (ShapemapError, OSError) as exc:
         print(f"{parser.prog}: error: {error_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{parser.prog}: error: out of memory; a smaller image, or a lower --max-pixels, fits", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
@@ -109,20 +114,39 @@ class _Parser(argparse.ArgumentParser):
 
 def make_parser(prog, description, epilog=None):
     """An ``ArgumentParser`` with the project's look: raw epilog with examples,
-    usage errors in one line."""
-    return _Parser(
+    usage errors in one line, and ``--max-pixels`` (every command has it)."""
+    parser = _Parser(
         prog=prog,
         description=description,
         epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    add_max_pixels_arg(parser)
+    return parser
+
+
+def add_max_pixels_arg(parser):
+    """``--max-pixels N``: the cap on any one image read (render.max_pixels(); 400 MP by default,
+    or SHAPEMAPS_MAX_PIXELS). Images are sized from their headers and refused before decoding."""
+    from ..render._imageio import DEFAULT_MAX_PIXELS, MAX_PIXELS_ENV, parse_max_pixels
+
+    def cap(text):
+        try:
+            return parse_max_pixels(text)
+        except ShapemapError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parser.add_argument("--max-pixels", type=cap, metavar="N",
+                        help=f"refuse images of more than N pixels, from their headers, before decoding them "
+                             f"(default: {MAX_PIXELS_ENV} or {DEFAULT_MAX_PIXELS:,})")
 
 
 def add_shapemap_output_args(group):
     """The output flags every shape-map producer shares: ``--bits`` (default 16, SPEC §2)
     and ``--preview PNG`` (:func:`shapemaps.tools.preview.preview`)."""
-    group.add_argument("--bits", type=int, choices=(8, 16), default=16,
-                       help="bits per channel of the shape map (default %(default)s)")
+    group.add_argument("--bits", type=int, choices=(8, 16, 32), default=16,
+                       help="bits per channel of the shape map (default %(default)s); "
+                            "an .exr output is half floats, or floats with 32")
     group.add_argument("--preview", metavar="PNG",
                        help="also write the map composited over the shipped background, for a quick look")
 

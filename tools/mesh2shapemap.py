@@ -31,7 +31,7 @@ def build_parser():
                     "c = coverage; SPEC §2) of a mesh.", EPILOG)
     p.add_argument("mesh", nargs="+", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened); "
                    "several, a folder, a glob or a sequence m_%%04d.obj make a batch (-o and --preview are then folders)")
-    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
+    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .exr, .npy, .npz)")
     g = p.add_argument_group("view")
     g.add_argument("--size", default="1024", metavar="W[xH]", help="image size in pixels (default 1024)")
     g.add_argument("--view", choices=list(VIEWS), default="front",

@@ -31,7 +31,7 @@ def build_parser():
                    ".ora/.psd file (its layer named normal map, --layer, else its merged image); several, "
                    "a folder, a glob or a sequence n_%%04d.png make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True,
-                   help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+                   help="output shape map (.png/.tif 16-bit RGBA by default, or .exr, .npy/.npz)")
     add_layer_arg(p, "normal map")
     p.add_argument("--convention", choices=("opengl", "directx"), default="opengl",
                    help="green grows upwards (opengl: Blender, Substance's OpenGL preset, SPEC) "

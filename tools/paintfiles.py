@@ -975,7 +975,7 @@ def write_passes(comp, params, output, *, bits=8, passes=None, inputs=()):
     if passes is not None:
         folder.mkdir(parents=True, exist_ok=True)
         for name in _pass_names(result):
-            write_image(folder / f"{name}.png", result[name], bits=bits)
+            write_image(folder / f"{name}.png", result[name], bits=min(bits, 16))
     return 0
 
 

@@ -53,7 +53,7 @@ def build_parser():
                    "several, a folder, a glob or a sequence p_%%04d.png make a batch (-o, --save-mask and "
                    "--preview are then folders)")
     p.add_argument("-o", "--output", required=True,
-                   help="output shape map (.png/.tif 16-bit RGBA by default, or .npy/.npz)")
+                   help="output shape map (.png/.tif 16-bit RGBA by default, or .exr, .npy/.npz)")
     add_layer_arg(p, "photo")
     g = p.add_argument_group("object mask (first given wins; default automatic)")
     g.add_argument("--mask", metavar="FILE",

@@ -73,8 +73,9 @@ def build_parser():
     p.add_argument("-e", "--environment", help="environment image, reflected (default: the shipped one)")
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("-o", "--output",
-                   help="output image (.png, .tif: 8/16-bit; .jpg, .webp, .bmp: 8-bit; .ora/.psd: the composite, its "
-                        "passes and its inputs as layers, readable again as SHAPE); "
+                   help="output image (.png, .tif: 8/16-bit; .jpg, .webp, .bmp: 8-bit; .exr: half or float, "
+                        "linear light; .ora/.psd: the composite, its passes and its inputs as layers, readable "
+                        "again as SHAPE); "
                         "with --sweep a .gif, .mp4 or a folder; for a batch, a folder")
     g = p.add_argument_group("refraction")
     a = g.add_mutually_exclusive_group()
@@ -140,7 +141,8 @@ def build_parser():
                    help="background pixel of the layer's top-left corner (default 0,0)")
     g.add_argument("--tile", action="store_true", help="repeat the shape map over the whole background")
     g.add_argument("--linear", action="store_true", help="composite in linear light (inputs are sRGB)")
-    g.add_argument("--bits", type=int, choices=(8, 16), help="output depth (default: the background's)")
+    g.add_argument("--bits", type=int, choices=(8, 16, 32),
+                   help="output depth (default: the background's); an .exr output is half floats, or floats with 32")
     g.add_argument("--passes", metavar="DIR", help="also write the render passes (composite, background, "
                    "refraction, reflection, foreground, fresnel, coverage, alpha) as PNGs in DIR, at the output's depth")
     g = p.add_argument_group("painted shading (SPEC.md §8, docs/shading.md)")

@@ -48,8 +48,6 @@ def build_parser():
                    help="renders that may run at once, each with its own caches (default %(default)s)")
     p.add_argument("--max-upload-mb", type=float, default=64, metavar="MB",
                    help="largest file accepted by upload (default %(default)s)")
-    p.add_argument("--max-pixels", type=int, default=40_000_000, metavar="N",
-                   help="largest image accepted, in pixels (default %(default)s)")
     p.add_argument("-v", "--verbose", action="store_true", help="log every request on stderr")
     return p
 
@@ -63,15 +61,15 @@ def _run(args):
     from ..studio._server import StudioServer
     from ..studio._session import studio_from_files
 
-    if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0 or args.max_pixels < 1:
-        raise ShapemapError("--preview-pixels, --workers, --max-upload-mb and --max-pixels must be positive")
+    if args.preview_pixels < 1 or args.workers < 1 or args.max_upload_mb <= 0:
+        raise ShapemapError("--preview-pixels, --workers and --max-upload-mb must be positive")
     if not 0 <= args.port <= 65535:  # before any file is read
         raise ShapemapError(f"--port {args.port}: a port is 0 to 65535 (--port 0 picks a free one)")
     studio = studio_from_files(args.shape, args.background, args.environment, args.foreground,
                                gloss_map=args.gloss_map, scene=args.scene, dark=args.dark, bright=args.bright,
                                alpha_control=args.alpha_control, lights=args.light,
                                preview_pixels=args.preview_pixels, workers=args.workers,
-                               max_upload=int(args.max_upload_mb * 2**20), max_pixels=args.max_pixels)
+                               max_upload=int(args.max_upload_mb * 2**20))
     server = StudioServer(studio, args.host, args.port, verbose=args.verbose)
     if server.warning:
         print(server.warning, file=sys.stderr, flush=True)

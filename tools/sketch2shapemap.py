@@ -46,7 +46,7 @@ def build_parser():
     p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, an .svg file, or an "
                    ".ora/.psd painting (its layer named sketch, --layer, else its merged image); several, "
                    "a folder, a glob or a sequence s_%%04d.png make a batch (-o and --preview are then folders)")
-    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .npy, .npz)")
+    p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .exr, .npy, .npz)")
     g = p.add_argument_group("reading the sketch")
     g.add_argument("--mode", choices=MODES, default="auto",
                    help="raster input: a filled silhouette, or lines whose enclosed regions are the "
