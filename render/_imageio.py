@@ -141,7 +141,8 @@ def check_size(width, height, *, name="image", channels=None, max_pixels=None):
     if not ok:
         raise ShapemapError(f"{name}: the header gives no usable size ({width!r} x {height!r})")
     if w * h > cap:
-        raise ShapemapError(f"{name}: {w}x{h} ({w * h / 1e6:,.0f} MP) is more than the {cap:,} pixels allowed "
+        mp = f" ({w * h / 1e6:,.0f} MP)" if w * h >= 10**6 else ""
+        raise ShapemapError(f"{name}: {w}x{h}{mp} is more than the {cap:,} pixels allowed "
                             f"(raise the cap with --max-pixels or {MAX_PIXELS_ENV})")
     if channels is not None and not 1 <= int(channels) <= 4:
         raise ShapemapError(f"{name}: {channels} channels; images here have 1 to 4")

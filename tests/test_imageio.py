@@ -233,7 +233,7 @@ def test_cli_flag_and_env(tmp_path, monkeypatch, capsys):
     render.write_shapemap(tmp_path / "shape.png", _ball(16))
     argv = [str(tmp_path / "shape.png"), "-o", str(tmp_path / "out.png"), "-q"]
     assert shapecomp.main([*argv, "--max-pixels", "100"]) == 2
-    assert "16x16 (0 MP) is more than the 100 pixels allowed" in capsys.readouterr().err
+    assert "16x16 is more than the 100 pixels allowed" in capsys.readouterr().err
     assert shapecomp.main([*argv, "--max-pixels", "zero"]) == 2
     assert "--max-pixels must be a whole number" in capsys.readouterr().err
     monkeypatch.setenv(render.MAX_PIXELS_ENV, "200")

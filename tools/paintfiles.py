@@ -81,7 +81,6 @@ _THUMBNAIL = 256
 _MAX_DEPTH = 32           # nested groups in stack.xml
 _MAX_NODES = 10_000       # elements in stack.xml
 _MAX_XML = 4 << 20        # bytes of stack.xml
-_DEFAULT_MAX_PIXELS = 400_000_000
 
 
 @dataclass
@@ -172,24 +171,16 @@ def _rgba(codes):
 
 # -- guards -------------------------------------------------------------------
 def max_pixels():
-    """The pixel cap: $SHAPEMAPS_MAX_PIXELS, else 400 million."""
-    text = os.environ.get("SHAPEMAPS_MAX_PIXELS")
-    if not text:
-        return _DEFAULT_MAX_PIXELS
-    try:
-        value = int(float(text))
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise ShapemapError(f"SHAPEMAPS_MAX_PIXELS must be a whole number >= 1; got {text!r}")
-    return value
+    """The pixel cap: render.max_pixels() (--max-pixels, $SHAPEMAPS_MAX_PIXELS, else 400 million)."""
+    from ..render._imageio import max_pixels as cap
+
+    return cap()
 
 
 def _check_pixels(w, h, name):
-    cap = max_pixels()
-    if w * h > cap:
-        raise ShapemapError(f"{name}: {w}x{h} is more than the {cap:,} pixels allowed "
-                            "(SHAPEMAPS_MAX_PIXELS)")
+    from ..render._imageio import check_size
+
+    check_size(w, h, name=name)
 
 
 _PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
