@@ -6,12 +6,12 @@
 The image is a real shape map (samples/bottle/shape.png, 16-bit) resized to
 SIZE x SIZE with cubic interpolation: smooth gradients in x, y, d and an
 antialiased coverage, as the producers write them. Each codec encodes and
-decodes the same uint16 RGBA array in memory (best of --repeat, wall time);
+decodes the same uint16 RGBA array in memory (best of --repeat, wall time and, in brackets, CPU time);
 the size column is the encoded bytes, beside the size OpenCV's default PNG
 settings give ("today": what render.write_shapemap wrote before this change).
 Every decode is checked to give the array back exactly. The last rows time
-``render.write_shapemap`` / ``render.read_shapemap`` / ``render.image_bits``
-end to end on a file. The machine has 2 cores shared with other work: the
+``render.write_shapemap`` / ``render.read_shapemap`` / ``render.image_bits`` (from
+the header alone) end to end on a file, and the OpenEXR writer (half, float). The machine has 2 cores shared with other work: the
 load average is printed beside the figures.
 """
 
@@ -27,17 +27,19 @@ import cv2
 import numpy as np
 
 import shapemaps.render as render
+from shapemaps.render import _imageio
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _best(fn, repeat):
-    best, out = float("inf"), None
+    """(best wall seconds, best CPU seconds, result) over `repeat` runs."""
+    best, cpu, out = float("inf"), float("inf"), None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+        best, cpu = min(best, time.perf_counter() - t), min(cpu, time.process_time() - c)
+    return best, cpu, out
 
 
 def _bgra(rgba):
@@ -116,32 +118,33 @@ def main(argv=None):
           f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}; cv2 {cv2.__version__}")
     rows, today = [], None
     for name, enc, dec in candidates():
-        t_enc, data = _best(lambda: enc(rgba), args.repeat)
-        t_dec, back = _best(lambda: dec(data), args.repeat)
+        t_enc, c_enc, data = _best(lambda: enc(rgba), args.repeat)
+        t_dec, c_dec, back = _best(lambda: dec(data), args.repeat)
         ok = back is not None and back.shape == rgba.shape and np.array_equal(back, rgba)
         today = today or len(data)
-        rows.append((name, t_enc, t_dec, len(data), ok))
-    print(f"| codec | write s | read s | MB | size vs today | exact |\n|---|---|---|---|---|---|")
-    for name, t_enc, t_dec, n, ok in rows:
-        print(f"| {name} | {t_enc:.3f} | {t_dec:.3f} | {n / 1e6:.1f} | {n / today - 1:+.1%} | {'yes' if ok else 'NO'} |")
+        rows.append((name, t_enc, c_enc, t_dec, c_dec, len(data), ok))
+    print("| codec | write s (CPU s) | read s (CPU s) | MB | size vs today | exact |\n|---|---|---|---|---|---|")
+    for name, t_enc, c_enc, t_dec, c_dec, n, ok in rows:
+        print(f"| {name} | {t_enc:.3f} ({c_enc:.3f}) | {t_dec:.3f} ({c_dec:.3f}) | {n / 1e6:.1f} | "
+              f"{n / today - 1:+.1%} | {'yes' if ok else 'NO'} |")
     with tempfile.TemporaryDirectory() as tmp:
         sm = render.ShapeMap(render.decode_shapemap(rgba))
         for suffix in (".png", ".tif"):
             path = Path(tmp) / f"map{suffix}"
-            t_w, _ = _best(lambda: render.write_shapemap(path, sm), args.repeat)
-            t_r, back = _best(lambda: render.read_shapemap(path), args.repeat)
-            t_b, bits = _best(lambda: render.image_bits(path), args.repeat)
+            t_w, c_w, _ = _best(lambda: render.write_shapemap(path, sm), args.repeat)
+            t_r, c_r, back = _best(lambda: render.read_shapemap(path), args.repeat)
+            t_b, _, bits = _best(lambda: (_imageio._SEEN.clear(), render.image_bits(path))[1], args.repeat)
             exact = np.array_equal(render.encode_shapemap(back), rgba)
-            print(f"render.write_shapemap {suffix}: {t_w:.3f} s ({path.stat().st_size / 1e6:.1f} MB); "
-                  f"read_shapemap: {t_r:.3f} s (exact: {exact}); image_bits: {t_b * 1e3:.2f} ms -> {bits}")
+            print(f"render.write_shapemap {suffix}: {t_w:.3f} s (CPU {c_w:.3f}; {path.stat().st_size / 1e6:.1f} MB); "
+                  f"read_shapemap: {t_r:.3f} s (CPU {c_r:.3f}; exact: {exact}); image_bits: {t_b * 1e3:.2f} ms -> {bits}")
         path = Path(tmp) / "map.exr"
-        if hasattr(render, "write_exr"):
-            for half in (True, False):
-                t_w, _ = _best(lambda: render.write_shapemap(path, sm, half=half), args.repeat)
-                t_r, back = _best(lambda: render.read_shapemap(path), args.repeat)
-                err = float(np.abs(back.data - sm.data).max())
-                print(f"render.write_shapemap .exr {'half' if half else 'float'}: {t_w:.3f} s "
-                      f"({path.stat().st_size / 1e6:.1f} MB); read: {t_r:.3f} s; max error {err:.2e}")
+        for bits in (16, 32):
+            t_w, c_w, _ = _best(lambda: render.write_shapemap(path, sm, bits=bits), args.repeat)
+            t_r, c_r, back = _best(lambda: render.read_shapemap(path), args.repeat)
+            err = float(np.abs(back.data - sm.data).max())
+            print(f"render.write_shapemap .exr {'half' if bits == 16 else 'float'}: {t_w:.3f} s (CPU {c_w:.3f}; "
+                  f"{path.stat().st_size / 1e6:.1f} MB); read: {t_r:.3f} s (CPU {c_r:.3f}); max error {err:.2e}")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
 
