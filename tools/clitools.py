@@ -152,8 +152,8 @@ def add_shapemap_output_args(group):
 
 
 #: What -o, --preview and --save-mask can write: images (JPEG, WebP and BMP are 8-bit) and shape maps.
-IMAGE_OUTPUTS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".webp", ".bmp")
-SHAPEMAP_OUTPUTS = (".png", ".tif", ".tiff", ".npy", ".npz")
+IMAGE_OUTPUTS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".webp", ".bmp", ".exr")
+SHAPEMAP_OUTPUTS = (".png", ".tif", ".tiff", ".exr", ".npy", ".npz")
 
 
 def check_suffix(path, flag, allowed):
@@ -164,7 +164,7 @@ def check_suffix(path, flag, allowed):
     >>> check_suffix("x.xyz", "--preview", IMAGE_OUTPUTS)
     Traceback (most recent call last):
     ...
-    shapemaps.render._errors.ShapemapError: --preview x.xyz: writes .png, .tif, .tiff, .jpg, .jpeg, .webp or .bmp files
+    shapemaps.render._errors.ShapemapError: --preview x.xyz: writes .png, .tif, .tiff, .jpg, .jpeg, .webp, .bmp or .exr files
     """
     from pathlib import Path
 
