@@ -242,3 +242,17 @@ def test_cli_flag_and_env(tmp_path, monkeypatch, capsys):
     assert not (tmp_path / "out.png").exists()
     assert shapecomp.main([*argv, "--max-pixels", "1e6"]) == 0  # the flag wins over the environment
     assert render.max_pixels() == 200  # and is undone after the command
+
+
+def test_producers_write_exr(tmp_path):
+    from shapemaps.tools import normal2shapemap
+
+    codes = np.zeros((12, 12, 4), np.uint16)
+    codes[..., :2], codes[..., 2], codes[..., 3] = 32768, 65535, 65535
+    codes[3:9, 3:9, 0] = 40000
+    (tmp_path / "n.png").write_bytes(render.encode_image(codes))
+    for out in ("m.png", "m.exr"):
+        assert normal2shapemap.main([str(tmp_path / "n.png"), "-o", str(tmp_path / out), "--bits", "16"]) == 0
+    png, exr = (render.read_shapemap(tmp_path / n).data for n in ("m.png", "m.exr"))
+    assert render.probe_image(tmp_path / "m.exr").format == "exr"
+    assert_allclose(exr, png, atol=2.0**-11 + 1 / 65535)  # half floats vs 16-bit codes of the same map
