@@ -239,29 +239,43 @@ def fresnel_weight(c, *, log_ior, fresnel_b, fresnel_c, fresnel_intensity):
     return phi + f * (1 - phi) if phi > 0 else f * (1 + phi)
 
 
-def light_terms(n, s, t, lights, *, style_bright, style_dark):
-    """The lights' sums: T (h, w, 4), starting at (0, 0, 0, 1), and the highlight (h, w, 3)."""
-    P = np.stack([s - 0.5, t - 0.5, np.zeros_like(s)], axis=-1)
+def light_term(n, s, t, light, *, style_bright, style_dark):
+    """One light's share: its diffuse weight (h, w) (None without diffuse) and highlight (h, w) (None without)."""
+    nx, ny, nz = n[..., 0], n[..., 1], n[..., 2]
+    lx, ly, lz = light.position()
+    tx, ty = lx - (s - 0.5), ly - (t - 0.5)  # light − P, P = (s − ½, t − ½, 0)
+    dist = np.sqrt(tx * tx + ty * ty + lz * lz)
+    inv = 1 / np.maximum(dist, np.finfo(np.float64).tiny)
+    cos = (nx * tx + ny * ty + nz * lz) * inv  # n·vL, not clamped
+    weight = spec = None
+    if light.diffuse:
+        span = style_bright - style_dark
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ti = (cos - style_dark) / span if span != 0 else np.where(cos > style_dark, np.inf, -np.inf)
+        weight = (1 - np.clip(ti, 0, 1)) * (light.intensity / (1 + 4 * light.decay * dist))
+    if light.specular:
+        rz = 2 * cos * nz - lz * inv  # R = −vL + 2(n·vL)n, its z
+        spec = np.maximum(rz, 0) ** SPECULAR_POWER
+    return weight, spec
+
+
+def light_terms(n, s, t, lights, *, style_bright, style_dark, term=None):
+    """The lights' sums: T (h, w, 4), starting at (0, 0, 0, 1), and the highlight (h, w, 3).
+
+    `term(index, light)` may supply each light's :func:`light_term` (a cache).
+    """
     T = np.zeros(n.shape[:2] + (4,), np.float64)
     T[..., 3] = 1
     spec = np.zeros(n.shape[:2] + (3,), np.float64)
-    span = style_bright - style_dark
-    for light in lights:
-        to = np.array(light.position()) - P
-        dist = np.sqrt((to * to).sum(axis=-1))
-        vl = to / np.maximum(dist, np.finfo(np.float64).tiny)[..., None]
-        cos = (n * vl).sum(axis=-1)
+    for index, light in enumerate(lights):
+        weight, highlight = (term(index, light) if term is not None else
+                             light_term(n, s, t, light, style_bright=style_bright, style_dark=style_dark))
         colour = np.array(light.color)
-        if light.diffuse:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                ti = (cos - style_dark) / span if span != 0 else np.where(cos > style_dark, np.inf, -np.inf)
-            ti = np.clip(ti, 0, 1)
-            weight = (1 - ti) * light.intensity / (1 + 4 * light.decay * dist)
+        if weight is not None:
             T[..., :3] += weight[..., None] * colour
             T[..., 3] += weight
-        if light.specular:
-            rz = -vl[..., 2] + 2 * cos * n[..., 2]
-            spec += np.maximum(rz, 0)[..., None] ** SPECULAR_POWER * colour
+        if highlight is not None:
+            spec += highlight[..., None] * colour
     return T, spec
 
 
@@ -410,8 +424,14 @@ def render_mock3d(comp, settings):
     dark, bright, region = comp._cached("mock3d-paintings", None, paintings)
     background = comp._cached("mock3d-background", None, lambda: lookup(comp.background, s, t))
 
-    T, spec = comp._cached("mock3d-lights", (m.lights, u["styleBright"], u["styleDark"]), lambda: light_terms(
-        n, s, t, m.lights, style_bright=u["styleBright"], style_dark=u["styleDark"]))
+    style = {"style_bright": u["styleBright"], "style_dark": u["styleDark"]}
+
+    def term(index, light):  # each light's share cached apart: dragging one light recomputes that one
+        return comp._cached(f"mock3d-light-{index}", (light, *style.values()),
+                            lambda: light_term(n, s, t, light, **style))
+
+    T, spec = comp._cached("mock3d-lights", (m.lights, *style.values()),
+                           lambda: light_terms(n, s, t, m.lights, **style, term=term))
     if u["lightsOnly"]:
         out = T[..., :3] * mask[..., None]
         return np.clip(out, 0, 1).astype(np.float32)

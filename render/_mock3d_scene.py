@@ -133,14 +133,14 @@ def native_scene(scene, out):
     """The nearest native scene of a :class:`Mock3DScene`: (TOML dict, notes, background or None).
 
     Paths are made relative to the folder of `out` (where the native TOML
-    will live). A refraction image of another size than the shape map comes
+    will live), or absolute when `out` is None. A refraction image of another size than the shape map comes
     back stretched to the canvas (the native composite has the background's
     size), to be written at :func:`background_file`.
     """
     from ._format import _read_raw, read_image
     from ._mock3d import canvas_st, lookup
 
-    out_dir = Path(out).parent
+    out_dir = None if out is None else Path(out).parent
     m = scene.settings
     u = dict(m.uniforms)
     for file in scene.inputs():  # an unreadable image fails here, before anything is written
@@ -154,6 +154,8 @@ def native_scene(scene, out):
     notes = []
 
     def rel(p):
+        if out is None:
+            return str(Path(p).resolve())
         try:
             return os.path.relpath(Path(p).resolve(), Path(out_dir).resolve())
         except ValueError:  # another drive
@@ -235,7 +237,7 @@ def native_scene(scene, out):
     if scene.images.get("alpha") is not None:
         layer["alpha_control"] = rel(scene.images["alpha"])
     background = scene.images["refraction"]
-    if stretched is not None:
+    if stretched is not None and out is not None:
         background = background_file(out)
         notes.append(f"the refraction image is {refraction.shape[1]}x{refraction.shape[0]}; the page stretches "
                      f"it over the {w}x{h} canvas and a native composite has its background's size, so "
@@ -269,3 +271,22 @@ def mock3d_to_native(scene, out):
     head += [f"#  - {n}" for n in notes]
     atomic_write_bytes(out, ("\n".join(head) + "\n\n" + tomli_w.dumps(doc)).encode("utf-8"))
     return notes
+
+
+def mock3d_native_scene(scene):
+    """The nearest native scene in memory: (render.Scene, background or None), for the studio.
+
+    The scene's paths are absolute; a refraction image of another size than
+    the shape map comes back stretched to the canvas as the second value (to
+    use in place of ``Scene.background``).
+    """
+    from ._lights import as_lights
+    from ._scene import Layer, Scene
+
+    doc, _notes, stretched = native_scene(scene, None)
+    entry = dict(doc["layers"][0])
+    files = {k: Path(entry.pop(k)) for k in ("shape", "dark", "bright", "alpha_control") if k in entry}
+    entry["env_center"] = tuple(entry["env_center"])
+    layer = Layer(params=entry, **files)
+    return Scene(background=Path(doc["background"]), environment=Path(doc["environment"]), layers=[layer],
+                 bits=doc["bits"], lights=as_lights(doc["lights"])), stretched

@@ -418,11 +418,11 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
     if scene is not None:
         if shape is not None:
             raise render.ShapemapError("give either SHAPE or --scene, not both")
-        sc = render.load_scene(scene)
-        if isinstance(sc, render.Mock3DScene):
-            raise render.ShapemapError(
-                f"{scene} is a Mock3D scene (profile = \"mock3d\") and the studio edits native ones: "
-                f"`shapecomp --scene {scene} --to-native native.toml` writes the nearest, then open that")
+        sc, stretched = render.load_scene(scene), None
+        if isinstance(sc, render.Mock3DScene):  # the studio edits its nearest native scene (docs/mock3d.md)
+            from ..render._mock3d_scene import mock3d_native_scene
+
+            sc, stretched = mock3d_native_scene(sc)
         top = sc.layers[-1]
         shape = top.shape
         layer_files = {slot: getattr(top, slot, None) for slot in LAYER_SLOTS}
@@ -436,6 +436,10 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
             below = render.render_scene(render.Scene(sc.background, sc.environment, sc.layers[:-1],
                                                      lights=getattr(sc, "lights", ())))
             bg = input_from_array(below, "background", name=f"{Path(scene).name} (layers below the top)")
+        elif stretched is not None:
+            from ._inputs import input_from_array
+
+            bg = input_from_array(stretched, "background", name=f"{Path(scene).name} (refraction, stretched)")
         else:
             bg = read(sc.background, "background")
         inputs = {"shape": read(shape, "shape"), "background": bg, "environment": read(environment, "environment")}

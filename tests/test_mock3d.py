@@ -160,6 +160,8 @@ def test_a_light_drag_reuses_the_light_independent_lookups():
     assert len(comp._cache["mock3d-refraction"]) == 1 and comp._cache["mock3d-refraction"] == refraction
     assert len(comp._cache["mock3d-reflection"]) == 1
     assert len(comp._cache["mock3d-lights"]) == 2
+    assert len(comp._cache["mock3d-light-0"]) == 1 and len(comp._cache["mock3d-light-2"]) == 1  # not recomputed
+    assert len(comp._cache["mock3d-light-1"]) == 2
 
 
 @pytest.mark.parametrize("bad, match", [

@@ -196,8 +196,17 @@ def test_shipped_sample_renders(tmp_path):
     assert main(["--scene", str(toml), "--to-native", str(tmp_path / "ball_native.toml")]) == 0
 
 
-def test_the_studio_names_the_way_to_a_native_scene(tmp_path):
+def test_the_studio_opens_the_nearest_native_scene(tmp_path):
     from shapemaps.studio._session import studio_from_files
 
-    with pytest.raises(render.ShapemapError, match="Mock3D scene.*--to-native"):
-        studio_from_files(None, scene=write_scene(tmp_path))
+    toml = write_scene(tmp_path)
+    studio = studio_from_files(None, scene=toml)
+    native = tmp_path / "n.toml"
+    assert main(["--scene", str(toml), "--to-native", str(native), "-q"]) == 0
+    scene = render.load_scene(native)
+    inputs, _ = studio.inputs()
+    assert inputs["background"].size == (24, 17)  # the refraction image stretched to the canvas
+    assert set(inputs) >= {"shape", "dark", "bright", "alpha_control", "environment"}
+    assert studio.params["a"] == scene.layers[0].params["a"] and len(studio.params["lights"]) == 3
+    image, _ = studio.render(studio.params)
+    assert image.shape == (17, 24, 3)
