@@ -113,10 +113,10 @@ def test_profile_matches_the_transcription(name):
     truth, dz = oracle(imgs, u, [{**render.Mock3DLight().to_dict(), **li} for li in lights], seen)
     SEEN.update(seen)
     worst, worst_ill, n_ill = compare(out, truth, dz, imgs["shape"])
-    # measured: worst ≤ 5.3e-7 in every case (float64 geometry, float32 images on both sides)
+    # measured: worst ≤ 1.3e-7 in every case (float64 geometry, float32 images on both sides)
     assert worst <= TOL, (name, worst)
-    # d_z < 0.05 inside the mask (88 of 408 pixels): measured ≤ 2.7e-5 ("wraps"), the same float64
-    # arithmetic dividing by a small d_z
+    # d_z < 0.05 inside the mask (88 of 408 pixels): measured ≤ 1.0e-7, the same float64 arithmetic
+    # dividing by a small d_z (a float32 shape map would make it ~3e-5: the rim amplifies rounding)
     assert n_ill > 0 and worst_ill <= TOL, (name, worst_ill, n_ill)
 
 
