@@ -2,16 +2,20 @@
 
 The frames are an animated object over an animated plate: a numbered sequence
 of 1920x1080 16-bit shape maps (a glass ball that moves) paired frame by frame
-with a sequence of 8-bit plates, generated in a temporary folder. Each run is
+with a sequence of 8-bit plates, generated in a temporary folder; and the same
+shape maps over one still plate (--plates one), where the batch reads the plate
+and builds its blur pyramids once per thread (shapecomp.over_plate). Each run is
 the real command in a fresh process (start-up, reading, rendering, PNG
 writing), timed with time.perf_counter; the figure is frames per second,
 best of --repeat runs. The machine has 2 cores shared with other work: say so
 when quoting the numbers.
 
-    python benchmarks/bench_batch.py [--frames 100] [--repeat 1] [--jobs 1 2]
+    python benchmarks/bench_batch.py [--frames 100] [--repeat 1] [--jobs 1 2] [--plates sequence one]
 """
 
 import argparse
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -49,6 +53,9 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--plates", nargs="+", choices=("sequence", "one"), default=["sequence", "one"])
+    ap.add_argument("--threads", type=int, nargs="+", default=[2],
+                    help="runs in flight per process (tools.batch.IO_THREADS; 1 = serial)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -56,20 +63,30 @@ def main(argv=None):
         make_frames(tmp, args.frames)
         print(f"inputs: {args.frames} frames of {W}x{H} (16-bit shape maps + 8-bit plates), "
               f"made in {time.perf_counter() - t0:.1f} s")
-        for jobs in args.jobs:
-            times = []
-            for rep in range(args.repeat):
-                out = tmp / f"out_{jobs}_{rep}"
-                cmd = [sys.executable, "-c", "from shapemaps.tools.shapecomp import main; raise SystemExit(main())",
-                       str(tmp / "shape_%04d.png"), "-b", str(tmp / "plate_%04d.png"), "-e", str(tmp / "env.png"),
-                       "--gloss", "2", "-o", str(out), "-q", "--jobs", str(jobs)]
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True)
-                times.append(time.perf_counter() - t0)
-                assert len(list(out.iterdir())) == args.frames
-            best = min(times)
-            print(f"--jobs {jobs}: {args.frames / best:6.2f} frames/s ({best:.1f} s for {args.frames} frames, "
-                  f"best of {args.repeat})")
+        for plates in args.plates:
+            plate = "plate_%04d.png" if plates == "sequence" else "plate_0000.png"
+            for jobs in args.jobs:
+                for threads in args.threads:
+                    times, cpus = [], []
+                    for rep in range(args.repeat):
+                        out = tmp / f"out_{plates}_{jobs}_{threads}_{rep}"
+                        code = ("from shapemaps.tools import batch; batch.IO_THREADS = %d; "
+                                "from shapemaps.tools.shapecomp import main; raise SystemExit(main())" % threads)
+                        cmd = [sys.executable, "-c", code, str(tmp / "shape_%04d.png"), "-b", str(tmp / plate),
+                               "-e", str(tmp / "env.png"), "--gloss", "2", "-o", str(out), "-q", "--jobs", str(jobs)]
+                        load = os.getloadavg()[0]
+                        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                        t0 = time.perf_counter()
+                        subprocess.run(cmd, check=True)
+                        times.append(time.perf_counter() - t0)
+                        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                        cpus.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
+                        assert len(list(out.iterdir())) == args.frames
+                    best = min(times)
+                    print(f"plates {plates:8s} --jobs {jobs} threads {threads}: {args.frames / best:6.2f} frames/s "
+                          f"({best:.1f} s wall, {min(cpus) / args.frames:.2f} CPU s per frame, {args.frames} frames, "
+                          f"best of {args.repeat}; load before {load:.1f}, after {os.getloadavg()[0]:.1f} on "
+                          f"{os.cpu_count()} cores)", flush=True)
 
 
 if __name__ == "__main__":
