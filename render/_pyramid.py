@@ -19,6 +19,7 @@ the whole image gives, so a render never depends on what was built before it.
 
 import math
 import os
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 
 import cv2
@@ -92,6 +93,33 @@ def _to_float(codes, channels):
 
 
 _POOL = None
+
+
+class _Spare:
+    """Atlases of pyramids that are gone, for the next pyramid of the same size
+    (a batch's frames, a sweep): a fresh one costs a page fault per 4 KB touched,
+    most of a cold build's storing. Lookups read only what their window stored,
+    so an atlas is reused as it is, not cleared. At most two, 512 MB in all."""
+
+    LIMIT = 512 << 20
+
+    def __init__(self):
+        self.arrays = []
+
+    def take(self, shape):
+        for i, a in enumerate(self.arrays):
+            if a.shape == shape:
+                return self.arrays.pop(i)
+        return np.zeros(shape, np.uint16)  # pages mapped on first touch
+
+    def give(self, array):
+        if array.nbytes <= self.LIMIT:
+            self.arrays = ([array] + self.arrays)[:2]
+            while sum(a.nbytes for a in self.arrays) > self.LIMIT:
+                self.arrays.pop()
+
+
+_SPARE = _Spare()
 
 
 def _threads():
@@ -236,7 +264,8 @@ class BlurPyramid:
             height, width = self._atlas_hw
             self._atlas = None
             if height < 32000 and width < 32000:  # remap's fixed-point coordinates stop at 32767
-                self._atlas = np.zeros((height, width, c), np.uint16)
+                self._atlas = _SPARE.take((height, width, c))
+                self._give_back = weakref.finalize(self, _SPARE.give, self._atlas)
                 self._levels = [self._atlas[y : y + hk, x : x + wk]
                                 for (y, x), (hk, wk) in zip(self._offsets, self._sizes)]
             else:
@@ -252,11 +281,17 @@ class BlurPyramid:
         if self._lookups != 2 or win is None or self._image.shape[2] != 3:
             return
         rgb, self._levels = self._levels, None
+        if self._atlas is not None:  # the RGB atlas is free once copied
+            self._give_back.detach()
+            rgb_atlas = self._atlas
         self._storage(channels=4)
         for k in range(win.kmin, win.top + 1):
             f = factor_of_level(k)
             (h, w), y, x = win._size(k), win.box[0] // f, win.box[2] // f
             cv2.cvtColor(rgb[k][y : y + h, x : x + w], cv2.COLOR_RGB2RGBA, dst=self._levels[k][y : y + h, x : x + w])
+        if self._atlas is not None:
+            del rgb
+            _SPARE.give(rgb_atlas)
 
     def _window(self, bounds, top):
         """The padded-image window (y0, y1, x0, x1) that lookups within `bounds`
@@ -433,11 +468,14 @@ class _Window:
     """
 
     def __init__(self, pyr, box, kmin, top):
-        self.pyr, self.box, self.kmin, self.top = pyr, box, kmin, 0
+        self._pyr = weakref.ref(pyr)  # no cycle: a pyramid (and its atlas) goes when its last user does
+        self.box, self.kmin, self.top = box, kmin, 0
         pyr._storage()
         self.newest = self._base()
         self._store(0)
         self.extend(top)
+
+    pyr = property(lambda self: self._pyr())
 
     def covers(self, box):
         return (self.box[0] <= box[0] and box[1] <= self.box[1]

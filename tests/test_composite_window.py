@@ -138,3 +138,21 @@ def test_shapemap_range_check_in_one_pass():
         bad[1, 1, 2] = value
         with pytest.raises(ShapemapError, match="NaN or infinite"):
             render.ShapeMap(bad)
+
+
+@pytest.mark.parametrize("edge", EDGES)
+@pytest.mark.parametrize("at", [(90, 60), (-20, 130)], ids=["inside", "left-bottom-out"])
+def test_a_reused_atlas_is_read_only_where_stored(edge, at, monkeypatch):
+    """Atlases are reused uncleared (a batch's next frame): lookups must read only
+    what their window stored. Hand every pyramid an atlas full of garbage: same pixels."""
+    import shapemaps.render._pyramid as pyramid
+
+    params = dict(BLUR, at=at, edge=edge)
+    clean = render.composite(SHAPE, BIG, ENV, FG, **params)
+    comp = render.Compositor(SHAPE, BIG, ENV, FG)
+    warm = [comp.render(**{**params, "a": a}) for a in (0.7, -0.9, 0.7)]
+    monkeypatch.setattr(pyramid._Spare, "take", lambda self, shape: np.full(shape, 54321, np.uint16))
+    assert np.array_equal(render.composite(SHAPE, BIG, ENV, FG, **params), clean)
+    comp = render.Compositor(SHAPE, BIG, ENV, FG)
+    for a, expected in zip((0.7, -0.9, 0.7), warm):  # the second render re-stores as RGBA
+        assert np.array_equal(comp.render(**{**params, "a": a}), expected)
