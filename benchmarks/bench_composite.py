@@ -174,6 +174,10 @@ def ms(wall_cpu):
     return f"{wall_cpu[0] * 1e3:7.1f} ({wall_cpu[1] * 1e3:6.1f})"
 
 
+def ratio(base, ours):
+    return f"{base[0] / ours[0]:4.1f}x ({base[1] / ours[1]:4.1f}x)"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", nargs="+", default=["512", "1080p", "4k"], choices=list(SIZES))
@@ -188,9 +192,9 @@ def main(argv=None):
 
     print(f"numpy {np.__version__}, OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
-    print("medians, ms wall (CPU); ratio = baseline wall / render wall")
-    print(f"{'size':>6} {'case':<25} {'cold':>16} {'baseline':>17} {'ratio':>6}  "
-          f"{'warm':>16} {'baseline':>17} {'ratio':>6} {'max diff':>9} {'load':>5}")
+    print("medians, ms wall (CPU); ratio = baseline / render, of wall times (of CPU times)")
+    print(f"{'size':>6} {'case':<25} {'cold':>16} {'baseline':>17} {'ratio':>12}  "
+          f"{'warm':>16} {'baseline':>17} {'ratio':>12} {'max diff':>9} {'load':>5}")
     rows = []
     for name in args.sizes:
         h, w = SIZES[name]
@@ -215,8 +219,8 @@ def main(argv=None):
             cyc = itertools.cycle(drag)
             warm_base = timed(lambda i: warm_base_obj.render(**{**bp, "a": float(next(cyc))}), args.baseline_repeat)
             load = os.getloadavg()[0]
-            print(f"{name:>6} {case:<25} {ms(cold)} {ms(cold_base):>17} {cold_base[0] / cold[0]:5.1f}x  "
-                  f"{ms(warm)} {ms(warm_base):>17} {warm_base[0] / warm[0]:5.1f}x {diff:9.2g} {load:5.1f}")
+            print(f"{name:>6} {case:<25} {ms(cold)} {ms(cold_base):>17} {ratio(cold_base, cold)}  "
+                  f"{ms(warm)} {ms(warm_base):>17} {ratio(warm_base, warm)} {diff:9.2g} {load:5.1f}")
             rows.append(dict(size=name, case=case, cold_ms=cold[0] * 1e3, cold_cpu_ms=cold[1] * 1e3,
                              cold_baseline_ms=cold_base[0] * 1e3, warm_ms=warm[0] * 1e3, warm_cpu_ms=warm[1] * 1e3,
                              warm_baseline_ms=warm_base[0] * 1e3, max_diff=diff, load=load))

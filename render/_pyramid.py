@@ -5,7 +5,7 @@ Level 0 is the image itself (σ = 0); level k ≥ 1 is a Gaussian of
 stored at 1/f_k of the size with f_k the largest power of two that keeps
 σ_k ≥ 2 stored pixels: stored pixel j of level k covers level-0 pixels
 [j·f_k, (j + 1)·f_k) of the image extended by a margin. Levels are stored as
-16-bit integers (steps of 1/65535: at most 7.6e-6 off, 1/256 of half an 8-bit
+16-bit integers (steps of 1/65535: at most 7.6e-6 off, 1/257 of half an 8-bit
 code), which halves their memory. A lookup with blur σ blends the two levels
 around it with the weight that makes the blend's variance σ², so a constant σ
 that falls on a level is that level's Gaussian and one between levels is close to it.
