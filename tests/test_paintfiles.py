@@ -442,69 +442,12 @@ def test_a_kra_file_gets_a_message_naming_ora_and_psd(tmp_path, capsys):
     assert not (tmp_path / "o.png").exists()
 
 
-# -- hostile .ora files (issue 15 item 2): each refused in one line, before anything large is made ------------
-def tiny_png(w=4, h=4):
-    return cv2.imencode(".png", np.zeros((h, w, 4), np.uint8))[1].tobytes()
-
-
-def png_claiming(w, h):
-    """A PNG whose header claims w x h (16-bit RGBA) but holds almost nothing: a bomb's first bytes."""
-    import struct
-    import zlib
-
-    ihdr = struct.pack(">IIBBBBB", w, h, 16, 6, 0, 0, 0)
-    chunk = struct.pack(">I", 13) + b"IHDR" + ihdr + struct.pack(">I", zlib.crc32(b"IHDR" + ihdr))
-    return b"\x89PNG\r\n\x1a\n" + chunk + zlib.compress(b"\0" * 1000)
-
-
-def hostile_ora(path, *, xml=None, members=None, canvas=(4, 4), layer_attrs=""):
-    if xml is None:
-        xml = (f'<image w="{canvas[0]}" h="{canvas[1]}"><stack>'
-               f'<layer name="shape" src="data/a.png" {layer_attrs}/>'
-               f'<layer name="background" src="data/a.png"/></stack></image>')
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("mimetype", "image/openraster")
-        zf.writestr("stack.xml", xml)
-        for name, data in (members or {"data/a.png": tiny_png()}).items():
-            zf.writestr(name, data)
-
-
-HOSTILE = {
-    "huge canvas": dict(canvas=(100000, 100000)),
-    "negative width": dict(canvas=(-4, 4)),
-    "zero height": dict(canvas=(4, 0)),
-    "infinite offset": dict(layer_attrs='x="inf"'),
-    "nan offset": dict(layer_attrs='y="nan"'),
-    "huge offset": dict(layer_attrs='x="1e300"'),
-    "infinite opacity": dict(layer_attrs='opacity="inf"'),
-    "text width": dict(xml='<image w="wide" h="4"><stack/></image>'),
-    "deep groups": dict(xml='<image w="4" h="4">' + "<stack>" * 5000 + "</stack>" * 5000 + "</image>"),
-    "entities": dict(xml='<?xml version="1.0"?><!DOCTYPE image [<!ENTITY a "aaaaaaaaaa">'
-                         '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><image w="4" h="4" name="&b;"/>'),
-    "external entity": dict(xml='<?xml version="1.0"?><!DOCTYPE image [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
-                                '<image w="4" h="4"><stack><layer name="&x;" src="data/a.png"/></stack></image>'),
-    "layer header 30000x30000": dict(members={"data/a.png": png_claiming(30000, 30000)}),
-    "member longer than its png": dict(members={"data/a.png": tiny_png() + b"\0" * (3 << 20)}),
-    "not a png": dict(members={"data/a.png": b"GIF89a" + b"\0" * 100}),
-    "missing member": dict(members={"data/b.png": tiny_png()}),
-    "broken xml": dict(xml="<image w='4' h='4'><stack>"),
-}
-
-
-@pytest.mark.parametrize("case", sorted(HOSTILE))
-def test_a_hostile_ora_is_refused_in_one_line(tmp_path, capsys, case):
-    path = tmp_path / "bad.ora"
-    hostile_ora(path, **HOSTILE[case])
-    assert main([str(path), "-o", str(tmp_path / "out.png"), "-q"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("shapecomp: error: ") and err.count("\n") == 1, err
-    assert "passwd" not in err and "root:" not in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ora"]
-
-
+# -- hostile .ora files (issue 15 item 2): the cases live in tests/hostile/hostile_paint.py ----------------------
 def test_the_pixel_cap_can_be_lowered(tmp_path, monkeypatch, capsys):
     path = tmp_path / "p.ora"
-    hostile_ora(path, canvas=(40, 30))
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("mimetype", "image/openraster")
+        zf.writestr("stack.xml", '<image w="40" h="30"><stack/></image>')
     monkeypatch.setenv("SHAPEMAPS_MAX_PIXELS", "1000")
     assert main([str(path), "-o", str(tmp_path / "out.png"), "-q"]) == 2
     assert "40x30 is more than the 1,000 pixels" in capsys.readouterr().err

@@ -163,3 +163,8 @@ CASES = [
      ["normal2shapemap", "{bomb}", "-o", "{out}"]),
     ("max_pixels_not_a_number", writer("plate.png", lambda: png_header(8, 8)), [*SHAPECOMP_BG, "--max-pixels", "nan"]),
 ]
+
+# paint-program files (.ora, .psd: tools/paintfiles.py)
+from hostile_paint import PAINT_CASES  # noqa: E402
+
+CASES += PAINT_CASES
