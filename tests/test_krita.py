@@ -77,12 +77,16 @@ def _run_jobs(d):
     (d / "home").mkdir(exist_ok=True)
     _our_files(d)
     (d / "home").chmod(0o700)
-    # job NAME LIMIT COMMAND...: its output in NAME.log, its exit status in NAME.rc (124: LIMIT seconds passed,
-    # i.e. a dialog). The first start builds Krita's resource database in the fresh HOME (9 s when quiet, minutes
-    # on a loaded machine): it gets the long limit. Qt's xcb plugin sometimes fails to connect to a fresh Xvfb
-    # (exit 134): that is tried again.
-    lines = ["set -u", "job() { name=$1; limit=$2; shift 2; for try in 1 2; do timeout $limit \"$@\" > $name.log 2>&1;"
-             " rc=$?; [ $rc = 134 ] || break; sleep 1; done; echo $rc > $name.rc; }"]
+    # job NAME LIMIT COMMAND...: COMMAND under its own xvfb-run, its output in NAME.log, its exit status in
+    # NAME.rc (124: LIMIT seconds passed, i.e. a dialog). The first start builds Krita's resource database in
+    # the fresh HOME (9 s when quiet, minutes on a loaded machine): it gets the long limit. Other developers'
+    # test runs start Xvfb servers too: a job whose display went away or never came (Qt's xcb plugin fails,
+    # exit 134) is tried again on another server.
+    lines = ["set -u",
+             "lost() { [ $rc = 134 ] || { [ $rc != 0 ] && grep -qs 'could not connect to display\\|Xvfb failed' $1; }; }",
+             "job() { name=$1; limit=$2; shift 2; for try in 1 2 3; do"
+             " timeout $limit xvfb-run -a -n $((100 + RANDOM % 800)) \"$@\" > $name.log 2>&1; rc=$?;"
+             " lost $name.log || break; sleep 2; done; echo $rc > $name.rc; }"]
     for bits in (8, 16):
         lines.append(f"job build{bits} {600 if bits == 8 else 240} kritarunner -s build_painting -f main "
                      f"{_spec(d, bits)}")
@@ -93,7 +97,7 @@ def _run_jobs(d):
     # kritarunner's Python is Debian's: PyQt5 comes from python3-pyqt5, whatever venv runs the tests
     env = dict(os.environ, HOME=str(d / "home"), XDG_RUNTIME_DIR=str(d / "home"),
                PYTHONPATH=os.pathsep.join([str(SCRIPTS), "/usr/lib/python3/dist-packages"]))
-    subprocess.run(["xvfb-run", "-a", "-n", str(100 + os.getpid() % 800), "bash", "jobs.sh"], cwd=d, env=env,
+    subprocess.run(["bash", "jobs.sh"], cwd=d, env=env,
                    timeout=2400, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
