@@ -17,7 +17,7 @@ import shapemaps.render as render
 from shapemaps.render import validate as V
 from shapemaps.tools import mesh2shapemap, normal2shapemap, photo2shapemap, shapecomp, sketch2shapemap
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TOOLS = {"shapecomp": shapecomp.main, "photo2shapemap": photo2shapemap.main,
          "sketch2shapemap": sketch2shapemap.main, "mesh2shapemap": mesh2shapemap.main,
          "normal2shapemap": normal2shapemap.main}
