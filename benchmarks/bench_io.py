@@ -67,6 +67,10 @@ def candidates():
             out.append((f"imagecodecs png (libpng) level {level}",
                         lambda a, lv=level: imagecodecs.png_encode(a, level=lv), imagecodecs.png_decode))
         for level in (1, 2, 3):
+            out.append((f"imagecodecs png (libpng) level {level}, Up filter{' (chosen)' if level == 1 else ''}",
+                        lambda a, lv=level: imagecodecs.png_encode(a, level=lv, filter=imagecodecs.PNG.FILTER.UP),
+                        imagecodecs.png_decode))
+        for level in (1, 2, 3):
             out.append((f"imagecodecs spng level {level}",
                         lambda a, lv=level: imagecodecs.spng_encode(a, level=lv), imagecodecs.spng_decode))
     except ImportError:
@@ -86,7 +90,8 @@ def candidates():
         import tifffile
 
         for comp, level, pred in (("zlib", 1, True), ("zlib", 6, True), ("zstd", 1, True), (None, None, False)):
-            name = f"tifffile {comp or 'none'}{'' if level is None else f' level {level}'}{' +predictor' if pred else ''}"
+            name = (f"tifffile {comp or 'none'}{'' if level is None else f' level {level}'}{' +predictor' if pred else ''}"
+                    f"{' (chosen)' if (comp, level) == ('zlib', 1) else ''}")
 
             def enc(a, comp=comp, level=level, pred=pred):
                 buf = io.BytesIO()

@@ -133,6 +133,14 @@ def decode_shapemap(image, *, convention="opengl"):
     image = np.asarray(image)
     if image.ndim != 3 or image.shape[2] not in (3, 4):
         raise ShapemapError(f"a shape-map image must be RGB or RGBA; got shape {image.shape}")
+    if image.dtype in _ZERO and image.shape[2] == 4:
+        # one OpenCV pass per step (multi-threaded), the same float32 arithmetic as below
+        zero, unit = _ZERO[image.dtype]
+        top = np.iinfo(image.dtype).max
+        sign = -1 if _check_convention(convention) == "directx" else 1
+        out = cv2.divide(cv2.add(np.ascontiguousarray(image), (-zero, -zero, 0, 0), dtype=cv2.CV_32F),
+                         (unit, sign * unit, top, top))
+        return cv2.min(cv2.max(out, (-1.0, -1.0, 0.0, 0.0)), (1.0, 1.0, 1.0, 1.0))
     if image.dtype in _ZERO:
         zero, unit = _ZERO[image.dtype]
         xy = (image[:, :, :2].astype(np.float32) - zero) / np.float32(unit)
@@ -182,13 +190,10 @@ def encode_shapemap(shape, *, bits=16, convention="opengl"):
     dtype = np.dtype(_BITS[bits])
     zero, unit = _ZERO[dtype]
     top = np.iinfo(dtype).max
-    xy = data[:, :, :2].copy()
-    if _check_convention(convention) == "directx":
-        xy[:, :, 1] *= -1
-    out = np.empty(data.shape, dtype)
-    out[:, :, :2] = np.rint(zero + unit * xy)
-    out[:, :, 2:] = np.rint(data[:, :, 2:] * top)
-    return out
+    sign = -1 if _check_convention(convention) == "directx" else 1
+    # round(zero + unit * x) in float32, rounding half to even as np.rint, in two OpenCV passes
+    scaled = cv2.multiply(np.ascontiguousarray(data), (unit, sign * unit, top, top))
+    return cv2.add(scaled, (zero, zero, 0, 0), dtype=cv2.CV_16U if bits == 16 else cv2.CV_8U)
 
 
 def _check_convention(convention):

@@ -256,3 +256,27 @@ def test_producers_write_exr(tmp_path):
     png, exr = (render.read_shapemap(tmp_path / n).data for n in ("m.png", "m.exr"))
     assert render.probe_image(tmp_path / "m.exr").format == "exr"
     assert_allclose(exr, png, atol=2.0**-11 + 1 / 65535)  # half floats vs 16-bit codes of the same map
+
+
+@pytest.mark.parametrize("bits", [8, 16])
+@pytest.mark.parametrize("convention", ["opengl", "directx"])
+def test_fast_codes_equal_the_spec_formula(bits, convention):
+    """encode/decode_shapemap (OpenCV passes) against SPEC §2 written out in NumPy, halves included."""
+    rng = np.random.default_rng(bits)
+    data = np.concatenate([rng.uniform(-1, 1, (64, 64, 2)), rng.uniform(0, 1, (64, 64, 2))], axis=2)
+    data = data.astype(np.float32)
+    zero, unit, top = (128, 127, 255) if bits == 8 else (32768, 32767, 65535)
+    data[0, :40, 0] = (np.arange(40) + 0.5 - 20) / unit  # exact halves round to even
+    data[1, :4] = [[-1, -1, 0, 0], [1, 1, 1, 1], [0, 0, 0.5, 0.5], [-0.5, 0.5, 1, 0]]
+    s = -1 if convention == "directx" else 1
+    want = np.empty(data.shape, np.uint8 if bits == 8 else np.uint16)
+    want[..., 0] = np.rint(zero + unit * data[..., 0])
+    want[..., 1] = np.rint(zero + unit * (s * data[..., 1]))
+    want[..., 2:] = np.rint(data[..., 2:] * top)
+    codes = render.encode_shapemap(data, bits=bits, convention=convention)
+    assert_array_equal(codes, want)
+    back = render.decode_shapemap(codes, convention=convention)
+    xy = np.clip((want[..., :2].astype(np.float32) - zero) / np.float32(unit), -1, 1)
+    xy[..., 1] *= s
+    assert_array_equal(back, np.dstack([xy, want[..., 2:] / np.float32(top)]))
+    assert np.abs(back - data).max() <= 0.5 / unit + 1e-7
