@@ -215,6 +215,9 @@ def fit_transform(svg_size, *, size=None, margin=0):
     scale = inner / max(sw, sh)
     w = int(round(sw * scale)) + 2 * margin
     h = int(round(sh * scale)) + 2 * margin
+    from ...render import check_size  # the one pixel cap (--max-pixels, SHAPEMAPS_MAX_PIXELS)
+
+    check_size(w, h, name="the SVG's output")
     return (scale, float(margin), float(margin)), (h, w)
 
 

@@ -161,6 +161,9 @@ CASES = [
      ["photo2shapemap", "{bomb}", "-o", "{out}"]),
     ("normalmap_npy_bomb", writer("normal.png", lambda: npy_header((100000, 100000, 3))),
      ["normal2shapemap", "{bomb}", "-o", "{out}"]),
+    ("svg_output_over_cap", writer("drop.svg", lambda: b'<svg xmlns="http://www.w3.org/2000/svg" width="4000" '
+                                   b'height="4000"><circle cx="2000" cy="2000" r="1500" fill="black"/></svg>'),
+     ["sketch2shapemap", "{bomb}", "-o", "{out}", "--max-pixels", "1e6"]),
     ("max_pixels_not_a_number", writer("plate.png", lambda: png_header(8, 8)), [*SHAPECOMP_BG, "--max-pixels", "nan"]),
 ]
 
