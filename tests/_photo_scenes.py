@@ -267,3 +267,46 @@ def default_objects():
         (placed(sphere(), scale=0.62, offset=(-0.52, 0.05)), 0.85),
         (placed(blob(), scale=0.5, offset=(0.66, -0.1), rotate=0.7), (0.45, 0.35, 0.6)),
     ]
+
+
+# Camera effects, applied to a noise-free render (``render_scene(..., noise=0)``).
+# A phone sensor at ISO 800 has a full well of about 2000 electrons at that
+# gain and a read noise of about 3 electrons (SNR ~ 45 at white); the levels
+# below scale the electron counts, level 2 being that phone.
+NOISE_LEVELS = {1: (8000.0, 1.5), 2: (2000.0, 3.0), 3: (600.0, 5.0)}  # full well e-, read e-
+WHITE_BALANCE = (1.04, 1.0, 0.95)  # a slight error: red 4 % high, blue 5 % low
+
+
+def camera_effects(photo, *, level=2, jpeg_quality=85, white_balance=WHITE_BALANCE, seed=0):
+    """Shot + read noise in linear light, a white-balance error, sRGB, 8 bits, JPEG.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) uint8, sRGB-encoded and noise-free.
+    level : {0, 1, 2, 3}
+        Key of NOISE_LEVELS (0: no noise). Linear value v holds v * full_well
+        electrons; shot noise is Poisson in electrons (seeded), read noise
+        Gaussian.
+    jpeg_quality : int or None
+        cv2.imencode quality (4:2:0 chroma, as cameras store); None keeps PNG codes.
+    white_balance : (3,) float
+        Gains on linear R, G, B.
+    """
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    lin = photo.astype(np.float64) / 255
+    lin = np.where(lin <= 0.04045, lin / 12.92, ((lin + 0.055) / 1.055) ** 2.4)
+    lin = lin * np.asarray(white_balance, float)
+    if level:
+        well, read = NOISE_LEVELS[level]
+        electrons = rng.poisson(np.clip(lin, 0, None) * well) + rng.normal(0, read, lin.shape)
+        lin = electrons / well
+    lin = np.clip(lin, 0, 1)
+    enc = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * lin ** (1 / 2.4) - 0.055)
+    out = np.clip(np.rint(enc * 255), 0, 255).astype(np.uint8)
+    if jpeg_quality is not None:
+        ok, buf = cv2.imencode(".jpg", out[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+        assert ok
+        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)[:, :, ::-1].copy()
+    return out

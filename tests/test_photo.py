@@ -12,7 +12,10 @@ from scipy import ndimage
 import _photo_scenes as scenes
 import shapemaps.render as render
 from shapemaps.tools.photo2shapemap import main
-from shapemaps.authoring.photo import dome_thickness, photo_to_shapemap, srgb_to_linear
+import cv2
+
+from shapemaps.authoring.photo import (auto_denoise, dome_thickness, estimate_noise,
+                                       photo_to_shapemap, srgb_to_linear)
 
 pytestmark = pytest.mark.gl
 
@@ -276,3 +279,113 @@ def test_bad_input_unreadable(tmp_path, capsys):
     (tmp_path / "broken.png").write_bytes(b"not a png")
     _bad(tmp_path, capsys, [str(tmp_path / "broken.png")])
     _bad(tmp_path, capsys, [str(tmp_path / "missing.png")])
+
+
+# ---- camera effects (issue 20): shot + read noise in linear light, JPEG 85, white balance ----
+
+@pytest.fixture(scope="module")
+def noise_free(objects):
+    """The rocket scene rendered without any sensor noise (uint8 sRGB)."""
+    return scenes.render_scene(objects, shape=SHAPE, background="rocket", noise=0)
+
+
+def rim_roughness(sm, mask, normals):
+    """(rim band, interior) angular roughness in degrees against the smooth truth.
+
+    The angle to the true normal per pixel, minus its own Gaussian (sigma 2 px)
+    average over the measured area (the true silhouette shrunk by 2 px, as in
+    `mean_angle`): what is left is the speckle, not a smooth bias. RMS of it
+    over the 3-px band inside the rim (2 to 5 px in) and over the interior
+    (more than 5 px in).
+    """
+    x, y = sm.x, sm.y
+    rec = np.dstack([x, y, np.sqrt(np.clip(1 - x * x - y * y, 0, 1))])
+    rec /= np.linalg.norm(rec, axis=2, keepdims=True)
+    err = np.degrees(np.arccos(np.clip((rec * normals).sum(axis=2), -1, 1)))
+    sel = ndimage.binary_erosion(mask, iterations=2) & (sm.c >= 0.5)
+    w = sel.astype(np.float32)
+    avg = (cv2.GaussianBlur(np.where(sel, err, 0).astype(np.float32), (0, 0), 2)
+           / np.maximum(cv2.GaussianBlur(w, (0, 0), 2), 1e-6))
+    res = np.where(sel, err - avg, 0)
+    inner = ndimage.binary_erosion(mask, iterations=5)
+    band = sel & ~inner
+    return float(np.sqrt((res[band] ** 2).mean())), float(np.sqrt((res[inner & sel] ** 2).mean()))
+
+
+# Measured (256x192, rocket, given mask, seed 0), mean angle none -> auto:
+# white balance only 2.99 -> 2.99 (auto leaves a clean photo alone), JPEG 85 only
+# 5.16 -> 4.07, noise level 1 / 2 / 3 (PNG) 3.39 / 5.47 / 10.13 -> 3.46 / 3.88 / 3.52,
+# everything at level 3: 8.05 -> 4.16.
+@pytest.mark.parametrize("effects, bound", [
+    (dict(level=0, jpeg_quality=None), 3.5),
+    (dict(level=0, jpeg_quality=85, white_balance=(1, 1, 1)), 4.5),
+    (dict(level=1, jpeg_quality=None, white_balance=(1, 1, 1)), 4.0),
+    (dict(level=2, jpeg_quality=None, white_balance=(1, 1, 1)), 4.5),
+    (dict(level=3, jpeg_quality=None, white_balance=(1, 1, 1)), 4.5),
+    (dict(level=3), 5.0)])
+def test_camera_effects_have_bounds(noise_free, truth, effects, bound):
+    mask, normals = truth
+    photo = scenes.camera_effects(noise_free, **effects)
+    assert mean_angle(photo_to_shapemap(photo, mask=mask), mask, normals) <= bound
+
+
+def test_middle_noise_costs_under_half_a_degree(noise_free, truth):
+    # The same camera (JPEG 85, white balance off by 4 % / 5 %) with and without
+    # sensor noise at level 2 (a phone at ISO 800): measured 3.83 (no sensor noise)
+    # and 3.96 degrees (level 2) with --denoise auto; 5.05 and 5.23 with none. The
+    # noise-free PNG measures 2.99: JPEG, not the sensor, is what costs most.
+    mask, normals = truth
+    clean = mean_angle(photo_to_shapemap(scenes.camera_effects(noise_free, level=0), mask=mask),
+                       mask, normals)
+    noisy = mean_angle(photo_to_shapemap(scenes.camera_effects(noise_free, level=2), mask=mask),
+                       mask, normals)
+    assert noisy <= clean + 0.5
+
+
+def test_denoise_smooths_the_rim_band(noise_free, truth):
+    # Rim band / interior roughness (degrees) at level 2 with JPEG 85: none 5.72 / 2.18,
+    # auto 4.92 / 1.75 (ratio 2.81); at level 2 without JPEG none 4.60 / 2.64, auto
+    # 2.18 / 0.51 (4.24). The noise-free PNG has 2.49 / 0.58 (4.26) already: near the
+    # outline z = sqrt(1 - x² - y²) magnifies any error in x, y, so the 1.5x ratio the
+    # issue asks is not reached (docs/photo2shapemap.md); the band does get smoother.
+    mask, normals = truth
+    photo = scenes.camera_effects(noise_free, level=2)
+    before = rim_roughness(photo_to_shapemap(photo, mask=mask, denoise="none"), mask, normals)
+    after = rim_roughness(photo_to_shapemap(photo, mask=mask), mask, normals)
+    assert after[0] < 0.9 * before[0] and after[1] < before[1]
+
+
+def test_noise_estimate_follows_the_level(noise_free, truth):
+    # Linear noise over the object (red, green): measured level 0 (PNG) 0.44e-3 /
+    # 0.35e-3 (below the 1e-3 floor: no denoising), level 2 + JPEG 2.70e-3 / 1.95e-3,
+    # level 3 + JPEG 4.94e-3 / 4.17e-3.
+    mask, _ = truth
+    sig = [estimate_noise(srgb_to_linear(scenes.camera_effects(noise_free, **kw) / np.float32(255))
+                          [:, :, :2], mask).mean()
+           for kw in (dict(level=0, jpeg_quality=None), dict(level=2), dict(level=3))]
+    assert sig[0] < 1e-3 < sig[1] < sig[2]
+    assert auto_denoise(sig[0])[0] == "none"
+
+
+def test_denoise_none_is_the_photo_as_it_is(noise_free, truth, tmp_path):
+    # --denoise none reproduces the output before --denoise auto: in the trusted
+    # area (mask shrunk by 1 px) x is exactly the levelled linear red, no smoothing.
+    mask, _ = truth
+    photo = scenes.camera_effects(noise_free, level=2, jpeg_quality=None)
+    sm = photo_to_shapemap(photo, mask=mask, denoise="none", levels=(0.0, 0.8))
+    lin = srgb_to_linear(photo / np.float32(255))
+    trusted = ndimage.binary_erosion(mask, structure=np.ones((3, 3)))
+    expect = np.clip(lin[:, :, 0] / np.float32(0.8), 0, 1) * 2 - 1
+    np.testing.assert_allclose(sm.x[trusted], expect[trusted], rtol=0, atol=1e-6)
+    smoothed = photo_to_shapemap(photo, mask=mask, levels=(0.0, 0.8))
+    assert np.abs(smoothed.x - sm.x)[trusted].max() > 0.01
+    # A clean photo: auto picks none, to the bit.
+    clean = scenes.camera_effects(noise_free, level=0, jpeg_quality=None)
+    np.testing.assert_array_equal(photo_to_shapemap(clean, mask=mask).data,
+                                  photo_to_shapemap(clean, mask=mask, denoise="none").data)
+    # The CLI flag is the same thing.
+    render.write_image(tmp_path / "p.png", photo / np.float32(255))
+    render.write_image(tmp_path / "m.png", mask.astype(np.float32))
+    assert main([str(tmp_path / "p.png"), "--mask", str(tmp_path / "m.png"), "--denoise", "none",
+                 "--levels", "0,0.8", "-o", str(tmp_path / "s.npy"), "--quiet"]) == 0
+    np.testing.assert_allclose(render.read_shapemap(tmp_path / "s.npy").data, sm.data, atol=1e-6)

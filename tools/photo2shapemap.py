@@ -96,13 +96,15 @@ def build_parser():
                         "0.1/99.9 percentiles per separate object), global (one range for all "
                         "objects), silhouette (fit on the outline), or linear values LO,HI or "
                         "RLO,RHI,GLO,GHI (default: %(default)s)")
-    g.add_argument("--denoise", choices=("none", "guided", "bilateral"), default="none",
-                   help="edge-preserving denoise of red and green (opencv-contrib guided filter "
-                        "or bilateral filter; default: %(default)s)")
+    g.add_argument("--denoise", choices=("auto", "none", "guided", "bilateral"), default="auto",
+                   help="edge-preserving denoise of red and green: auto estimates the photo's "
+                        "noise over the object and smooths only as much as it needs (a bilateral "
+                        "filter; nothing on a clean photo), none keeps the photo as it is, guided / "
+                        "bilateral use --denoise-radius and --denoise-eps (default: %(default)s)")
     g.add_argument("--denoise-radius", type=int, default=4, metavar="PX",
-                   help="denoise window radius / spatial sigma (default: %(default)s)")
+                   help="guided/bilateral: window radius / spatial sigma (default: %(default)s)")
     g.add_argument("--denoise-eps", type=float, default=1e-3, metavar="EPS",
-                   help="guided-filter regularisation in squared linear units (default: %(default)s)")
+                   help="guided/bilateral: regularisation in squared linear units (default: %(default)s)")
     g = p.add_argument_group("thickness and outside")
     g.add_argument("--thickness", default=None, metavar="dome|VALUE|FILE",
                    help="blue channel: a constant in [0, 1], 'dome' (0 at the outline, growing "

@@ -14,9 +14,11 @@ from ._mask import (
 )
 from ._photo import (
     apply_levels,
+    auto_denoise,
     check_colour_photo,
     denoise_channels,
     dome_thickness,
+    estimate_noise,
     photo_to_shapemap,
     srgb_to_linear,
 )
@@ -24,12 +26,14 @@ from ._io import read_codes
 
 __all__ = [
     "apply_levels",
+    "auto_denoise",
     "border_is_flat",
     "check_colour_photo",
     "chroma_key_mask",
     "clean_plate_mask",
     "denoise_channels",
     "dome_thickness",
+    "estimate_noise",
     "feather_coverage",
     "grabcut_mask",
     "object_mask",

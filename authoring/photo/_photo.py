@@ -24,7 +24,14 @@ from ._mask import (
 )
 
 OUTSIDE = {"yellow": (1.0, 1.0, 0.0), "neutral": (0.0, 0.0, 0.0)}
-DENOISE = ("none", "guided", "bilateral")
+DENOISE = ("auto", "none", "guided", "bilateral")
+# --denoise auto: below this estimated noise (linear units, about the rounding
+# of 8-bit sRGB codes at mid-grey) the photo is left alone; above it the bilateral
+# filter's spatial sigma is NOISE_RADIUS_PER_SIGMA times the noise (0.5 to 3 px)
+# and its range sigma NOISE_RANGE times it (docs/photo2shapemap.md, "Noise").
+NOISE_FLOOR = 1e-3
+NOISE_RADIUS_PER_SIGMA = 400.0
+NOISE_RANGE = 20.0
 LEVELS_PERCENTILES = (0.1, 99.9)
 
 
@@ -193,6 +200,70 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
     return np.clip(out, 0, 1).astype(np.float32)
 
 
+def estimate_noise(values, where=None):
+    """Noise standard deviation of each channel of (H, W, C) `values`.
+
+    The estimator of scikit-image's :func:`skimage.restoration.estimate_sigma`
+    (Donoho's: the median absolute finest diagonal db2 wavelet detail over
+    0.6745), taken without `where` (default: everywhere) through that function,
+    and with it over the details whose support lies inside `where`, so the
+    background's texture and the object's outline do not count.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> ramp = np.tile(np.linspace(0.2, 0.8, 96, dtype=np.float32), (96, 1))
+    >>> noisy = np.dstack([ramp, ramp]) + rng.normal(0, 0.01, (96, 96, 2)).astype(np.float32)
+    >>> estimate_noise(noisy).round(3)
+    array([0.01, 0.01])
+    >>> inside = np.zeros((96, 96), bool); inside[20:70, 10:60] = True
+    >>> estimate_noise(noisy, inside).round(3)
+    array([0.01, 0.01])
+    """
+    if where is None:
+        from skimage.restoration import estimate_sigma
+
+        return np.asarray(estimate_sigma(values, channel_axis=-1), float)
+    import pywt
+
+    if where.any():  # only the bounding box of `where` (even offsets keep the grid)
+        rows, cols = np.nonzero(where.any(axis=1))[0], np.nonzero(where.any(axis=0))[0]
+        r0, c0 = rows[0] // 2 * 2, cols[0] // 2 * 2
+        values, where = (a[r0:rows[-1] + 1, c0:cols[-1] + 1] for a in (values, where))
+    # db2's finest details at (i, j) see rows and columns 2i-2 .. 2i+3 of the input.
+    inner = cv2.erode(where.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)
+    out = np.zeros(values.shape[2])
+    for ch in range(values.shape[2]):
+        detail = pywt.dwt2(values[:, :, ch], "db2")[1][2]
+        sel = inner[::2, ::2][:detail.shape[0], :detail.shape[1]]
+        sel = sel if sel.shape == detail.shape else np.pad(
+            sel, [(0, detail.shape[0] - sel.shape[0]), (0, detail.shape[1] - sel.shape[1])])
+        if sel.sum() >= 16:
+            out[ch] = np.median(np.abs(detail[sel])) / 0.6745
+    return out
+
+
+def auto_denoise(sigma):
+    """(method, radius, eps) that `denoise='auto'` uses for noise `sigma` (linear units).
+
+    'none' below NOISE_FLOOR; else the bilateral filter with a spatial sigma
+    of NOISE_RADIUS_PER_SIGMA * sigma px (0.5 to 3) and a range sigma of
+    NOISE_RANGE * sigma (eps = (range sigma / 10)², as :func:`denoise_channels` takes it).
+
+    Examples
+    --------
+    >>> auto_denoise(0.0)
+    ('none', 0, 0.0)
+    >>> auto_denoise(0.0025)
+    ('bilateral', 1.0, 2.5e-05)
+    """
+    sigma = float(np.mean(sigma))
+    if sigma < NOISE_FLOOR:
+        return "none", 0, 0.0
+    radius = float(np.clip(NOISE_RADIUS_PER_SIGMA * sigma, 0.5, 3.0))
+    return "bilateral", round(radius, 3), round((NOISE_RANGE * sigma / 10) ** 2, 12)
+
+
 def denoise_channels(values, guide, *, method="guided", radius=4, eps=1e-3):
     """Edge-preserving smoothing of (H, W, C) float32 `values` (opencv-contrib).
 
@@ -201,8 +272,8 @@ def denoise_channels(values, guide, *, method="guided", radius=4, eps=1e-3):
     `eps` (in squared guide units). 'bilateral': cv2.bilateralFilter with a
     spatial sigma of `radius` px and a range sigma of sqrt(`eps`) * 10.
     """
-    if method not in DENOISE:
-        raise ShapemapError(f"`denoise` must be one of {', '.join(DENOISE)}; got {method!r}")
+    if method not in DENOISE or method == "auto":
+        raise ShapemapError(f"`denoise` must be one of {', '.join(DENOISE[1:])}; got {method!r}")
     if method == "none" or radius <= 0:
         return values
     if method == "guided":
@@ -242,7 +313,7 @@ def dome_thickness(mask):
 
 def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", key_color=None,
                       threshold=None, red_from="right", green_from="top", linear=False,
-                      levels="auto", denoise="none", denoise_radius=4, denoise_eps=1e-3,
+                      levels="auto", denoise="auto", denoise_radius=4, denoise_eps=1e-3,
                       thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=500_000,
                       blue_hint=True, on_step=None):
     """Make a shape map from one photo lit by a red and a green half-space light.
@@ -272,10 +343,14 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         The photo is already linear (e.g. a float render): no tone curve to undo.
     levels : 'auto', 'global', 'silhouette' or sequence of floats
         See :func:`apply_levels`.
-    denoise : {'none', 'guided', 'bilateral'}
+    denoise : {'auto', 'none', 'guided', 'bilateral'}
+        'auto' (default): estimate the noise of the linear red and green over
+        the object (:func:`estimate_noise`) and smooth only as much as that
+        needs (:func:`auto_denoise`; nothing on a clean photo); 'none' is the
+        photo as it is; the others with `denoise_radius`, `denoise_eps`.
     denoise_radius : int
     denoise_eps : float
-        See :func:`denoise_channels`.
+        See :func:`denoise_channels` (not used by 'auto').
     thickness : float, 'dome' or (H, W) array
         d inside the object: a constant (the paper's 0.5), 'dome'
         (:func:`dome_thickness`) or an image in [0, 1].
@@ -378,6 +453,9 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     else:
         inside, source = nearest_source(core.astype(bool))
         labels[inside & trusted] = labels.ravel()[source[trusted[inside]]]
+    if denoise == "auto":
+        denoise, denoise_radius, denoise_eps = auto_denoise(
+            estimate_noise(lin[:, :, :2], hard))
     # Values reach out from the trusted pixels as far as coverage and denoising look.
     reach = 4 * feather + 3 + (2 * denoise_radius if denoise != "none" else 0)
     where, source = nearest_source(trusted, max_distance=reach)
@@ -389,6 +467,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     if denoise != "none":
         guide = lin.copy()
         guide[where] = lin.reshape(-1, 3)[source]
+        # Coverage-aware: the edge and the background beyond it hold the nearest
+        # trusted pixel's values (above), so the filter never mixes the backdrop in.
         rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
         step("denoise")
     # Pixels with blue cannot be lit by the red and green lights alone: a mask
