@@ -32,7 +32,7 @@ from ._format import as_shapemap
 #: Slopes are clipped to this magnitude (|(w·x, w·y)| → 1 gives an infinite slope).
 SLOPE_MAX = 8.0
 #: Relative residual at which conjugate gradients stop.
-SOLVE_TOL = 1e-5
+SOLVE_TOL = 1e-4
 
 
 def field_slopes(shape, *, w=0.5):

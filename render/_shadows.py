@@ -19,8 +19,12 @@ and light, the shadowᵢ that multiplies the light's bright weight:
   centred under it (radial step 1 px, so every pixel between a point and the
   light is visited: the "march" has as many steps as the point is pixels
   from the light; the angular step, the cone each ray stands for, is
-  1 px at the farthest point of the layer). A pixel is in shadow where the
-  running maximum of (H − z_light)/r over the radii before it exceeds its own.
+  1 px at the farthest point of the layer, widened so that there are at
+  most 2·(h + w) rays, about 1 px at the rim of a layer whose light is
+  over it). A pixel is in shadow where the running maximum of
+  (H − z_light)/r over the radii before it exceeds its own. Layers over
+  1 Mpx are swept at half resolution (:data:`POINT_FULL_RES`) and the
+  visibility is scaled back up.
 - **Soft shadows** (a light radius ρ > 0): the sweep runs for the lowest
   point of the light (a directional light: the lowest edge of a disk of
   angular radius atan ρ; a point light: ρ below its centre), keeping where the
@@ -35,7 +39,7 @@ and light, the shadowᵢ that multiplies the light's bright weight:
 Ambient occlusion (:func:`ambient_occlusion`) is horizon based: in 8
 directions, the highest elevation of the relief seen within a radius (4
 samples per direction), averaged as 1 − strength·mean(sin h⁺). It is 1 on a
-flat map.
+flat map. Radii over 16 px are computed at half resolution.
 
 The background shadow (:func:`background_shadow`) is the layer's coverage
 cast onto the background plane D = bg_distance shorter sides behind the
@@ -258,9 +262,9 @@ def point_visibility(height, position, *, radius=0.0, bias=BIAS):
         nr = min(max(lr, -0.5), h - 0.5)
         r_min = max(0.0, math.hypot(nc - lc, nr - lr) - 1)
     # Polar grid: columns are rays (angle), rows radii (1 px steps). Angular step: 1 px at
-    # the farthest point, but at most h + w rays (about one per two pixels of the layer's rim).
+    # the farthest point, but at most 2·(h + w) rays (about one per pixel of the layer's rim).
     n_r = int(math.ceil(r_max - r_min)) + 2
-    n_a = max(8, min(int(math.ceil(span * r_max)), h + w))
+    n_a = max(8, min(int(math.ceil(span * r_max)), 2 * (h + w)))
     d_phi = span / n_a
     phis = phi0 + (np.arange(n_a, dtype=np.float64) + 0.5) * d_phi
     r0 = math.floor(r_min)
