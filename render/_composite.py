@@ -322,12 +322,11 @@ class Compositor:
         if region is None:
             return out
         bg = self._colors("background", linear)
-        work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
         darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
         if darken is not None:
             cv2.multiply(out, darken, dst=out)
-            if linear:  # in sRGB `work` is a view of `out`, darkened with it
-                cv2.multiply(work, darken[region], dst=work)
+            bg = _shadows.shadowed_background(self, p, bg, darken)
+        work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:

@@ -135,8 +135,9 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
 
     Notes
     -----
-    See the module's docstring for the discretisation. Cost: about 1 s for
-    a covered 1024² map on one core (``benchmarks/bench_shadows.py``).
+    See the module's docstring for the discretisation. Cost: 2.3 s of CPU
+    for a covered 1024² map on a shared machine (load ≈ 25 on 2 cores), most
+    of it the multigrid's set-up (``benchmarks/bench_shadows.py``).
 
     Examples
     --------
@@ -220,7 +221,7 @@ def _solve(A, b, tol):
     import pyamg
 
     # Ruge–Stüben: measured at 1024² against smoothed aggregation (2.5x slower) and
-    # PMIS splittings (no convergence in 200 steps); 6-7 CG steps to 1e-5.
+    # PMIS splittings (no convergence in 200 steps); 6-7 CG steps to 1e-5, 4-5 to 1e-4.
     ml = pyamg.ruge_stuben_solver(A)
     return ml.solve(b, tol=tol, accel="cg", maxiter=200)
 

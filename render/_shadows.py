@@ -572,6 +572,12 @@ def background_factor(comp, lay, p):
     return comp._cached("bg-shadow", key, build)
 
 
+def shadowed_background(comp, p, bg, factor):
+    """`bg` times `factor` (:func:`background_factor`), cached with it."""
+    key = (p["lights"], p["at"], p["tile"], p["bg_distance"], p["bg_shadow"], p["light_radius"], p["linear"])
+    return comp._cached("bg-shadowed", key, lambda: cv2.multiply(bg, factor))
+
+
 def shadow_passes(comp, lay, p, size):
     """The ``shadow`` pass (the lights' intensity-weighted visibility, 1 lit) and ``ao``, (H, W)."""
     out = {}

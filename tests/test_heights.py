@@ -40,8 +40,8 @@ def test_sphere_integrates_to_the_analytic_dome():
     dome = 2 * R * np.sqrt(1 - 0.25 * r2)
     dome -= dome[inside].min()  # the lowest pixel is 0, as height_from_field sets it
     err = np.abs(h - dome)[inside]
-    assert err.max() < 2e-3  # measured 1.9e-4 px on a dome 17.1 px high
-    assert np.abs(residual).max() < 1e-4  # measured 7e-6
+    assert err.max() < 2e-3  # measured 3.9e-4 px on a dome 17.1 px high
+    assert np.abs(residual).max() < 1e-4  # measured 8e-6
     assert (h[~inside] == 0).all()
     curl = field_curl(sm, w=0.5)
     assert np.sqrt((curl[inside] ** 2).mean()) < 1e-4  # measured 1.5e-6
@@ -81,7 +81,7 @@ def test_a_ramp_integrates_to_a_ramp():
     rows, cols = np.mgrid[0:40, 0:60]
     ramp = -0.3 / nz * cols + (-0.4) / nz * rows  # ∂h/∂col = −x/z, ∂h/∂row = +y/z
     ramp -= ramp.min()
-    np.testing.assert_allclose(h, ramp, atol=1e-3)  # measured 2e-5
+    np.testing.assert_allclose(h, ramp, atol=1e-3)  # measured 4e-6
     assert np.abs(residual).max() < 1e-4
 
 
