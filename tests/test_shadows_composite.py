@@ -105,3 +105,16 @@ def test_shadow_height_from_the_field_for_a_flat_thickness():
     height, _ = render.height_from_field(sm, w=1.0)
     assert height.max() > 15  # the field's dome (measured 17 px, clipped slopes at the rim)
     assert (by_field < 0.5).sum() > 2 * (by_d < 0.5).sum()  # the dome casts a longer shadow than the plateau
+
+
+def test_background_shadow_inside_the_coverage_box():
+    # two squares: the coverage box spans the gap between them, where c = 0
+    sm = np.zeros((N, N, 4), np.float32)
+    sm[10:30, 10:30, 3] = 1
+    sm[60:80, 60:80, 3] = 1
+    c = Compositor(sm, np.full((140, 160, 3), 0.5, np.float32))
+    light = Light(kind="directional", direction=(1, 0, 1))  # the shadow falls 24 px to the left
+    q = dict(at=(20, 10), no_reflection=True, a=0.0, lights=[light], bg_distance=0.25, bg_shadow=0.6)
+    out = c.render(**q)
+    # background (row 70, col 20 + 60 - 24 + 10) lies in the box of the two squares, uncovered, shadowed
+    assert abs(out[10 + 70, 20 + 46, 0] - 0.5 * 0.4) < 0.01
