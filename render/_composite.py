@@ -324,8 +324,11 @@ class Compositor:
         bg = self._colors("background", linear)
         darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
         if darken is not None:
-            cv2.multiply(out, darken, dst=out)
             bg = _shadows.shadowed_background(self, p, bg, darken)
+            if linear:  # darkened in linear light, like the layer's region
+                np.copyto(out, _shadows.shadowed_background(self, p, bg, None))
+            else:
+                cv2.multiply(out, darken, dst=out)
         work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
         if lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)

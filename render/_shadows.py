@@ -573,8 +573,13 @@ def background_factor(comp, lay, p):
 
 
 def shadowed_background(comp, p, bg, factor):
-    """`bg` times `factor` (:func:`background_factor`), cached with it."""
+    """`bg` times `factor` (:func:`background_factor`), cached with it; with `factor`
+    None, `bg` (a shadowed linear background) back in sRGB, cached too."""
     key = (p["lights"], p["at"], p["tile"], p["bg_distance"], p["bg_shadow"], p["light_radius"], p["linear"])
+    if factor is None:
+        from ._color import linear_to_srgb
+
+        return comp._cached("bg-shadowed-srgb", key, lambda: linear_to_srgb(bg))
     return comp._cached("bg-shadowed", key, lambda: cv2.multiply(bg, factor))
 
 

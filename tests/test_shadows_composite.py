@@ -118,3 +118,7 @@ def test_background_shadow_inside_the_coverage_box():
     out = c.render(**q)
     # background (row 70, col 20 + 60 - 24 + 10) lies in the box of the two squares, uncovered, shadowed
     assert abs(out[10 + 70, 20 + 46, 0] - 0.5 * 0.4) < 0.01
+    # in linear light the shadow darkens the same inside the box and outside it (no seam)
+    lin = c.render(**q, linear=True)
+    assert abs(lin[10 + 70, 20 + 46, 0] - lin[10 + 20, 16, 0]) < 1e-6
+    assert abs(lin[10 + 20, 16, 0] - 0.5) > 0.1  # darkened (measured 0.324)
