@@ -84,9 +84,9 @@ def _run_jobs(d):
     # exit 134) is tried again on another server.
     lines = ["set -u",
              "lost() { [ $rc = 134 ] || { [ $rc != 0 ] && grep -qs 'could not connect to display\\|Xvfb failed' $1; }; }",
-             "job() { name=$1; limit=$2; shift 2; for try in 1 2 3; do"
+             "job() { name=$1; limit=$2; shift 2; for try in 1 2 3 4 5; do"
              " timeout $limit xvfb-run -a -n $((100 + RANDOM % 800)) \"$@\" > $name.log 2>&1; rc=$?;"
-             " lost $name.log || break; sleep 2; done; echo $rc > $name.rc; }"]
+             " lost $name.log || break; sleep $((try * 3)); done; echo $rc > $name.rc; }"]
     for bits in (8, 16):
         lines.append(f"job build{bits} {600 if bits == 8 else 240} kritarunner -s build_painting -f main "
                      f"{_spec(d, bits)}")
