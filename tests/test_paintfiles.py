@@ -368,7 +368,7 @@ def test_shapecomp_reads_its_own_result_ora_back(files, bg):
         assert again.read_bytes() == direct.read_bytes()
     else:  # the 8-bit file holds the 16-bit shape map at 8 bits
         err = np.abs(render.read_image(again) - render.read_image(direct)).max() * 255
-        print(f"8-bit result.ora read back: max {err:.1f} levels")  # measured 3 levels
+        print(f"8-bit result.ora read back: max {err:.1f} levels")  # measured 2.0 levels
         assert err <= 8
     assert main([str(result), "--gloss", "1.5", "--a", "-0.4", "-q", "-o", str(again)]) == 0
     assert main([*comp(files, "-o", direct, bg=bg), "--a", "-0.4"]) == 0
