@@ -76,7 +76,7 @@ def _lookup(img, r, c, mode):
 
 
 class Baseline:
-    """SPEC §4 with scipy.ndimage over the coverage box; `keep` caches as a warm Compositor does."""
+    """docs/format.md §4 with scipy.ndimage over the coverage box; `keep` caches as a warm Compositor does."""
 
     def __init__(self, sm, bg, env, fg, *, keep=False):
         rows = np.flatnonzero((sm[..., 3] > 0).any(axis=1))

@@ -1,4 +1,4 @@
-"""Painted shading speed (SPEC §8, docs/shading.md): a light dragged over a 1080p layer.
+"""Painted shading speed (docs/format.md §8, docs/shading.md): a light dragged over a 1080p layer.
 
     python benchmarks/bench_shading.py                  # 1080p, best of 7
     python benchmarks/bench_shading.py --size 512 --repeat 15

@@ -51,7 +51,7 @@ def make_inputs(folder, width=1224, height=817):
     render.write_image(folder / "bg.png", np.clip(bg, 0, 1))
     render.write_shapemap(folder / "shape.png", sm)
     render.write_image(folder / "fg.png", np.clip(fg, 0, 1))
-    # painted shading (SPEC §8): a dark and a bright version of the label painting
+    # painted shading (docs/format.md §8): a dark and a bright version of the label painting
     rgb, alpha = np.clip(fg[..., :3], 0, 1), np.clip(fg[..., 3:], 0, 1)
     render.write_image(folder / "dark.png", np.dstack([rgb * 0.25, alpha]))
     render.write_image(folder / "bright.png", np.dstack([np.clip(rgb * 1.2 + 0.15, 0, 1), alpha]))

@@ -1,4 +1,4 @@
-"""The compositing equation of SPEC §4:
+"""The compositing equation of docs/format.md §4:
 
     CI = α·FI + (1 − α)·( c·( f·EI(R) + (1 − f)·BI(T) ) + (1 − c)·BI )
 
@@ -28,7 +28,7 @@ from . import _shadows
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
 from . import _validate as V
 
-#: Every parameter of :func:`composite` with its default (SPEC §5).
+#: Every parameter of :func:`composite` with its default (docs/format.md §5).
 DEFAULTS = {
     "a": 0.5,
     "ior": None,
@@ -57,7 +57,7 @@ DEFAULTS = {
     "back": "mirror",
     "tint": (1.0, 1.0, 1.0),  # tinted glass: BI(T) times tint^(d·density), Beer–Lambert
     "density": 1.0,
-    # painted shading, SPEC §8 (render/_shading.py, docs/shading.md)
+    # painted shading, docs/format.md §8 (render/_shading.py, docs/shading.md)
     "lights": (),
     "style": (0.0, 1.0),
     "alpha_rgb": (1.0, 1.0, 1.0),
@@ -65,7 +65,7 @@ DEFAULTS = {
     "shininess": 200.0,
     "env_follows_light": 0.0,
     "lights_only": False,
-    # shadows, SPEC §8 (render/_shadows.py, docs/shading.md)
+    # shadows, docs/format.md §8 (render/_shadows.py, docs/shading.md)
     **_shadows.SHADOW_DEFAULTS,
     "profile": "native",  # or "mock3d": the authors' program's arithmetic (render/_mock3d.py, docs/mock3d.md)
     "mock3d": None,  # the mock3d profile's uniforms and lights (render.mock3d_settings)
@@ -91,8 +91,8 @@ RANGES = {
     "object_depth": (0.0, 1e6, False),
     "bg_distance": (0.0, 1e6, False),
     "density": (0.0, 1e3, False),           # Beer-Lambert exponent per unit thickness
-    "shininess": (0.0, 1e4, True),          # the Phong exponent p of SPEC §8
-    "env_follows_light": (-1e3, 1e3, False),  # the gain g of SPEC §8
+    "shininess": (0.0, 1e4, True),          # the Phong exponent p of docs/format.md §8
+    "env_follows_light": (-1e3, 1e3, False),  # the gain g of docs/format.md §8
     **_shadows.SHADOW_RANGES,
 }
 #: |a| with ``allow_extreme`` (eta = 2^64 is far past any material).
@@ -192,12 +192,12 @@ class Compositor:
         Painted over the layer with its alpha (1 where it has none); same
         size as the shape map.
     dark, bright : (h, w[, C]) array or path, optional
-        The painted shading of SPEC §8: the object unlit and fully lit, the
+        The painted shading of docs/format.md §8: the object unlit and fully lit, the
         size of the shape map; the `lights` blend them into the foreground
         (so not together with `foreground`). One alone: the other is black
         (dark) or white (bright) with the given one's alpha.
     alpha_control : (h, w[, C]) array or path, optional
-        Region image whose r, g, b take the opacities `alpha_rgb` (SPEC §8).
+        Region image whose r, g, b take the opacities `alpha_rgb` (docs/format.md §8).
 
     Examples
     --------
@@ -344,7 +344,7 @@ class Compositor:
         return out
 
     def _foreground_layer(self, lay, p, fg_box):
-        """FI and α_FI under `fg_box`: the foreground, or the shaded painting S (SPEC §8)."""
+        """FI and α_FI under `fg_box`: the foreground, or the shaded painting S (docs/format.md §8)."""
         linear = p["linear"]
         if self.dark is None:
             return self._cached("foreground", (p["at"], p["tile"], linear),
@@ -370,14 +370,14 @@ class Compositor:
         return self._cached("shading-inputs", (p["at"], p["tile"], p["w"], linear), build)
 
     def _light_multipliers(self, lay, p, inputs):
-        """Per-light multipliers shadowᵢ of SPEC §8 over the shading region, and their cache key.
+        """Per-light multipliers shadowᵢ of docs/format.md §8 over the shading region, and their cache key.
 
         Cast shadows and ambient occlusion (render/_shadows.py), cached per light.
         """
         return _shadows.light_multipliers(self, lay, p, inputs)
 
     def _shading(self, lay, p):
-        """T, S, α_FI and the specular highlight over the shading region (SPEC §8), cached per lights."""
+        """T, S, α_FI and the specular highlight over the shading region (docs/format.md §8), cached per lights."""
         inputs = self._shading_inputs(lay, p)
         shadows, shadow_key = self._light_multipliers(lay, p, inputs)
         key = (p["at"], p["tile"], p["w"], p["linear"], p["lights"], p["style"], p["alpha_rgb"],
@@ -486,11 +486,11 @@ class Compositor:
             c = 0 or without reflection), ``foreground`` FI (0 outside it), all
             (H, W, 3); ``fresnel`` f (0 where c = 0), ``coverage`` c and ``alpha`` α = α_G·α_FI,
             (H, W). With ``linear=True`` every pass but ``composite`` is in linear
-            light. They recombine by SPEC §4::
+            light. They recombine by docs/format.md §4::
 
                 CI = α·FI + (1 − α)·(c·(f·EI + (1 − f)·BI(T)) + (1 − c)·BI)
 
-            With dark/bright paintings or lights (SPEC §8) also ``diffuse`` S
+            With dark/bright paintings or lights (docs/format.md §8) also ``diffuse`` S
             (= ``foreground`` there), ``bright_weight`` T and ``specular`` (0
             without it; ``reflection`` includes it), all (H, W, 3):
             S = D·(1 − T) + B·T.
@@ -554,7 +554,7 @@ class Compositor:
         return reflection if spec is None else reflection + spec
 
     def _specular(self, lay, p):
-        """The highlight Σ colourᵢ·Iᵢ·max(Rᵢ_z, 0)^p over the coverage box, or None (SPEC §8)."""
+        """The highlight Σ colourᵢ·Iᵢ·max(Rᵢ_z, 0)^p over the coverage box, or None (docs/format.md §8)."""
         if not (p["specular"] and any(light.specular for light in p["lights"])):
             return None
         shading = self._shading(lay, p)
@@ -722,7 +722,7 @@ class _Layout:
         return np.ascontiguousarray(self._take(np.asarray(layer_array, np.float32), self.box))
 
     def normal(self, w):
-        """The unit normal of SPEC §3 for flattening w, over the box."""
+        """The unit normal of docs/format.md §3 for flattening w, over the box."""
         g = self.fields
         wx, wy = np.float32(w) * g.x, np.float32(w) * g.y
         r2 = wx * wx + wy * wy
@@ -731,7 +731,7 @@ class _Layout:
         return wx / norm, wy / norm, nz / norm
 
     def fresnel_t_code(self, mode, w, size):
-        """t of SPEC §4 quantised to a LUT index (uint16; 1/65535 steps)."""
+        """t of docs/format.md §4 quantised to a LUT index (uint16; 1/65535 steps)."""
         g = self.fields
         if mode == "euclid":
             t = np.minimum(1, np.hypot(g.x, g.y))
@@ -765,7 +765,7 @@ class _Layout:
 
 def composite(shape, background, environment=None, foreground=None, *, dark=None, bright=None,
               alpha_control=None, **params):
-    """Composite a shape-mapped layer over a background (SPEC §4).
+    """Composite a shape-mapped layer over a background (docs/format.md §4).
 
     Parameters
     ----------
@@ -776,7 +776,7 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
     foreground : (h, w[, C]) array or path, optional
         Painted over the layer with opacity α = alpha_g·α_FI.
     dark, bright, alpha_control : (h, w[, C]) arrays or paths, optional
-        Painted shading (SPEC §8, docs/shading.md): the dark and bright
+        Painted shading (docs/format.md §8, docs/shading.md): the dark and bright
         paintings blended by `lights` into the foreground (not with
         `foreground`), and the region image of `alpha_rgb`.
     a : float, default 0.5
@@ -787,7 +787,7 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
     scale : float, default 0.25
         Displacement scale s, in layer shorter sides.
     w : float, default 0.5
-        Flattening of the normal (SPEC §3), in (0, 1].
+        Flattening of the normal (docs/format.md §3), in (0, 1].
     gloss : float or (h, w) array, default 0
         Gaussian σ of the environment blur, environment pixels.
     translucency : float, default 0
@@ -850,7 +850,7 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
     lights_only : bool
         Return the bright weight T times c over black (the lights alone).
     shadows : bool
-        Cast shadows from each light over the layer (shadowᵢ of SPEC §8;
+        Cast shadows from each light over the layer (shadowᵢ of docs/format.md §8;
         render/_shadows.py, docs/shading.md).
     light_radius : float, default 0
         Soft shadows: the radius (layer shorter sides) of lights that give

@@ -1,4 +1,4 @@
-"""The shape-map format (SPEC §2) and ordinary image I/O.
+"""The shape-map format (docs/format.md §2) and ordinary image I/O.
 
 In memory a shape map is float32 (H, W, 4) holding (x, y, d, c): x, y in
 [-1, 1], thickness d and coverage c in [0, 1]. As an image it is
@@ -25,7 +25,7 @@ ARRAY_SUFFIXES = (".npy", ".npz")
 
 
 class ShapeMap:
-    """A shape map: float32 (H, W, 4) array of (x, y, d, c), see SPEC §2.
+    """A shape map: float32 (H, W, 4) array of (x, y, d, c), see docs/format.md §2.
 
     Parameters
     ----------
@@ -208,7 +208,7 @@ def read_shapemap(path, *, convention="opengl"):
     .npy / .npz and OpenEXR files hold the float (x, y, d[, c]) values
     themselves (.npz: the first array, or the one named ``shapemap``; EXR: R,
     G, B[, A] = x, y, d[, c], no colour conversion); other images hold the
-    encoding of SPEC §2. The file is read once and sized from its header
+    encoding of docs/format.md §2. The file is read once and sized from its header
     before it is decoded (see :func:`render.check_size`).
 
     Returns
@@ -238,7 +238,7 @@ def write_shapemap(path, shape, *, bits=16, convention="opengl"):
     ----------
     path : str or Path
         The suffix chooses the format: .png, .tif/.tiff (the encoding of
-        SPEC §2), .exr (the float x, y, d, c as R, G, B, A), .npy/.npz.
+        docs/format.md §2), .exr (the float x, y, d, c as R, G, B, A), .npy/.npz.
     bits : {8, 16, 32}
         PNG/TIFF: 8 or 16 bits per channel. OpenEXR: 32 writes float, else half.
 

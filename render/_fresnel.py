@@ -1,4 +1,4 @@
-"""Fresnel curves (SPEC §4): piecewise-linear f(t), blended by the index control a."""
+"""Fresnel curves (docs/format.md §4): piecewise-linear f(t), blended by the index control a."""
 
 import numpy as np
 

@@ -1,6 +1,6 @@
 """Heights from the field: the surface a shape map's (x, y) would be the normal of.
 
-Read as a normal (SPEC §3, flattening w), the field gives the slopes of a
+Read as a normal (docs/format.md §3, flattening w), the field gives the slopes of a
 height h(col, row) in pixels: with n = normalize(w·x, w·y, n_z),
 
     ∂h/∂col = −n_x / n_z        (x right)
@@ -42,7 +42,7 @@ def field_slopes(shape, *, w=0.5):
     ----------
     shape : ShapeMap or (h, w, 4) float32 array
     w : float, default 0.5
-        The flattening of SPEC §3, in (0, 1].
+        The flattening of docs/format.md §3, in (0, 1].
 
     Returns
     -------
@@ -118,8 +118,8 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
     ----------
     shape : ShapeMap or (h, w, 4) float32 array
     w : float, default 0.5
-        The flattening of SPEC §3 with which (x, y) is read as a normal;
-        w = 1 makes the sphere of SPEC §6 a hemisphere of radius R pixels.
+        The flattening of docs/format.md §3 with which (x, y) is read as a normal;
+        w = 1 makes the sphere of docs/format.md §6 a hemisphere of radius R pixels.
     tol : float
         Relative residual of the solve.
 

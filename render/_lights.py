@@ -1,11 +1,11 @@
-"""Lights for painted shading (SPEC §8): one value shared by every part.
+"""Lights for painted shading (docs/format.md §8): one value shared by every part.
 
 A :class:`Light` is what ``composite``, ``Compositor``, scenes (``[[lights]]``),
 the studio and ``shapecomp --light`` hand each other; it is parsed and checked
 here and nowhere else. The shading itself (dark/bright paintings, the bright
 weight T, specular) is computed from these values by the renderer.
 
-Geometry (SPEC §8): a point of a layer of h×w pixels, m = min(h, w), is
+Geometry (docs/format.md §8): a point of a layer of h×w pixels, m = min(h, w), is
 P = ((j + 0.5)/m, (h − i − 0.5)/m, 0) in layer shorter sides, x right, y up,
 z to the viewer. A point light's `at` is a pixel (col, row) of the composite
 (rows down, like a layer's ``at``), so a light stays put when a layer moves;
@@ -101,7 +101,7 @@ def _light_table(mapping, known):
 
 @dataclass(frozen=True)
 class Light:
-    """A point or directional light (SPEC §8).
+    """A point or directional light (docs/format.md §8).
 
     Parameters
     ----------
@@ -221,7 +221,7 @@ class Light:
         return out
 
     def position(self, at, layer_hw):
-        """A point light's position in a layer's units (SPEC §8), as a float64 3-vector.
+        """A point light's position in a layer's units (docs/format.md §8), as a float64 3-vector.
 
         Parameters
         ----------
@@ -283,7 +283,7 @@ def as_lights(lights):
     return tuple(out)
 
 
-# -- Mock3D's lights (the `mock3d` profile, MOCK3D.md) ---------------------------
+# -- Mock3D's lights (the `mock3d` profile, docs/mock3d_arithmetic.md) ---------------------------
 
 #: At most this many lights in a Mock3D scene (the page's limit).
 MOCK3D_MAX_LIGHTS = 14
@@ -299,7 +299,7 @@ def _strict_bool(value, key):
 
 @dataclass(frozen=True)
 class Mock3DLight:
-    """A light of the authors' program, Mock3D, as its page holds it (MOCK3D.md).
+    """A light of the authors' program, Mock3D, as its page holds it (docs/mock3d_arithmetic.md).
 
     Parameters
     ----------
@@ -364,7 +364,7 @@ class Mock3DLight:
         return (2 * mx, -2 * my, self.pointLightDis + 0.05)
 
     def to_light(self, canvas_hw):
-        """The nearest :class:`Light` (SPEC §8) for a canvas of (h, w) pixels.
+        """The nearest :class:`Light` (docs/format.md §8) for a canvas of (h, w) pixels.
 
         The position maps exactly onto the canvas (col, row); the height, in
         canvas units in Mock3D, becomes layer shorter sides through

@@ -1,7 +1,7 @@
 """The `mock3d` render profile: a scene shown as the paper authors' program, Mock3D, shows it.
 
 Mock3D (a WebGL page, 2016) is where the paper's painted results were made;
-``MOCK3D.md`` gives its arithmetic, and this module follows it term by term:
+``docs/mock3d_arithmetic.md`` gives its arithmetic, and this module follows it term by term:
 the half-vector normal, the page's lights, specular, alpha control, plane and
 hemisphere reflection with their shift, scale and always-flipping wrap,
 "Ergun's" refraction with BGdis, the piecewise Fresnel and the final mix.
@@ -31,7 +31,7 @@ from ._errors import ShapemapError
 from ._lights import MOCK3D_MAX_LIGHTS, Mock3DLight
 from ._sample import sample
 
-#: The page's uniforms with their defaults (MOCK3D.md "Defaults and ranges").
+#: The page's uniforms with their defaults (docs/mock3d_arithmetic.md "Defaults and ranges").
 MOCK3D_UNIFORMS = {
     "logIOR": 0.25,
     "BGdis": 0.6,

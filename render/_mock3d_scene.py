@@ -18,7 +18,7 @@ by the page's own names, so that any tool can write one::
 
 :func:`render.load_scene` returns a :class:`Mock3DScene` for such a file and
 :func:`render.render_scene` renders it (the shape map's size);
-:func:`mock3d_to_native` writes the nearest native scene (SPEC §4/§8).
+:func:`mock3d_to_native` writes the nearest native scene (docs/format.md §4/§8).
 """
 
 import math
@@ -200,7 +200,7 @@ def native_scene(scene, out):
     }
     notes += [
         "the page's normal is the half vector of the map's (2·rgb − 1); native reads x, y from r, g "
-        "((r − 128)/127) and the blue channel as thickness d, with n from SPEC §3 (w = 0.5 matches the "
+        "((r − 128)/127) and the blue channel as thickness d, with n from docs/format.md §3 (w = 0.5 matches the "
         "half vector near the centre)",
         f"refraction: Ergun's 2·BGdis·dir_xy/dir_z becomes the paper's a·s·d·(x, y) with a = logIOR, "
         f"s = BGdis (equal near the centre of a square canvas; the page's grows towards the rim, the "
@@ -266,7 +266,7 @@ def mock3d_to_native(scene, out):
     if stretched is not None:
         write_image(background_file(out), stretched, bits=image_bits(scene.images["refraction"]))
     name = scene.path.name if scene.path is not None else "a mock3d scene"
-    head = [f"# The nearest native scene (SPEC §4/§8) of {name}, written by shapecomp --to-native.",
+    head = [f"# The nearest native scene (docs/format.md §4/§8) of {name}, written by shapecomp --to-native.",
             "# What has no native equivalent:"]
     head += [f"#  - {n}" for n in notes]
     atomic_write_bytes(out, ("\n".join(head) + "\n\n" + tomli_w.dumps(doc)).encode("utf-8"))

@@ -1,4 +1,4 @@
-"""Multi-layer scenes (SPEC §7) from TOML files.
+"""Multi-layer scenes (docs/format.md §7) from TOML files.
 
 A scene names a background, an environment and any number of layers, back
 to front; each layer refracts the composite of everything behind it::
@@ -17,7 +17,7 @@ to front; each layer refracts the composite of everything behind it::
     at = [120, 40]
     gloss = 2.0
 
-    [[layers]]                              # painted shading (SPEC §8, docs/shading.md)
+    [[layers]]                              # painted shading (docs/format.md §8, docs/shading.md)
     shape = "bottle/shape.png"
     dark = "bottle/dark.png"                # dark and bright replace `foreground`
     bright = "bottle/bright.png"

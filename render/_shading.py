@@ -1,9 +1,9 @@
-"""Painted shading (SPEC §8): dark and bright paintings blended by lights.
+"""Painted shading (docs/format.md §8): dark and bright paintings blended by lights.
 
 The artist paints the object twice, *dark* (D, as if unlit) and *bright*
 (B, fully lit). Lights blend the two through the shape map's normal:
 
-- n from SPEC §3 with the layer's flattening w (flat, (0, 0, 1), where c = 0);
+- n from docs/format.md §3 with the layer's flattening w (flat, (0, 0, 1), where c = 0);
 - per light i: l = normalize(light − P) (or its direction), cᵢ = n·l (not
   clamped), bᵢ = clamp((cᵢ − lo)/(hi − lo), 0, 1);
 - bright weight per channel T = Σᵢ bᵢ·colourᵢ·Iᵢ·attenᵢ·shadowᵢ, with
@@ -11,7 +11,7 @@ The artist paints the object twice, *dark* (D, as if unlit) and *bright*
   shadowᵢ a per-light multiplier (1 unless a shadow pass supplies one);
 - S = D·(1 − T) + B·T per channel; alpha(S) blends D's alpha to B's by
   clamp(mean T, 0, 1); with the alpha control A = Π (1 − r + α_r·r) over
-  its channels, FI = S and α_FI = alpha(S)·A go into SPEC §4 unchanged;
+  its channels, FI = S and α_FI = alpha(S)·A go into docs/format.md §4 unchanged;
 - specular (optional): colourᵢ·Iᵢ·shadowᵢ·max(Rᵢ_z, 0)^p with
   Rᵢ = 2(n·l)n − l, added to EI(R) so that the Fresnel weight carries it.
 
@@ -46,7 +46,7 @@ def _pool():
 
 
 def alpha_control(rgb, alpha_rgb):
-    """A = (1 − r + αR·r)(1 − g + αG·g)(1 − b + αB·b) of SPEC §8.
+    """A = (1 − r + αR·r)(1 − g + αG·g)(1 − b + αB·b) of docs/format.md §8.
 
     Parameters
     ----------
@@ -73,7 +73,7 @@ def alpha_control(rgb, alpha_rgb):
 
 
 def normal_field(x, y, c, w):
-    """The unit normal of SPEC §3 for flattening `w`, flat (0, 0, 1) where c = 0.
+    """The unit normal of docs/format.md §3 for flattening `w`, flat (0, 0, 1) where c = 0.
 
     Examples
     --------
@@ -97,9 +97,9 @@ class ShadingInputs:
     Attributes
     ----------
     nx, ny, nz : (h, w) float32
-        The normal (SPEC §3), flat where c = 0.
+        The normal (docs/format.md §3), flat where c = 0.
     px : (1, w) float32, py : (h, 1) float32
-        P's x and y (SPEC §8) in layer shorter sides.
+        P's x and y (docs/format.md §8) in layer shorter sides.
     c : (h, w) float32
     dark, bright : (h, w, 3) float32 or None; dark_alpha, bright_alpha : (h, w) float32 or None
     control : (h, w, 3) float32 or None
@@ -274,7 +274,7 @@ def _power(x, p):
 
 def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
                   shadows=None, terms=None, others=None):
-    """The bright weight T (SPEC §8) and, with `specular`, the highlight over a region.
+    """The bright weight T (docs/format.md §8) and, with `specular`, the highlight over a region.
 
     Parameters
     ----------
@@ -288,7 +288,7 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
         The Phong exponent p.
     specular : bool
     shadows : sequence of (h, w) float32 arrays or None, optional
-        Per-light multipliers (shadowᵢ of SPEC §8); None or a None entry is 1.
+        Per-light multipliers (shadowᵢ of docs/format.md §8); None or a None entry is 1.
     terms : callable, optional
         terms(i, light, build) -> (b, spec): where the per-light terms come from
         (a cache; :class:`render.Compositor` keeps them so that dragging one light
@@ -324,7 +324,7 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
 
 
 def shaded_painting(inp, T, alpha_rgb):
-    """S = D·(1 − T) + B·T and α_FI = alpha(S)·A (SPEC §8) over a region.
+    """S = D·(1 − T) + B·T and α_FI = alpha(S)·A (docs/format.md §8) over a region.
 
     Returns
     -------
@@ -385,7 +385,7 @@ def light_centre_shift(lights, gain, at, layer_hw):
 def check_shading_params(p, name=lambda key: f"`{key}`"):
     """Check and normalise `lights`, `style` and `alpha_rgb` in place (``resolve_params``).
 
-    The numbers and booleans of SPEC §8 (shininess, env_follows_light,
+    The numbers and booleans of docs/format.md §8 (shininess, env_follows_light,
     specular, lights_only) are checked with the others in ``resolve_params``.
     """
     p["lights"] = as_lights(p["lights"])

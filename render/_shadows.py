@@ -1,4 +1,4 @@
-"""Shadows through a shape map (SPEC §8, issue 13): cast shadows, ambient occlusion,
+"""Shadows through a shape map (docs/format.md §8, issue 13): cast shadows, ambient occlusion,
 and the layer's shadow on the background plane.
 
 Heights are in layer pixels (the units of columns and rows), z towards the
@@ -312,7 +312,7 @@ def light_visibility(height, light, *, at, layer_hw):
     """The visibility of `light` (a :class:`render.Light`) over a layer's height (pixels).
 
     `at` is the layer's placement and `layer_hw` its (h, w); the light's
-    radius is in layer shorter sides (SPEC §8).
+    radius is in layer shorter sides (docs/format.md §8).
     """
     h, w = layer_hw
     m = min(h, w)
@@ -440,13 +440,13 @@ def background_shadow(coverage, light, *, at, bg_shape, bg_distance, m=None):
     return np.clip(out, 0, 1)
 
 
-# -- the renderer's side: parameters, caches, the hook of SPEC §8 ---------------------------
+# -- the renderer's side: parameters, caches, the hook of docs/format.md §8 ---------------------------
 
 #: Where shadows take their heights: the relief d·L·m/2, or the field integrated.
 SHADOW_HEIGHTS = ("thickness", "field")
 #: The shadow parameters of :data:`render.DEFAULTS` and their defaults.
 SHADOW_DEFAULTS = {
-    "shadows": False,          # cast shadows from each light (shadowᵢ of SPEC §8)
+    "shadows": False,          # cast shadows from each light (shadowᵢ of docs/format.md §8)
     "light_radius": 0.0,       # soft shadows: light radius (shorter sides) for lights without their own
     "shadow_height": "thickness",
     "ao": 0.0,                 # ambient occlusion strength (0: off), a multiplier of the bright weight
@@ -519,7 +519,7 @@ def _with_radius(light, radius):
 
 
 def light_multipliers(comp, lay, p, inputs):
-    """The hook of SPEC §8: shadowᵢ·AO per light over the shading region, and a cache key.
+    """The hook of docs/format.md §8: shadowᵢ·AO per light over the shading region, and a cache key.
 
     Returns (None, None) when neither shadows nor AO are on. Moving `a` (or
     anything else that is not a light, the placement, the height's source or

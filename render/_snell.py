@@ -8,7 +8,7 @@ goes on to a background plane behind the layer.
 Geometry (pixels; x right, y up, z towards the viewer; the layer's middle is
 z = 0; m is the layer's shorter side)
 
-- Front surface at z = +d·L·m/2, the normal n of SPEC §3 (flattening w).
+- Front surface at z = +d·L·m/2, the normal n of docs/format.md §3 (flattening w).
 - ``back='mirror'`` (default): the object is taken as symmetric about the
   layer's mid-plane, so its back surface is z = −d·L·m/2 with the front
   normal mirrored, (n_x, n_y, −n_z), at the exit point. This is exact for a
@@ -69,7 +69,7 @@ def schlick(cos, ior):
 
 
 def _normal(x, y, w):
-    """SPEC §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²)))), and n_x² + n_y² (= 1 − n_z²)."""
+    """docs/format.md §3: normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²)))), and n_x² + n_y² (= 1 − n_z²)."""
     wx, wy = (x, y) if w == 1 else (np.float32(w) * x, np.float32(w) * y)
     r2 = wx * wx + wy * wy
     if r2.max(initial=0) <= 1:  # the usual case: already a unit vector
@@ -110,7 +110,7 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     Parameters
     ----------
     x, y, d : (h, w) float32
-        The shape map's fields over the region (the coverage box), SPEC §2.
+        The shape map's fields over the region (the coverage box), docs/format.md §2.
     c : (h, w) float32, optional
         Coverage; where c = 0 there is no material (default: d > 0 is covered).
     ior : float
@@ -122,7 +122,7 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     m : float, optional
         The layer's shorter side in pixels (default: min(h, w) of the arrays).
     w : float, default 0.5
-        Normal flattening of SPEC §3, in (0, 1]; w = 1 when (x, y) are true normals.
+        Normal flattening of docs/format.md §3, in (0, 1]; w = 1 when (x, y) are true normals.
     back : {'mirror', 'flat'}
         The back surface: the front mirrored about the mid-plane, or a plane.
     cols, rows : (h, w) float32, optional
@@ -354,7 +354,7 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
               return_error=False):
     """The artistic index control a that best matches the Snell mode on a shape map.
 
-    The artistic mode moves the background by a·s·m·d·(−x, +y) pixels (SPEC §4);
+    The artistic mode moves the background by a·s·m·d·(−x, +y) pixels (docs/format.md §4);
     this is the a that minimises the squared difference to the Snell mode's
     displacement, summed over covered pixels weighted by coverage × Snell
     transmission (so that rims the Fresnel term hides, and total internal

@@ -48,7 +48,7 @@ def _disk(size):
 
 
 def sphere(size=256):
-    """The unit sphere of SPEC §6: (x, y) = (u', v'), d = sqrt(1 − r²)."""
+    """The unit sphere of docs/format.md §6: (x, y) = (u', v'), d = sqrt(1 − r²)."""
     u, v, d, inside = _disk(size)
     return _downsample(u, v, d, inside)
 

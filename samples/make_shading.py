@@ -1,4 +1,4 @@
-"""Paint the shipped bottle twice, dark and bright, for painted shading (SPEC §8).
+"""Paint the shipped bottle twice, dark and bright, for painted shading (docs/format.md §8).
 
     python samples/make_shading.py
 

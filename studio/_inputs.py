@@ -19,7 +19,7 @@ from .. import render
 SLOTS = ("shape", "background", "environment", "foreground", "gloss_map", "dark", "bright", "alpha_control")
 #: Optional inputs with one value per layer pixel: they must match the shape map's size.
 LAYER_SLOTS = ("foreground", "gloss_map", "dark", "bright", "alpha_control")
-#: The painted shading's paintings (SPEC §8): they replace the foreground.
+#: The painted shading's paintings (docs/format.md §8): they replace the foreground.
 PAINTING_SLOTS = ("dark", "bright")
 #: Default cap on the pixels of one input: None is the toolkit's one cap (render.max_pixels(),
 #: ``--max-pixels`` / ``SHAPEMAPS_MAX_PIXELS``), checked from the header before decoding.

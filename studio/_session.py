@@ -308,7 +308,7 @@ class Studio:
     def probe(self, params, col, row):
         """The map's values at full-size background pixel (col, row), and t, f and the offset there.
 
-        t is the Fresnel parameter of SPEC §4 (shown to place the pixel on the
+        t is the Fresnel parameter of docs/format.md §4 (shown to place the pixel on the
         curves); f is the renderer's own (its Fresnel pass).
         """
         inputs, _ = self.inputs()
@@ -326,7 +326,7 @@ class Studio:
             t = min(1.0, math.hypot(x, y))
         elif p["fresnel_t"] == "linf":
             t = min(1.0, max(abs(x), abs(y)))
-        else:  # 1 − n_z of SPEC §3's normal
+        else:  # 1 − n_z of docs/format.md §3's normal
             wx, wy = p["w"] * x, p["w"] * y
             nz = math.sqrt(max(0.0, 1 - wx * wx - wy * wy))
             t = 1 - nz / max(1.0, math.hypot(wx, wy, nz))

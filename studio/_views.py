@@ -100,7 +100,7 @@ def place(layer_values, canvas_hw, at, tile, fill=0.0):
 
 
 def offset_length(shape, params, *, unit=1.0):
-    """Length of the refraction offset a·d·s·m·(x, y) in pixels (SPEC §4), (h, w) float32.
+    """Length of the refraction offset a·d·s·m·(x, y) in pixels (docs/format.md §4), (h, w) float32.
 
     `unit` divides the result (the preview's scale factor gives full-size pixels).
     """

@@ -234,7 +234,7 @@ def truth(objects, *, shape=(192, 256)):
     Returns
     -------
     mask : (H, W) bool
-    normals : (H, W, 3) float64, unit, in SPEC axes (x right, y up, z to the viewer);
+    normals : (H, W, 3) float64, unit, in the axes of docs/format.md §1 (x right, y up, z to the viewer);
         zero outside the mask.
     """
     import trimesh

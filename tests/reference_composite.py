@@ -1,6 +1,6 @@
-"""A slow, literal per-pixel evaluation of the compositing equation (SPEC §4).
+"""A slow, literal per-pixel evaluation of the compositing equation (docs/format.md §4).
 
-This is the test oracle for ``render.composite``. It is written from SPEC.md
+This is the test oracle for ``render.composite``. It is written from docs/format.md
 and the lead's written definitions only, never from the implementation: one
 Python loop over the background's pixels, plain ``math`` per pixel, its own
 bilinear interpolation and edge modes, its own Fresnel curve parser and
@@ -114,7 +114,7 @@ def _to_list(image, linear):
 
 
 def normal(x, y, w):
-    """SPEC §3: n = normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²))))."""
+    """docs/format.md §3: n = normalize(w·x, w·y, sqrt(max(0, 1 − w²(x² + y²))))."""
     nx, ny = w * x, w * y
     nz = math.sqrt(max(0.0, 1.0 - w * w * (x * x + y * y)))
     norm = math.sqrt(nx * nx + ny * ny + nz * nz)
@@ -149,7 +149,7 @@ def reference_composite(
     refraction_image=None,
     environment_image=None,
 ):
-    """Evaluate SPEC §4 pixel by pixel; returns float64 (H, W, 3).
+    """Evaluate docs/format.md §4 pixel by pixel; returns float64 (H, W, 3).
 
     ``refraction_image`` (H, W, 3), if given, replaces the background for the
     refracted lookup BI(T) only (a pre-blurred background); likewise

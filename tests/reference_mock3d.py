@@ -1,4 +1,4 @@
-"""An independent, literal transcription of MOCK3D.md: the oracle for the mock3d profile.
+"""An independent, literal transcription of docs/mock3d_arithmetic.md: the oracle for the mock3d profile.
 
 It imports only math and numpy, never render, and walks the canvas pixel by
 pixel in float64 (slow: keep its images small). Images are float arrays in

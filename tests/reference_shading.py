@@ -1,6 +1,6 @@
-"""A slow, literal per-pixel evaluation of painted shading (SPEC §8).
+"""A slow, literal per-pixel evaluation of painted shading (docs/format.md §8).
 
-The test oracle for ``render``'s shading, written from SPEC.md §3 and §8 only,
+The test oracle for ``render``'s shading, written from docs/format.md §3 and §8 only,
 never from the implementation: plain ``math`` per pixel, one Python loop, its
 own light geometry. Use it on images of a few thousand pixels.
 
@@ -15,7 +15,7 @@ import numpy as np
 
 
 def normal(x, y, c, w):
-    """SPEC §3, flat where c = 0 (§2: x, y are ignored there)."""
+    """docs/format.md §3, flat where c = 0 (§2: x, y are ignored there)."""
     if c <= 0:
         return (0.0, 0.0, 1.0)
     wx, wy = w * x, w * y

@@ -1,4 +1,4 @@
-"""render.composite against closed-form truths of SPEC §4 and §6.
+"""render.composite against closed-form truths of docs/format.md §4 and §6.
 
 - A constant field (x, y, d) moves the background by (Δcol, Δrow) = a·d·s·m·(−x, +y) px.
 - On a ball that fills the layer a sample at offset p comes from p·(1 − 2·a·s·d).
@@ -55,7 +55,7 @@ def test_constant_field_shifts_a_checkerboard_by_the_spec_amount(x, y, d, a):
     n, s = 64, 0.25
     bg = checkerboard(n)
     out = render.composite(constant_map(n, x, y, d), bg, a=a, scale=s, no_reflection=True, **NO_BLUR)
-    dcol, drow = a * d * s * n * -x, a * d * s * n * y  # SPEC §4, m = n
+    dcol, drow = a * d * s * n * -x, a * d * s * n * y  # docs/format.md §4, m = n
     R, C, expected = shifted(bg, dcol, drow)
     # The shifts are multiples of 1/32 px, which OpenCV's remap represents exactly,
     # and the weights are then exact binary fractions: only float32 rounding is left.
@@ -74,7 +74,7 @@ def test_constant_field_off_grid_shift():
     R, C, expected = shifted(bg, dcol, drow)
     assert_allclose(out[R, C], expected, rtol=0, atol=2 / 64 + 1e-6)
     # and the sample positions themselves, read back from a linear-ramp background
-    # (bilinear is exact on a ramp), are the SPEC's to within the remap's 1/64 px
+    # (bilinear is exact on a ramp), are the format document's to within the remap's 1/64 px
     ramp = ramp_background(n)
     out = render.composite(constant_map(n, x, y, d), ramp, a=a, scale=s, no_reflection=True, **NO_BLUR)
     col_s, row_s = positions(out, n)
@@ -95,7 +95,7 @@ def positions(out, n):
 
 
 def ball(n):
-    """SPEC §6 unit sphere filling an n×n layer: (x, y) = (u', v'), d = sqrt(1 − r²)."""
+    """docs/format.md §6 unit sphere filling an n×n layer: (x, y) = (u', v'), d = sqrt(1 − r²)."""
     i, j = np.mgrid[:n, :n].astype(np.float64)
     x = 2 * (j + 0.5) / n - 1
     y = 1 - 2 * (i + 0.5) / n

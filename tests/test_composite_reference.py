@@ -1,4 +1,4 @@
-"""render.composite against the slow literal oracle of SPEC §4 (reference_composite.py).
+"""render.composite against the slow literal oracle of docs/format.md §4 (reference_composite.py).
 
 Tolerance. OpenCV's remap puts every bilinear sample on a 1/32-pixel grid, so a
 lookup lands up to 1/64 px (per axis) from the exact position. Inside a bilinear
@@ -288,7 +288,7 @@ def test_zero_blur_leaves_the_other_lookup_unblurred():
     compare(a=0.6, at=(10, 12), fg=FG, gloss=0, translucency=0, adaptive_blur=0)
 
 
-# The blur is a mip pyramid with a per-pixel level (SPEC §4), an approximation of
+# The blur is a mip pyramid with a per-pixel level (docs/format.md §4), an approximation of
 # the Gaussian. Max |render − exact Gaussian| measured on these inputs (14 Dec 2026):
 # translucency T=3: 7.0e-4, T=6: 3.9e-3 (3.7e-3 after 5915090); gloss G=3: 3.7e-4, G=5: 2.3e-3.
 # Each bound is ~1.5x the measured value.
@@ -342,7 +342,7 @@ def test_translucency_border_follows_the_edge_mode(sigma, edge):
 
 @pytest.mark.parametrize("translucency, adaptive_blur", [(0, 0.375), (1, 0.25), (2, 0.125)])
 def test_adaptive_blur_adds_sigma_per_pixel_moved(translucency, adaptive_blur):
-    """SPEC §4: σ = T + K·|displacement|. A constant field moves every sample 8 px
+    """docs/format.md §4: σ = T + K·|displacement|. A constant field moves every sample 8 px
     (a·d·s·m = 0.5·1·0.25·64 = 8, |(−x, y)| = |(0.6, 0.8)| = 1), so all three cases are σ = 3.
     Measured 1.7e-3 (all three; adding variances instead, σ = 2.24, is off by 0.031); bound 2.5e-3."""
     n = 64

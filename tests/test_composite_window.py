@@ -1,7 +1,7 @@
 """The renderer builds only what a render needs (issue 14): blur levels up to the
 largest σ asked for, over the window of the background the lookups reach. None
 of that may change a pixel: a cold render equals a warm one, a window-limited
-pyramid equals one built over the whole image, and the oracle of SPEC §4
+pyramid equals one built over the whole image, and the oracle of docs/format.md §4
 (reference_composite.py) still holds where the window is clamped at the
 image's edges and the levels are capped.
 """

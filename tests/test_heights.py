@@ -1,6 +1,6 @@
 """render.height_from_field and field_curl (issue 13) against analytic surfaces.
 
-The truths are written from the definition (SPEC §3: the field as a normal
+The truths are written from the definition (docs/format.md §3: the field as a normal
 with flattening w, slopes −n_x/n_z, −n_y/n_z): a sphere's field at w = 0.5
 is the gradient of the dome h(ρ) = 2R·sqrt(1 − ρ²/4) (ρ = r/R) up to a
 constant; a rotation (x, y) = (v', −u') is no gradient at all; a constant

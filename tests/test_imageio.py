@@ -261,7 +261,7 @@ def test_producers_write_exr(tmp_path):
 @pytest.mark.parametrize("bits", [8, 16])
 @pytest.mark.parametrize("convention", ["opengl", "directx"])
 def test_fast_codes_equal_the_spec_formula(bits, convention):
-    """encode/decode_shapemap (OpenCV passes) against SPEC §2 written out in NumPy, halves included."""
+    """encode/decode_shapemap (OpenCV passes) against docs/format.md §2 written out in NumPy, halves included."""
     rng = np.random.default_rng(bits)
     data = np.concatenate([rng.uniform(-1, 1, (64, 64, 2)), rng.uniform(0, 1, (64, 64, 2))], axis=2)
     data = data.astype(np.float32)

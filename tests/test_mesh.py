@@ -13,7 +13,7 @@ from shapemaps.render import ShapemapError
 
 
 def pixel_grid(shape, window):
-    """View-space (x, y) of every pixel centre (SPEC §1), for a report's window."""
+    """View-space (x, y) of every pixel centre (docs/format.md §1), for a report's window."""
     H, W = shape
     x0, x1, y0, y1 = window
     u = x0 + (np.arange(W) + 0.5) / W * (x1 - x0)

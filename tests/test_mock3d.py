@@ -1,4 +1,4 @@
-"""The mock3d profile against an independent transcription of MOCK3D.md (tests/reference_mock3d.py)."""
+"""The mock3d profile against an independent transcription of docs/mock3d_arithmetic.md (tests/reference_mock3d.py)."""
 
 import math
 import warnings

@@ -14,7 +14,7 @@ from shapemaps.authoring.sketch import inflate
 
 
 def sphere_normals(n=96, radius=0.9):
-    """Analytic unit sphere (SPEC §6) on an n x n grid, (x, y) = (u', v') in the disk."""
+    """Analytic unit sphere (docs/format.md §6) on an n x n grid, (x, y) = (u', v') in the disk."""
     c = (np.arange(n) + 0.5) / n * 2 - 1
     u, v = np.meshgrid(c, -c)
     u, v = u / radius, v / radius
@@ -25,7 +25,7 @@ def sphere_normals(n=96, radius=0.9):
 
 
 def encode(normals, bits=8, *, directx=False):
-    """SPEC §2 codes (128 + 127 x in 8 bits), as a normal-map tool writes them."""
+    """docs/format.md §2 codes (128 + 127 x in 8 bits), as a normal-map tool writes them."""
     n = normals.copy()
     if directx:
         n[..., 1] *= -1

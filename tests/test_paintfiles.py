@@ -50,7 +50,7 @@ def recombine(p):
     c, f, a = (p[k][..., 0] if p[k].ndim == 3 else p[k] for k in ("coverage", "fresnel", "alpha"))
     c, f, a = c[..., None], f[..., None], a[..., None]
     inner = c * (f * p["reflection"] + (1 - f) * p["refraction"]) + (1 - c) * p["background"]
-    return a * p["foreground"] + (1 - a) * inner  # SPEC §4
+    return a * p["foreground"] + (1 - a) * inner  # docs/format.md §4
 
 
 @pytest.mark.parametrize("bg, bits, bound", [

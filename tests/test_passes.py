@@ -1,4 +1,4 @@
-"""Render passes recombine into the composite by the SPEC §4 equation."""
+"""Render passes recombine into the composite by the docs/format.md §4 equation."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Painted shading (SPEC §8): dark/bright paintings, lights, style, alpha control, specular."""
+"""Painted shading (docs/format.md §8): dark/bright paintings, lights, style, alpha control, specular."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Shadows in the renderer (issue 13): the hook shadowᵢ of SPEC §8, caches, passes, the background shadow."""
+"""Shadows in the renderer (issue 13): the hook shadowᵢ of docs/format.md §8, caches, passes, the background shadow."""
 
 import numpy as np
 

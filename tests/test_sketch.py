@@ -1,4 +1,4 @@
-"""sketch2shapemap's library: the analytic sphere (SPEC §6), holes, parts, creases, symmetry."""
+"""sketch2shapemap's library: the analytic sphere (docs/format.md §6), holes, parts, creases, symmetry."""
 
 import numpy as np
 import pytest
@@ -39,7 +39,7 @@ def test_disk_normals_are_the_spheres(disk512):
     x, y = grid(n)
     r = np.hypot(x, y) / radius
     err = np.hypot(sm.x - x / radius, sm.y - y / radius)
-    # SPEC §6: the harmonic interpolation of a disk's boundary normal is the
+    # docs/format.md §6: the harmonic interpolation of a disk's boundary normal is the
     # sphere's (x, y). The discrete error comes from the boundary normal
     # (gradient of a sampled one-pixel ramp): measured 3.0e-3 inside 0.98 R,
     # 1.9e-4 inside 0.9 R, 1.8e-6 inside 0.5 R.

@@ -1,4 +1,4 @@
-"""authoring.sketch.inflate: Poisson inflation against the analytic disk (SPEC §6)."""
+"""authoring.sketch.inflate: Poisson inflation against the analytic disk (docs/format.md §6)."""
 
 import numpy as np
 import pytest

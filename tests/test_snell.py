@@ -36,7 +36,7 @@ def pixel_offsets(h, w, unit):
 
 
 def ball_map(n):
-    """The analytic unit-sphere shape map of SPEC §6, float64 x, y, d, c and pixel offsets."""
+    """The analytic unit-sphere shape map of docs/format.md §6, float64 x, y, d, c and pixel offsets."""
     R = n / 2
     px, py = pixel_offsets(n, n, 1.0)
     rho2 = (px**2 + py**2) / R**2

@@ -142,7 +142,7 @@ def add_max_pixels_arg(parser):
 
 
 def add_shapemap_output_args(group):
-    """The output flags every shape-map producer shares: ``--bits`` (default 16, SPEC §2)
+    """The output flags every shape-map producer shares: ``--bits`` (default 16, docs/format.md §2)
     and ``--preview PNG`` (:func:`shapemaps.tools.preview.preview`)."""
     group.add_argument("--bits", type=int, choices=(8, 16, 32), default=16,
                        help="bits per channel of the shape map (default %(default)s); "

@@ -16,7 +16,7 @@ examples:
   mesh2shapemap props/ -o maps/ --size 512 --jobs 2      # a batch: maps/<name>_shape.png
 
 World axes as in glTF/OBJ: +y up, the object's front faces +z; the camera is
-orthographic and looks along -z (SPEC §1). --view left puts the camera at -x,
+orthographic and looks along -z (docs/format.md §1). --view left puts the camera at -x,
 the same as --rotate 0,90,0; --rotate turns the object after --view about the
 image's x (right), y (up) and z (towards you) axes, in that order, in degrees.
 Thickness d is the length of the view ray inside the mesh; rays that meet an
@@ -28,7 +28,7 @@ def build_parser():
     from ..authoring.mesh import BACKENDS, THICKNESS_MODES, VIEWS
 
     p = make_parser("mesh2shapemap", "Render a shape map (x, y = view-space normal, d = thickness, "
-                    "c = coverage; SPEC §2) of a mesh.", EPILOG)
+                    "c = coverage; docs/format.md §2) of a mesh.", EPILOG)
     p.add_argument("mesh", nargs="+", help="mesh file: OBJ, PLY, STL, OFF, GLB/glTF (scenes are flattened); "
                    "several, a folder, a glob or a sequence m_%%04d.obj make a batch (-o and --preview are then folders)")
     p.add_argument("-o", "--output", required=True, help="shape map to write (.png, .tif, .exr, .npy, .npz)")

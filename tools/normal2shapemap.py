@@ -34,7 +34,7 @@ def build_parser():
                    help="output shape map (.png/.tif 16-bit RGBA by default, or .exr, .npy/.npz)")
     add_layer_arg(p, "normal map")
     p.add_argument("--convention", choices=("opengl", "directx"), default="opengl",
-                   help="green grows upwards (opengl: Blender, Substance's OpenGL preset, SPEC) "
+                   help="green grows upwards (opengl: Blender, Substance's OpenGL preset, docs/format.md §1) "
                         "or downwards (directx: Unreal, 3ds Max) (default: %(default)s)")
     p.add_argument("--mask", metavar="FILE",
                    help="the object's coverage (white = object; an RGBA image gives its alpha); "

@@ -75,7 +75,7 @@ PASS_ORDER = ("composite", "foreground", "reflection", "refraction", "background
 INPUTS_GROUP = "inputs"
 #: stack.xml attribute by which shapecomp marks a file whose layers are whole (never cropped).
 _WHOLE = "{https://github.com/shapemaps/shapemaps}whole-layers"
-#: The painted-shading passes (SPEC §8), written after those when the render has them.
+#: The painted-shading passes (docs/format.md §8), written after those when the render has them.
 SHADING_PASSES = ("diffuse", "bright_weight", "specular", "shadow", "ao")  # shadow, ao: issue 13
 _THUMBNAIL = 256
 _MAX_DEPTH = 32           # nested groups in stack.xml

@@ -84,7 +84,7 @@ def build_parser():
     g.add_argument("--save-mask", metavar="PNG", help="also write the coverage as a grey image")
     g = p.add_argument_group("lights and levels")
     g.add_argument("--red-from", choices=("right", "left"), default="right",
-                   help="side of the red light (default: %(default)s, SPEC's +x; the paper's text "
+                   help="side of the red light (default: %(default)s, format document's +x; the paper's text "
                         "puts it on the left)")
     g.add_argument("--green-from", choices=("top", "bottom"), default="top",
                    help="side of the green light (default: %(default)s)")

@@ -12,7 +12,7 @@ from ..render._io import atomic_path
 from ..render import _validate as V
 from .clitools import require
 
-#: Sweeps of light 0 (SPEC §8): its position (composite pixels), height, or angle about the layer centre.
+#: Sweeps of light 0 (docs/format.md §8): its position (composite pixels), height, or angle about the layer centre.
 LIGHT_SWEEPS = ("light_x", "light_y", "light_height", "light_angle")
 _SWEEPABLE = tuple(k for k, v in DEFAULTS.items() if isinstance(v, float) or k == "ior") + LIGHT_SWEEPS
 _SWEEP = re.compile(r"^\s*([a-z_-]+)\s*=\s*([^:]+):([^:]+):(\d+)\s*$")

@@ -41,11 +41,11 @@ examples:
       --light point:150,60,0.6 --sweep light_angle=0:360:24 -o circling.gif
 
 Without -b and -e the shipped background (a rocket launch photograph) and
-environment (a painted photographer's studio, tileable: samples/make_environment.py) are used. Units follow SPEC.md:
+environment (a painted photographer's studio, tileable: samples/make_environment.py) are used. Units follow docs/format.md:
 --gloss and --translucency are Gaussian sigmas in pixels, --scale is in
 layer shorter sides, --at is the layer's top-left corner in background pixels.
 
-painted shading (SPEC.md §8, docs/shading.md): --dark and --bright paintings of
+painted shading (docs/format.md §8, docs/shading.md): --dark and --bright paintings of
 the object are blended by the lights through the shape map's normals, and the
 result is the layer's foreground. Lights:
 """ + LIGHT_SYNTAX + """
@@ -62,7 +62,7 @@ _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive
 
 def build_parser():
     p = make_parser("shapecomp", "Composite a shape map's refraction and reflection over a background "
-                    "(the equation of SPEC.md §4).", EPILOG)
+                    "(the equation of docs/format.md §4).", EPILOG)
     p.add_argument("shape", nargs="*",
                    help="shape map (PNG 8/16-bit, TIFF, .npy/.npz), or an .ora/.psd painting whose layers are "
                         "named shape, background, environment, foreground (parameters in a same-name .toml); "
@@ -145,7 +145,7 @@ def build_parser():
                    help="output depth (default: the background's); an .exr output is half floats, or floats with 32")
     g.add_argument("--passes", metavar="DIR", help="also write the render passes (composite, background, "
                    "refraction, reflection, foreground, fresnel, coverage, alpha) as PNGs in DIR, at the output's depth")
-    g = p.add_argument_group("painted shading (SPEC.md §8, docs/shading.md)")
+    g = p.add_argument_group("painted shading (docs/format.md §8, docs/shading.md)")
     g.add_argument("--dark", metavar="FILE", help="the object painted unlit (shape-map size; replaces -f)")
     g.add_argument("--bright", metavar="FILE", help="the object painted fully lit (shape-map size; replaces -f)")
     g.add_argument("--light", action="append", default=[], metavar="SPEC",

@@ -33,7 +33,7 @@ def build_parser():
                    "a glob describe each")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--w", type=float, default=0.5, metavar="W",
-                   help="flattening with which (x, y) is read as a normal (SPEC §3; default %(default)s)")
+                   help="flattening with which (x, y) is read as a normal (docs/format.md §3; default %(default)s)")
     p.add_argument("--curl", metavar="PNG", help="write the curl as a false-colour picture with a legend")
     p.add_argument("--curl-range", type=float, metavar="R",
                    help="the curl picture spans -R..R (default: the 99th percentile of |curl|, at least 0.05)")
@@ -97,7 +97,7 @@ def _convention(sm, inside):
     """'opengl', 'directx' or 'undetermined', from how x and y grow across the object.
 
     An outward normal points right on the right of a bump and up on its top
-    (OpenGL, SPEC §1): x grows with u and y with v. A map whose y falls with v
+    (OpenGL, docs/format.md §1): x grows with u and y with v. A map whose y falls with v
     while x grows with u has its green growing downwards (DirectX style). A
     dent reverses both, so only their agreement counts.
     """
@@ -125,7 +125,7 @@ def _convention(sm, inside):
 def table(report):
     """The report as a readable table (one 'name  value' line each)."""
     conv = report["convention"]
-    note = {"opengl": "OpenGL (green grows upwards, as SPEC stores it)",
+    note = {"opengl": "OpenGL (green grows upwards, as docs/format.md §1 stores it)",
             "directx": "DirectX-style? green grows downwards: flip y (normal2shapemap --convention directx)",
             "undetermined": "undetermined (no clear trend of x and y across the object)"}[conv]
     hist = "  ".join(f"{k}:{v}" for k, v in report["length_histogram"].items())

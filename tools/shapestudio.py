@@ -28,7 +28,7 @@ def build_parser():
     p.add_argument("-f", "--foreground", help="foreground image over the layer, same size as the shape map")
     p.add_argument("--gloss-map", metavar="FILE", help="grey image, shape-map size: per-pixel gloss = value x the "
                    "gloss slider (x 8 while the slider is 0), as in shapecomp")
-    p.add_argument("--dark", metavar="FILE", help="dark painting (SPEC §8): the object unlit, shape-map size; "
+    p.add_argument("--dark", metavar="FILE", help="dark painting (docs/format.md §8): the object unlit, shape-map size; "
                    "with --bright it replaces -f")
     p.add_argument("--bright", metavar="FILE", help="bright painting: the object fully lit, shape-map size")
     p.add_argument("--alpha-control", metavar="FILE", help="region image whose red, green, blue take the "

@@ -23,7 +23,7 @@ decides, and what was found is reported), a line drawing whose closed outlines
 enclose the parts (each enclosed region is one part, grown to the middle of its
 strokes), or an SVG (filled paths and shapes, holes, both fill rules,
 transforms, viewBox). x, y are the outward boundary normal diffused inwards
-(Laplace), d is Poisson inflation, c the antialiased coverage (SPEC §2).
+(Laplace), d is Poisson inflation, c the antialiased coverage (docs/format.md §2).
 """
 
 
@@ -42,7 +42,7 @@ def build_parser():
     from ..authoring.sketch._options import FILL_RULES, MODES, SOLVERS
 
     p = make_parser("sketch2shapemap", "Make a shape map (x, y = outward normal diffused from the "
-                    "outline, d = inflated thickness, c = coverage; SPEC §2) from a sketch.", EPILOG)
+                    "outline, d = inflated thickness, c = coverage; docs/format.md §2) from a sketch.", EPILOG)
     p.add_argument("sketch", nargs="+", help="PNG/TIFF/JPEG silhouette or line drawing, an .svg file, or an "
                    ".ora/.psd painting (its layer named sketch, --layer, else its merged image); several, "
                    "a folder, a glob or a sequence s_%%04d.png make a batch (-o and --preview are then folders)")

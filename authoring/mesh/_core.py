@@ -95,7 +95,7 @@ def _shading_mesh(mesh, flat, crease):
 def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=None, margin=0.05,
                      extent=None, samples=2, thickness="max", thickness_scale=None, flat=False,
                      crease=30.0, backend="embree", return_report=False, progress=None):
-    """Render a shape map of a mesh: view-space normals and thickness (SPEC §2).
+    """Render a shape map of a mesh: view-space normals and thickness (docs/format.md §2).
 
     Parameters
     ----------

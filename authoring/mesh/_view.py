@@ -1,6 +1,6 @@
 """The view: named views and rotations, and where the image lies in view space.
 
-View space is SPEC §1's: +x image-right, +y image-up, +z towards the viewer,
+View space is docs/format.md §1's: +x image-right, +y image-up, +z towards the viewer,
 who looks along -z (orthographic). The world is taken as glTF/OBJ do: +y up,
 the object's front facing +z, so ``view='front'`` is the identity.
 """
@@ -135,7 +135,7 @@ def sample_grid(size, window, samples):
     x : (N*W,) float64
         Columns, left to right.
     y : (N*H,) float64
-        Rows, top to bottom (y decreasing), SPEC §1.
+        Rows, top to bottom (y decreasing), docs/format.md §1.
 
     Examples
     --------

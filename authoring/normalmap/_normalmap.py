@@ -1,4 +1,4 @@
-"""Shape maps from ordinary tangent-space normal maps (SPEC §1–2)."""
+"""Shape maps from ordinary tangent-space normal maps (docs/format.md §1–2)."""
 
 import warnings
 
@@ -7,7 +7,7 @@ import numpy as np
 
 from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
-# Zero code and codes per unit (SPEC §2), per integer depth.
+# Zero code and codes per unit (docs/format.md §2), per integer depth.
 _ZERO = {np.dtype(np.uint8): (128.0, 127.0), np.dtype(np.uint16): (32768.0, 32767.0)}
 THICKNESS = ("normal-z", "inflate")
 
@@ -17,12 +17,12 @@ class NormalMapWarning(UserWarning):
 
 
 def decode_normals(image, *, convention="opengl"):
-    """Decode normal-map codes to float32 (H, W, 3) vectors in SPEC axes.
+    """Decode normal-map codes to float32 (H, W, 3) vectors in the axes of docs/format.md §1.
 
     Parameters
     ----------
     image : (H, W, 3+) uint8, uint16 or float array
-        r, g, b codes as stored. Integers use SPEC §2's zero code (128 in 8
+        r, g, b codes as stored. Integers use docs/format.md §2's zero code (128 in 8
         bits: x = (r - 128) / 127; 32768 and 32767 in 16 bits), z from blue
         the same way; floats in [0, 1] use x = 2 r - 1.
     convention : {'opengl', 'directx'}
@@ -167,7 +167,7 @@ def normalmap_to_shapemap(image, *, convention="opengl", mask=None, alpha=None,
         The map as stored (codes, see :func:`decode_normals`). A fourth
         channel is alpha (the object's coverage) unless `alpha` is given.
     convention : {'opengl', 'directx'}
-        Green up (OpenGL, Blender; SPEC §1) or down (DirectX, Unreal).
+        Green up (OpenGL, Blender; docs/format.md §1) or down (DirectX, Unreal).
     mask : (H, W) array, optional
         The object's coverage in [0, 1] (wins over alpha and the border test).
     alpha : (H, W) array, optional

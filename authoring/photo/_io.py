@@ -24,7 +24,7 @@ def read_codes(path):
 
     render.read_image gives float32 code / max; this undoes the division
     exactly, so tone curves can be looked up per code and normal maps decoded
-    with SPEC §2's zero code.
+    with docs/format.md §2's zero code.
     """
     image = render.read_image(path)
     if Path(path).suffix.lower() == ".npy":

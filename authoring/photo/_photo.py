@@ -337,7 +337,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         Clean-plate or chroma-key threshold (see :func:`clean_plate_mask`,
         :func:`chroma_key_mask`).
     red_from : {'right', 'left'}
-        Side of the red light; 'right' gives SPEC §1's +x directly.
+        Side of the red light; 'right' gives docs/format.md §1's +x directly.
     green_from : {'top', 'bottom'}
     linear : bool
         The photo is already linear (e.g. a float render): no tone curve to undo.

@@ -27,7 +27,7 @@ def inflate(mask, *, gamma=0.5, max_thickness=1.0):
     gamma : float, optional
         Exponent of the profile, > 0. The default 0.5 turns the paraboloid
         of a disk, h = (R² − r²)/4, into the sphere's d = sqrt(1 − r²/R²)
-        (SPEC §6). 1 keeps the paraboloid; smaller values flatten the top.
+        (docs/format.md §6). 1 keeps the paraboloid; smaller values flatten the top.
     max_thickness : float, optional
         Thickness at the thickest point of each part, in [0, 1].
 

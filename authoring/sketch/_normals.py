@@ -18,7 +18,7 @@ def harmonic_normals(mask, *, edge_strength=1.0, creases=None, crease_sign=1.0):
     On the sub-pixel boundary of each part of `mask` the vector is the
     outward unit normal times `edge_strength`; inside, x and y each solve
     Laplace's equation with those Dirichlet values (holes are boundaries too).
-    For a disk this is exactly the sphere's (x, y) (SPEC §6).
+    For a disk this is exactly the sphere's (x, y) (docs/format.md §6).
 
     Parameters
     ----------

@@ -4,7 +4,7 @@
 
 Writes mock3d_inputs.png (the six images), mock3d_views.png (the page's
 picture, its lights-only and check-Fresnel views, and the nearest native
-scene when the renderer has the native painted shading of SPEC §8).
+scene when the renderer has the native painted shading of docs/format.md §8).
 """
 
 import sys
@@ -52,7 +52,7 @@ def main():
              (comp.render(profile="mock3d", mock3d={**u, "lightsOnly": True}), "lightsOnly"),
              (comp.render(profile="mock3d", mock3d={**u, "checkFresnel": True}), "checkFresnel")]
     native = SAMPLE / "ball_native.toml"
-    if "dark" in render.Layer.__dataclass_fields__ and native.exists():  # the native painted shading (SPEC §8) is there
+    if "dark" in render.Layer.__dataclass_fields__ and native.exists():  # the native painted shading (docs/format.md §8) is there
         views.append((render.render_scene(native), "nearest native (--to-native)"))
     tiles = [_tile(v, label) for v, label in views]
     while len(tiles) % 2:

@@ -1,6 +1,6 @@
 """Regenerate docs/images/shapestudio.png: the page with the shipped samples, in Debian's Chromium.
 
-The bottle is shown with painted shading (SPEC §8) and one light whose ring
+The bottle is shown with painted shading (docs/format.md §8) and one light whose ring
 sits on the picture: its dark and bright paintings are samples/bottle/dark.png
 and bright.png (samples/make_shading.py) with regions.png as the alpha control
 when they exist, else made here from the label painting (a dim and a

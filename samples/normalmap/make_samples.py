@@ -2,7 +2,7 @@
 
     python samples/normalmap/make_samples.py
 
-Inputs: the unit sphere's analytic normal map (SPEC §6) in the OpenGL and the
+Inputs: the unit sphere's analytic normal map (docs/format.md §6) in the OpenGL and the
 DirectX convention (8-bit PNG, flat (128, 128, 255) border), and an irregular
 blob's normal map (16-bit RGBA PNG, alpha = silhouette), its normals interpolated
 from the mesh's vertex normals by a trimesh ray cast (tests/_photo_scenes.py).

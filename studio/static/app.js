@@ -257,7 +257,7 @@
   }
   function refresh() { for (const set of Object.values(setters)) set(); drawFresnel(); drawEnvMarker(); drawLights(); }
 
-  // ---------- painted shading (SPEC §8): style, alpha control, specular, the lights ----------
+  // ---------- painted shading (docs/format.md §8): style, alpha control, specular, the lights ----------
   // A slider over a value that get() reads and put(v) writes (an element of a list parameter, say).
   function vslider(box, id, label, min, max, step, get, put, title) {
     const range = el("input", { type: "range", min, max, step, id: `p-${id}`, "aria-label": label });
