@@ -32,6 +32,7 @@ DENOISE = ("auto", "none", "guided", "bilateral")
 NOISE_FLOOR = 1e-3
 NOISE_RADIUS_PER_SIGMA = 400.0
 NOISE_RANGE = 20.0
+NOISE_SAMPLE_PIXELS = 2_000_000
 LEVELS_PERCENTILES = (0.1, 99.9)
 
 
@@ -230,6 +231,12 @@ def estimate_noise(values, where=None):
         rows, cols = np.nonzero(where.any(axis=1))[0], np.nonzero(where.any(axis=0))[0]
         r0, c0 = rows[0] // 2 * 2, cols[0] // 2 * 2
         values, where = (a[r0:rows[-1] + 1, c0:cols[-1] + 1] for a in (values, where))
+    # Over NOISE_SAMPLE_PIXELS, every k-th band of 64 rows (a median needs no more;
+    # the seams between bands are a few rows out of 64).
+    k = int(np.ceil(values.shape[0] * values.shape[1] / NOISE_SAMPLE_PIXELS))
+    if k > 1:
+        keep = (np.arange(values.shape[0]) // 64) % k == 0
+        values, where = values[keep], where[keep]
     # db2's finest details at (i, j) see rows and columns 2i-2 .. 2i+3 of the input.
     inner = cv2.erode(where.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)
     out = np.zeros(values.shape[2])
