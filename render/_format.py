@@ -301,7 +301,7 @@ def decode_image(data, *, name="image", max_pixels=None, srgb=True):
         Names the image in error messages.
     max_pixels : int, optional
         The pixel cap (default :func:`render.max_pixels`: ``SHAPEMAPS_MAX_PIXELS``
-        or 400 000 000).
+        or 2^28 = 268 435 456).
     srgb : bool
         OpenEXR holds linear light; with True (the default) its colour
         channels are encoded as sRGB in [0, 1] like every other image (alpha

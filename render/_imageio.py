@@ -5,7 +5,7 @@ bytes of the file (:func:`probe_image`): PNG (IHDR), TIFF (its first IFD, by
 tifffile), JPEG, BMP, GIF, WebP, TGA (by Pillow, which reads headers lazily),
 OpenEXR (the OpenEXR library, header only) and .npy / .npz (the NumPy header,
 ``np.lib.format``; .npz members through ``ZipInfo``). What cannot be sized is
-refused, and so is anything over the pixel cap (:func:`max_pixels`: 400 MP by
+refused, and so is anything over the pixel cap (:func:`max_pixels`: 2^28 = 268 MP, 16384², by
 default, the environment variable ``SHAPEMAPS_MAX_PIXELS``, ``--max-pixels``
 on every command). Other readers (.ora members, PSD layers, an SVG's output
 size) call :func:`check_size` with the size they read.
@@ -33,8 +33,9 @@ from ._errors import ShapemapError
 
 #: The environment variable that sets the pixel cap (``--max-pixels`` sets it for one command).
 MAX_PIXELS_ENV = "SHAPEMAPS_MAX_PIXELS"
-#: The default cap on the pixels of any one image read (a 400 MP float32 RGBA image is 6.4 GB).
-DEFAULT_MAX_PIXELS = 400_000_000
+#: The default cap on the pixels of any one image read: 2^28 = 16384² (a float32 RGBA image of
+#: that size is 4.3 GB). Issue 15's 20000² layer (400 MP) took 15.7 GB and two minutes: it is over.
+DEFAULT_MAX_PIXELS = 1 << 28
 
 
 def _parse_cap(text, what):
@@ -48,7 +49,7 @@ def _parse_cap(text, what):
 
 
 def max_pixels():
-    """The pixel cap in force: ``SHAPEMAPS_MAX_PIXELS`` if set, else 400 000 000.
+    """The pixel cap in force: ``SHAPEMAPS_MAX_PIXELS`` if set, else 2^28 = 268 435 456 (16384²).
 
     Examples
     --------

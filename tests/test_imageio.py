@@ -174,8 +174,8 @@ def test_shapecomp_writes_exr(tmp_path):
 
 
 def test_the_cap(monkeypatch):
-    assert render.max_pixels() == render.DEFAULT_MAX_PIXELS == 400_000_000
-    with pytest.raises(render.ShapemapError, match=r"30000x20000 \(600 MP\) is more than the 400,000,000"):
+    assert render.max_pixels() == render.DEFAULT_MAX_PIXELS == 268_435_456
+    with pytest.raises(render.ShapemapError, match=r"30000x20000 \(600 MP\) is more than the 268,435,456"):
         render.probe_image(_png_header(30000, 20000), name="bomb.png")
     with render.pixel_limit(100):
         with pytest.raises(render.ShapemapError, match="11x10 .* more than the 100 pixels"):

@@ -119,7 +119,7 @@ def test_bad_files_are_refused_with_their_name():
         load_input(b"\x89PNG\r\n\x1a\n" + b"junk" * 20, "background", name="junk.png")
     with pytest.raises(render.ShapemapError, match="empty"):
         load_input(b"", "shape", name="e.png")
-    with pytest.raises(render.ShapemapError, match="bomb.png: 20000x30000 .* more than the 400,000,000 pixels"):
+    with pytest.raises(render.ShapemapError, match="bomb.png: 20000x30000 .* more than the 268,435,456 pixels"):
         load_input(png_header(20_000, 30_000), "background", name="bomb.png")  # the one cap, from the header
     with pytest.raises(render.ShapemapError, match="more than the 40,000,000 pixels"):  # a studio's own cap
         load_input(png_header(8000, 6000), "background", name="big.png", max_pixels=40_000_000)

@@ -126,7 +126,7 @@ def make_parser(prog, description, epilog=None):
 
 
 def add_max_pixels_arg(parser):
-    """``--max-pixels N``: the cap on any one image read (render.max_pixels(); 400 MP by default,
+    """``--max-pixels N``: the cap on any one image read (render.max_pixels(); 2^28 = 16384² = 268 MP by default,
     or SHAPEMAPS_MAX_PIXELS). Images are sized from their headers and refused before decoding."""
     from ..render._imageio import DEFAULT_MAX_PIXELS, MAX_PIXELS_ENV, parse_max_pixels
 

@@ -171,7 +171,7 @@ def _rgba(codes):
 
 # -- guards -------------------------------------------------------------------
 def max_pixels():
-    """The pixel cap: render.max_pixels() (--max-pixels, $SHAPEMAPS_MAX_PIXELS, else 400 million)."""
+    """The pixel cap: render.max_pixels() (--max-pixels, $SHAPEMAPS_MAX_PIXELS, else 2^28 = 16384²)."""
     from ..render._imageio import max_pixels as cap
 
     return cap()

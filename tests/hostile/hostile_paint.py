@@ -46,8 +46,8 @@ def _psd(width, height, depth=16):
 
 
 _ORA = {
-    # issue 15's 20000² 16-bit layer is the 400 MP cap itself; one column more is over it
-    "ora_layer_header_20001x20000_16bit": _ora(_stack(100, 100), {"data/a.png": png_header(20001, 20000, depth=16,
+    # issue 15's 20000² 16-bit layer (15.7 GB, 124 s before): over the 2^28 cap
+    "ora_layer_header_20000x20000_16bit": _ora(_stack(100, 100), {"data/a.png": png_header(20000, 20000, depth=16,
                                                                                          color=6)}),
     "ora_member_inflates_past_its_png": _ora(_stack(), {"data/a.png": _TINY + bytes(64 << 20)}),
     "ora_canvas_100000x100000": _ora(_stack(100000, 100000)),
@@ -70,11 +70,11 @@ _ORA = {
 
 PAINT_CASES = [(name, make, ["shapecomp", "{bomb}", "-o", "{out}", "-q"]) for name, make in _ORA.items()]
 PAINT_CASES += [
-    ("ora_layer_header_20001x20000_sketch2shapemap", _ORA["ora_layer_header_20001x20000_16bit"],
+    ("ora_layer_header_20000x20000_sketch2shapemap", _ORA["ora_layer_header_20000x20000_16bit"],
      ["sketch2shapemap", "{bomb}", "-o", "{out}", "-q"]),
     ("ora_canvas_100000x100000_as_background", _ORA["ora_canvas_100000x100000"],
      ["shapecomp", "{shape}", "-b", "{bomb}", "-o", "{out}", "-q"]),
-    ("ora_layer_header_20001x20000_normal2shapemap", _ORA["ora_layer_header_20001x20000_16bit"],
+    ("ora_layer_header_20000x20000_normal2shapemap", _ORA["ora_layer_header_20000x20000_16bit"],
      ["normal2shapemap", "{bomb}", "-o", "{out}", "-q"]),
     ("psd_canvas_30000x30000", _psd(30000, 30000), ["shapecomp", "{bomb}", "-o", "{out}", "-q"]),
 ]
