@@ -73,11 +73,25 @@ def _vector(value, key, n, **limits):
     return tuple(_number(v, key, **limits) for v in items)
 
 
-def _colour(value):
-    if isinstance(value, str) and re.fullmatch(r"#?[0-9a-fA-F]{6}", value.strip()):
-        h = value.strip().lstrip("#")
+def hex_rgb(text):
+    """``'#RRGGBB'`` (or ``'RRGGBB'``) as three floats in [0, 1]; None if `text` is not that.
+
+    Examples
+    --------
+    >>> hex_rgb("#ff8000")
+    (1.0, 0.5019607843137255, 0.0)
+    >>> hex_rgb("1,0,0") is None
+    True
+    """
+    if isinstance(text, str) and re.fullmatch(r"#?[0-9a-fA-F]{6}", text.strip()):
+        h = text.strip().lstrip("#")
         return tuple(int(h[k:k + 2], 16) / 255 for k in (0, 2, 4))
-    return _vector(value, "colour", 3, low=0)
+    return None
+
+
+def _colour(value):
+    rgb = hex_rgb(value)
+    return rgb if rgb is not None else _vector(value, "colour", 3, low=0)
 
 
 def _bool(value, key):

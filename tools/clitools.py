@@ -193,12 +193,11 @@ def colour(text, *, name="colour"):
     >>> colour("0.9,0.2,0.2")
     (0.9, 0.2, 0.2)
     """
+    from ..render._lights import hex_rgb  # the one reader of #RRGGBB (lights use it too)
+
     text = text.strip()
-    if len(text) == 7 and text.startswith("#"):
-        try:
-            return tuple(int(text[k:k + 2], 16) / 255 for k in (1, 3, 5))
-        except ValueError:
-            pass
+    if text.startswith("#") and hex_rgb(text) is not None:
+        return hex_rgb(text)
     parts = text.split(",")
     try:
         if len(parts) != 3:
