@@ -1,26 +1,32 @@
-"""shapestudio: preview updates per second for a 1-megapixel preview, measured at the client.
+"""shapestudio: previews per second while a slider or a light is dragged, measured at the client.
 
 Starts ``shapestudio`` as its own process on 127.0.0.1 with the bottle sample
-scaled to 1224x817 (1.0 MP), then drives /api/render the way the page does
-while a slider is dragged: every request changes `a`, and the answer (raw
-RGBA, 4 MB) is read in full. Two figures per server setting:
+scaled to 1224x817 (1.0 MP, the preview's size at level 0), then drives
+/api/render the way the page does while a slider is dragged: every request
+changes `a`. Per server setting (``--workers``):
 
-- round trip: one request in flight (the page's default; latency of one
-  update), median of N;
-- pipelined: two requests in flight (the page with ``?inflight=2``), each
-  answer drawn only if it is newer than the last one drawn;
-- server CPU per update (user + system time of the server process over the
-  round-trip run): less sensitive to other users' load than wall time.
+- round trip: one request in flight, median of N, as raw RGBA (4 MB), whole
+  JPEG and JPEG parts (only the rectangle changed since the previous picture,
+  studio/_delta.py), with the server's render and encode times and its CPU
+  time per update (less sensitive to other users' load than wall time);
+- pipelined: two requests in flight, each answer drawn only if newer.
 
-With ``--browser`` it also drags the page's `a` slider in Debian's Chromium for
-about three seconds and counts the previews the page drew (end to end: request,
-render, encode, transfer, decode, draw), with the median of each stage, for
-JPEG previews (the page's default) and raw RGBA ones (``?preview=raw``).
+With ``--browser`` it drags the page's `a` slider in Chromium (found as the
+tests find it: $SHAPEMAPS_CHROMIUM or PATH) for 3 s at 60 pointer moves a
+second, once per page setting (``--modes``: whole 1 MP previews as before,
+parts at 1 MP, the page's adaptive default, ...), interleaved and repeated,
+and prints the previews drawn per second and the median request->picture time
+beside the issue's targets (>= 30/s, <= 30 ms), the median of every stage the
+page timed (render, encode, wait, transfer, decode, draw), the preview sizes and
+levels drawn, the mean part of the picture sent, and the CPU time per preview
+of the server and of Chromium. With ``--lights`` it drags light 0's ring
+instead (dark and bright paintings, two point lights; issue 11's >= 15/s).
+Every line prints the load average: the machine has 2 cores shared with other
+developers, and wall times follow the load.
 
-With ``--lights`` it drags a light instead (dark and bright paintings, two
-point lights), the measure of issue 11's "as live as dragging a".
-
-    python benchmarks/bench_studio.py [--count 60] [--browser] [--workers 2] [--lights] [--repeat 3]
+    python benchmarks/bench_studio.py --browser --workers 2
+    python benchmarks/bench_studio.py --browser --workers 2 --lights
+    python benchmarks/bench_studio.py --browser --workers 2 --modes whole adaptive level2 --repeat 3
 """
 
 import argparse
@@ -86,8 +92,12 @@ def start_server(files, workers, lights=False):
 
 
 def render_request(conn, rid, a, client, fmt="raw", stages=None):
-    body = json.dumps({"id": rid, "client": client, "params": {"a": a}, "view": "composite", "size": "preview",
-                       "format": fmt})
+    """One preview; fmt 'jpeg-parts' asks for the part changed since the previous id (the page's default)."""
+    req = {"id": rid, "client": client, "params": {"a": a}, "view": "composite", "size": "preview",
+           "format": fmt.split("-")[0]}
+    if fmt == "jpeg-parts":
+        req["base"] = rid - 1 if rid > 1 else None
+    body = json.dumps(req)
     conn.request("POST", "/api/render", body=body, headers={"Content-Type": "application/json"})
     resp = conn.getresponse()
     data = resp.read()
@@ -146,25 +156,66 @@ def pipelined(port, count, inflight=2):
 
 
 STAGES = ("render", "encode", "wait", "transfer", "decode", "draw")
+#: Page settings compared in one run, interleaved (name -> the page's query string; app.js reads them).
+MODES = {
+    "whole": "parts=0&level=0",     # every preview whole at --preview-pixels (1 MP): the page before issue 22's work
+    "parts": "level=0",             # 1 MP previews, only the rectangle that changed (studio/_delta.py)
+    "adaptive": "",                 # the page's default: parts, and the largest level within 30 ms
+    "level2": "level=2",            # parts at a quarter of the pixels (612x408), drawn scaled up
+    "raw": "preview=raw&parts=0&level=0",  # exact RGBA previews, whole
+}
+#: Pointer moves per second during a drag (a display's rate; Chromium delivers pointer events per frame).
+MOVE_HZ = 60
 
 
-def browser_drag(port, seconds=3.0, steps=90, inflight=1, preview="jpeg", slider="#p-a"):
-    """Drag a slider in Chromium; returns (previews drawn per second, median ms per preview, size, stage medians).
+def process_tree_cpu(marker):
+    """User + system CPU seconds of the processes whose command line holds `marker`, and their descendants."""
+    parents, roots = {}, set()
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            parents[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            if marker.encode() in (d / "cmdline").read_bytes():
+                roots.add(int(d.name))
+        except (OSError, ValueError, IndexError):
+            continue
+    tree, grew = set(roots), True
+    while grew:
+        new = {pid for pid, ppid in parents.items() if ppid in tree} - tree
+        tree |= new
+        grew = bool(new)
+    total = 0.0
+    for pid in tree:
+        try:
+            total += cpu_seconds(pid)
+        except (OSError, ValueError, IndexError):
+            pass
+    return total
 
-    The stages are the page's own timings of each preview drawn (S.history): the server's render and
-    encode (from its headers), the wait (request to headers, less render and encode: HTTP, queueing),
-    the body's transfer, the decode and the draw.
+
+def browser_drag(port, server_pid, seconds=3.0, mode="adaptive", slider="#p-a"):
+    """Drag a slider (or light 0's ring, ``slider="light"``) in Chromium for `seconds`, MOVE_HZ moves a second.
+
+    Returns a dict: previews drawn per second, median ms from request to picture, the picture sizes,
+    the median of every stage the page timed (S.history: the server's render and encode from its headers;
+    wait = request to headers less those two: HTTP and queueing; transfer, decode, draw), the mean part
+    of the picture sent, and the CPU seconds per preview of the server and of Chromium (all its processes).
     """
     from playwright.sync_api import sync_playwright
 
-    args = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-    with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:
-        ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
-                                                   args=args, viewport={"width": 1700, "height": 1100})
+    from shapemaps.studio._chromium import ARGS, chromium_path
+
+    chromium = chromium_path()
+    if chromium is None:
+        raise SystemExit("no Chromium: install it (sudo apt-get install chromium) or set SHAPEMAPS_CHROMIUM")
+    with tempfile.TemporaryDirectory(prefix="bench-studio-") as profile, sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(profile, executable_path=chromium, headless=True,
+                                                   args=ARGS, viewport={"width": 1700, "height": 1100})
         page = ctx.new_page()
-        page.goto(f"http://127.0.0.1:{port}/?inflight={inflight}&preview={preview}")
+        page.goto(f"http://127.0.0.1:{port}/?{MODES[mode]}")
         page.wait_for_function("window.studio && window.studio.settled && window.studio.settled()", timeout=60_000)
+        steps = int(seconds * MOVE_HZ)
         if slider == "light":  # the ring of light 0, dragged 600 CSS pixels to the left over the picture
             x0, y = page.evaluate("window.studio.lightHandle(0)")
             path = [(x0 - 600 * k / steps, y) for k in range(1, steps + 1)]
@@ -175,27 +226,61 @@ def browser_drag(port, seconds=3.0, steps=90, inflight=1, preview="jpeg", slider
             path = [(box["x"] + (0.75 - 0.5 * k / steps) * box["width"], y) for k in range(1, steps + 1)]
             page.mouse.move(box["x"] + 0.75 * box["width"], y)
         page.mouse.down()
+        cpu0 = cpu_seconds(server_pid), process_tree_cpu(profile)
         start = page.evaluate("performance.now()")
-        for x, y in path:
+        t0 = time.perf_counter()
+        for k, (x, y) in enumerate(path):
             page.mouse.move(x, y)
-            page.wait_for_timeout(seconds * 1000 / steps)
+            time.sleep(max(0.0, t0 + (k + 1) / MOVE_HZ - time.perf_counter()))
         end = page.evaluate("performance.now()")
+        cpu1 = cpu_seconds(server_pid), process_tree_cpu(profile)
         page.mouse.up()
         page.wait_for_function("window.studio.settled()", timeout=60_000)
-        drawn = [h for h in page.evaluate("window.studio.history") if h["size"] == "preview" and start <= h["t"] <= end]
+        history = page.evaluate("window.studio.history")
         ctx.close()
-    if not drawn:
-        return 0.0, float("nan"), "-", {}
-    split = {k: float(np.median([h[k] for h in drawn])) for k in STAGES}
-    return (len(drawn) / ((end - start) / 1000), float(np.median([h["ms"] for h in drawn])),
-            f"{drawn[0]['w']}x{drawn[0]['h']}", split)
+    drawn = [h for h in history if h["size"] == "preview" and start <= h["t"] <= end]
+    result = {"rate": len(drawn) / ((end - start) / 1000), "moves": len(path) / ((end - start) / 1000),
+              "ms": float(np.median([h["ms"] for h in drawn])) if drawn else float("nan"),
+              "sizes": sorted({f"{h['w']}x{h['h']}" for h in drawn}, key=lambda t: -int(t.split("x")[0])),
+              "levels": {lv: sum(h["level"] == lv for h in drawn) for lv in sorted({h["level"] for h in drawn})},
+              "part": float(np.mean([h["part"] for h in drawn])) if drawn else float("nan"),
+              "split": {k: float(np.median([h[k] for h in drawn])) for k in STAGES} if drawn else {},
+              "cpu": [(b - a) / max(1, len(drawn)) for a, b in zip(cpu0, cpu1)], "load": os.getloadavg()[0]}
+    return result
 
 
-def print_browser(label, result):
-    rate, ms, size, split = result
-    stages = ", ".join(f"{k} {v:.1f}" for k, v in split.items())
-    print(f"{label}: {rate:.1f} previews drawn/s at {size}, median {ms:.0f} ms from request to picture "
-          f"[median ms: {stages}] (load {os.getloadavg()[0]:.1f})")
+def print_browser(label, r):
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in r["split"].items())
+    levels = " ".join(f"L{k}:{n}" for k, n in r["levels"].items())
+    print(f"{label}: {r['rate']:.1f} previews drawn/s (target >= 30; {r['moves']:.0f} moves/s), median "
+          f"{r['ms']:.0f} ms request->picture (target <= 30) at {'/'.join(r['sizes'])} [{levels}], mean part "
+          f"{r['part']:.2f} [median ms: {stages}] CPU/preview: server {r['cpu'][0] * 1e3:.0f} ms, Chromium "
+          f"{r['cpu'][1] * 1e3:.0f} ms (load {r['load']:.1f})", flush=True)
+
+
+def print_summary(results):
+    """Median over the repeats of each mode, one line each."""
+    print("summary (median over repeats):")
+    for mode, runs in results.items():
+        med = {k: float(np.median([r[k] for r in runs])) for k in ("rate", "ms", "part")}
+        split = {k: float(np.median([r["split"].get(k, np.nan) for r in runs])) for k in STAGES}
+        cpu = [float(np.median([r["cpu"][i] for r in runs])) * 1e3 for i in (0, 1)]
+        loads = [r["load"] for r in runs]
+        print(f"  {mode:9s} {med['rate']:5.1f} previews/s, {med['ms']:4.0f} ms, part {med['part']:.2f}, "
+              + ", ".join(f"{k} {v:.1f}" for k, v in split.items())
+              + f"; CPU/preview server {cpu[0]:.0f} ms, Chromium {cpu[1]:.0f} ms "
+              f"(load {min(loads):.1f}-{max(loads):.1f})")
+
+
+def drag_modes(port, server_pid, modes, repeat, slider, label):
+    """Each mode's drag, interleaved (A, B, C, A, B, C, ...), one line each, then the medians."""
+    results = {mode: [] for mode in modes}
+    for _ in range(repeat):
+        for mode in modes:
+            r = browser_drag(port, server_pid, mode=mode, slider=slider)
+            results[mode].append(r)
+            print_browser(f"{label}, {mode} (?{MODES[mode]})", r)
+    print_summary(results)
 
 
 def main():
@@ -204,28 +289,23 @@ def main():
     parser.add_argument("--browser", action="store_true", help="also drag the slider in Chromium (end to end)")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="server settings to measure")
     parser.add_argument("--lights", action="store_true", help="only: drag a light over dark/bright paintings "
-                        "(two point lights) in Chromium, JPEG previews")
-    parser.add_argument("--repeat", type=int, default=1, help="browser drags per setting (default %(default)s)")
+                        "(two point lights) in Chromium")
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=["whole", "parts", "adaptive"],
+                        help="page settings compared in Chromium, interleaved (default %(default)s)")
+    parser.add_argument("--repeat", type=int, default=2, help="browser drags per mode (default %(default)s)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()} (2 cores, shared with other developers)")
     with tempfile.TemporaryDirectory() as tmp:
         files = make_inputs(Path(tmp))
-        if args.lights:
-            for workers in args.workers:
-                proc, port = start_server(files, workers, lights=True)
-                try:
-                    for _ in range(args.repeat):
-                        print_browser(f"workers={workers} Chromium, dragging light 0 for 3 s (2 point lights)",
-                                      browser_drag(port, slider="light"))
-                finally:
-                    proc.terminate()
-                    proc.wait()
-            return
         for workers in args.workers:
-            proc, port = start_server(files, workers)
+            proc, port = start_server(files, workers, lights=args.lights)
             try:
+                if args.lights:
+                    drag_modes(port, proc.pid, args.modes, args.repeat, "light",
+                               f"workers={workers} Chromium, light 0 dragged for 3 s (2 point lights)")
+                    continue
                 round_trips(port, 4, "warm-up")  # warm up: pyramids and caches
-                for fmt in ("raw", "jpeg"):
+                for fmt in ("raw", "jpeg", "jpeg-parts"):
                     stages = []
                     cpu0 = cpu_seconds(proc.pid)
                     median, size = round_trips(port, args.count, fmt=fmt, stages=stages)
@@ -237,10 +317,9 @@ def main():
                 rate, shown = pipelined(port, args.count)
                 print(f"workers={workers} pipelined raw (2 in flight): {rate:.1f} updates/s "
                       f"[{shown['drawn']} drawn, {shown['stale']} stale dropped, {shown['superseded']} superseded]")
-                for preview in ("jpeg", "raw") if args.browser else ():
-                    for inflight in (1, 2) * args.repeat:
-                        print_browser(f"workers={workers} Chromium, {preview} previews, {inflight} in flight, "
-                                      f"dragging `a` for 3 s", browser_drag(port, inflight=inflight, preview=preview))
+                if args.browser:
+                    drag_modes(port, proc.pid, args.modes, args.repeat, "#p-a",
+                               f"workers={workers} Chromium, `a` dragged for 3 s")
             finally:
                 proc.terminate()
                 proc.wait()

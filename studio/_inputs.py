@@ -76,14 +76,18 @@ def quantize(image, bits):
     return np.rint(np.clip(image, 0, 1) * np.iinfo(dtype).max).astype(dtype)
 
 
-def display_rgba(image):
-    """(H, W, 3) float in [0, 1] to RGBA8 bytes for the page: the codes of ``quantize(image, 8)``, alpha 255.
+def display_codes(image):
+    """(H, W, 3) float in [0, 1] to uint8 RGB codes for the page: those of ``quantize(image, 8)``.
 
     OpenCV does it in ~1 ms a megapixel (NumPy's clip/rint/astype takes ~10x
     longer); it rounds half to even as ``np.rint`` does (tested).
     """
-    codes = cv2.convertScaleAbs(cv2.max(np.ascontiguousarray(image, np.float32), 0.0), alpha=255.0)
-    return cv2.cvtColor(codes, cv2.COLOR_RGB2RGBA)
+    return cv2.convertScaleAbs(cv2.max(np.ascontiguousarray(image, np.float32), 0.0), alpha=255.0)
+
+
+def display_rgba(image):
+    """(H, W, 3) float in [0, 1] to RGBA8 for the page: :func:`display_codes`, alpha 255."""
+    return cv2.cvtColor(display_codes(image), cv2.COLOR_RGB2RGBA)
 
 
 def decode_raw(data, *, name="upload", max_pixels=MAX_PIXELS, srgb=True):

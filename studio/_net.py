@@ -14,7 +14,10 @@ threads for good (issue 15). :class:`PooledHTTPServer` instead
 - stops accepting while :data:`MAX_QUEUED` connections wait for a worker (the
   kernel's backlog holds the rest);
 - gives every read and write of a request :data:`IO_TIMEOUT` seconds;
-- closes a connection quietly when its client goes away (no traceback).
+- closes a connection quietly when its client goes away (no traceback);
+- sends without Nagle's delay (``TCP_NODELAY``): an answer is headers, then
+  body, and a small body (a preview's part) otherwise waited ~40 ms for the
+  client's delayed ACK of the headers.
 """
 
 import collections
@@ -200,6 +203,10 @@ class PooledHTTPServer(socketserver.TCPServer):
                     return accepted, True
                 break
             sock.setblocking(True)
+            try:  # headers and body are two writes: without this, a small body waits ~40 ms for
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)  # the client's delayed ACK (Nagle)
+            except OSError:
+                pass
             accepted.append((sock, addr))
         return accepted, False
 

@@ -9,8 +9,9 @@ Endpoints (all answers ``Cache-Control: no-store``)::
     GET  /  /app.js  /style.css          the page
     GET  /api/state                      defaults, parameters, inputs, views (JSON)
     GET  /api/thumb/<slot>               PNG thumbnail of an input
-    POST /api/render   {id, client, params, view, size, format}   RGBA8 pixels (format raw) or a JPEG
-                                                          preview (format jpeg); 409 if superseded
+    POST /api/render   {id, client, params, view, size, format, level, base}   RGBA8 pixels (format raw)
+                                         or a JPEG preview (format jpeg), whole or (with `base`) only the
+                                         rectangle changed since picture `base` (X-Rect); 409 if superseded
     POST /api/probe    {params, col, row}                 the map's values at a pixel (JSON)
     POST /api/upload?slot=S&name=N       body: the file's bytes -> state (JSON)
     POST /api/clear?slot=foreground
@@ -35,9 +36,10 @@ from urllib.parse import parse_qs, urlsplit
 from .. import render
 
 from ._net import IO_TIMEOUT, PooledHTTPServer, buffered
-from ._session import SIZES, params_from_json
+from ._delta import Frames
+from ._session import PREVIEW_LEVELS, SIZES, params_from_json
 from ._views import VIEWS
-from ._wire import FORMATS, encode_picture
+from ._wire import FORMATS, display_codes, encode_codes
 
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/index.html": ("index.html", "text/html; charset=utf-8"),
@@ -61,6 +63,16 @@ def _choice(req, key, choices, default):
     if not isinstance(value, str) or value not in choices:
         raise render.ShapemapError(f"`{key}` must be one of {', '.join(choices)}; got {_short(value)}")
     return value
+
+
+def _number(req, key):
+    """A request's optional number (an id), as float, or None."""
+    value = req.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise render.ShapemapError(f"`{key}` must be a number; got {value!r:.40}")
+    return float(value)
 
 
 def _short(value):
@@ -247,30 +259,37 @@ class _Handler(BaseHTTPRequestHandler):
         if req is None:
             return
         params = params_from_json(req.get("params", {}))
-        request_id = req.get("id")
-        if request_id is not None:
-            if isinstance(request_id, bool) or not isinstance(request_id, (int, float)) \
-                    or not math.isfinite(request_id):
-                raise render.ShapemapError(f"`id` must be a number; got {request_id!r:.40}")
-            request_id = float(request_id)
+        request_id, base = _number(req, "id"), _number(req, "base")
         fmt = _choice(req, "format", FORMATS, "raw")
         view, size = _choice(req, "view", tuple(VIEWS), "composite"), _choice(req, "size", SIZES, "full")
+        level = req.get("level", 0)
+        if level not in PREVIEW_LEVELS or isinstance(level, bool):
+            raise render.ShapemapError(f"`level` must be one of {', '.join(map(str, PREVIEW_LEVELS))}; "
+                                       f"got {_short(level)}")
         client = req.get("client", "")
         if not isinstance(client, str) or len(client) > MAX_CLIENT:
             raise render.ShapemapError(f"`client` must be a text of at most {MAX_CLIENT} characters")
         t0 = time.perf_counter()
-        result = self.server.studio.render(params, view=view, size=size, client=client, request_id=request_id)
+        result = self.server.studio.render(params, view=view, size=size, level=level, client=client,
+                                           request_id=request_id)
         if result is None:
             self._json({"superseded": True, "id": request_id}, HTTPStatus.CONFLICT)
             return
         image, value_range = result
         t1 = time.perf_counter()
-        body, ctype = encode_picture(image, fmt)
+        codes, rect = display_codes(image), None
+        # a page that sends `base` (even null) takes parts of previews: only what changed since that picture
+        if "base" in req and size == "preview" and request_id is not None:
+            rect = self.server.frames.part(client, base, request_id, codes)
+        x, y, rw, rh = rect or (0, 0) + codes.shape[1::-1]
+        body, ctype = encode_codes(codes[y:y + rh, x:x + rw], fmt)
         t2 = time.perf_counter()
         h, w = image.shape[:2]
         headers = {"X-Request-Id": str(request_id), "X-Width": str(w), "X-Height": str(h),
-                   "X-Size": size, "X-Format": fmt,
+                   "X-Size": size, "X-Format": fmt, "X-Level": str(level if size == "preview" else 0),
                    "X-Render-Ms": f"{(t1 - t0) * 1e3:.2f}", "X-Encode-Ms": f"{(t2 - t1) * 1e3:.2f}"}
+        if rect is not None:
+            headers["X-Rect"], headers["X-Base"] = f"{x},{y},{rw},{rh}", str(base)
         if value_range is not None:
             headers["X-Range"] = f"{value_range[0]!r},{value_range[1]!r}"
         self._send(HTTPStatus.OK, body, ctype, headers)
@@ -350,6 +369,7 @@ class StudioServer(PooledHTTPServer):
                 raise render.ShapemapError(f"--host {host}: not an address of this machine") from None
             raise
         self.studio = studio
+        self.frames = Frames()  # the last previews sent, to send only what changed (studio/_delta.py)
         self.verbose = verbose
         self.static = load_static()
         self.host = host

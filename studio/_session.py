@@ -29,6 +29,9 @@ PREVIEW_PIXELS = 1_000_000
 #: Clients whose latest request id is remembered (least recently seen forgotten first).
 MAX_CLIENTS = 256
 SIZES = ("preview", "full")
+#: Preview levels: level k renders 1 / 2**k of the preview's pixels (the page picks one while dragging,
+#: by how fast pictures come back; see studio/static/app.js).
+PREVIEW_LEVELS = (0, 1, 2)
 _THUMB = 256
 
 
@@ -218,9 +221,10 @@ class Studio:
         with self._lock:
             return dict(self._inputs), self._generation
 
-    def preview_factor(self):
+    def preview_factor(self, level=0):
+        """Linear scale of a preview at `level` (1 / 2**level of the preview's pixels) against the full size."""
         w, h = self._inputs["background"].size
-        return min(1.0, math.sqrt(self.preview_pixels / (w * h)))
+        return min(1.0, math.sqrt(self.preview_pixels / (w * h))) * 2 ** (-level / 2)
 
     def state(self):
         """What the page needs to build itself (JSON-ready)."""
@@ -241,6 +245,7 @@ class Studio:
             "views": {k: {"label": v[0], "colormap": v[1], "unit": v[2]} for k, v in VIEWS.items()},
             "colormaps": {k: [[p, c] for p, c in v] for k, v in COLORMAPS.items()},
             "preview_factor": self.preview_factor(),
+            "preview_levels": [self.preview_factor(k) for k in PREVIEW_LEVELS],
             "max_upload": self.max_upload,
             "notes": list(self.notes),
         }
@@ -273,16 +278,19 @@ class Studio:
             cache[key] = _Prepared(inputs, factor)
         return cache[key]
 
-    def render(self, params, *, view="composite", size="full", client=None, request_id=None):
+    def render(self, params, *, view="composite", size="full", level=0, client=None, request_id=None):
         """Render a view; returns (image (H, W, 3) float32, value range or None), or None when superseded.
 
-        A request whose `request_id` is older than one this `client` already
-        started is skipped: a stale picture must never follow a newer one.
+        A preview is rendered at :meth:`preview_factor` (`level`) of the full
+        size. A request whose `request_id` is older than one this `client`
+        already started is skipped: a stale picture must never follow a newer one.
         """
         if view not in VIEWS:
             raise render.ShapemapError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
         if size not in SIZES:
             raise render.ShapemapError(f"`size` must be 'preview' or 'full'; got {size!r}")
+        if level not in PREVIEW_LEVELS or isinstance(level, bool):
+            raise render.ShapemapError(f"`level` must be one of {', '.join(map(str, PREVIEW_LEVELS))}; got {level!r}")
         slot_cache = self._slots.get()
         try:
             if request_id is not None:
@@ -300,8 +308,8 @@ class Studio:
                 # one full-size cache plus a small preview cache per worker
                 with self._full_lock:
                     return self._prepared(self._full_cache, inputs, generation, 1.0).render(params, view)
-            return self._prepared(slot_cache, inputs, generation, preview if size == "preview" else 1.0).render(
-                params, view)
+            factor = self.preview_factor(level) if size == "preview" else 1.0
+            return self._prepared(slot_cache, inputs, generation, factor).render(params, view)
         finally:
             self._slots.put(slot_cache)
 

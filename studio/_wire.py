@@ -12,7 +12,7 @@ for a drag. So a drag is sent as JPEG and the release as the exact codes.
 import cv2
 import numpy as np
 
-from ._inputs import display_rgba
+from ._inputs import display_codes
 
 #: Encodings the page may ask for.
 FORMATS = ("raw", "jpeg")
@@ -26,11 +26,6 @@ JPEG_MEAN_ERROR = 2.0
 JPEG_MIN_PSNR = 38.0
 _JPEG_PARAMS = [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY,
                 cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444]
-
-
-def display_codes(image):
-    """(H, W, 3) float in [0, 1] to uint8 RGB codes, those of ``quantize(image, 8)`` (OpenCV, ~1 ms/MP)."""
-    return cv2.convertScaleAbs(cv2.max(np.ascontiguousarray(image, np.float32), 0.0), alpha=255.0)
 
 
 def encode_picture(image, fmt):
@@ -47,7 +42,18 @@ def encode_picture(image, fmt):
     >>> encode_picture(np.zeros((8, 8, 3), np.float32), "jpeg")[1]
     'image/jpeg'
     """
+    return encode_codes(display_codes(image), fmt)
+
+
+def encode_codes(codes, fmt):
+    """(body bytes, content type) of (H, W, 3) uint8 RGB codes in encoding `fmt` (see :func:`encode_picture`).
+
+    An empty picture (a part of nothing, see studio/_delta.py) is an empty body.
+    """
+    ctype = "image/jpeg" if fmt == "jpeg" else "application/octet-stream"
+    if codes.size == 0:
+        return b"", ctype
     if fmt == "jpeg":
-        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(display_codes(image), cv2.COLOR_RGB2BGR), _JPEG_PARAMS)
-        return buf.tobytes(), "image/jpeg"
-    return display_rgba(image).tobytes(), "application/octet-stream"
+        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(codes, cv2.COLOR_RGB2BGR), _JPEG_PARAMS)
+        return buf.tobytes(), ctype
+    return cv2.cvtColor(codes, cv2.COLOR_RGB2RGBA).tobytes(), ctype

@@ -23,20 +23,10 @@ import pytest
 _ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(os.path.abspath(p or os.curdir)) != _ROOT]
 
+from shapemaps.studio._chromium import chromium_path  # noqa: E402 - after the path fix above; tests import it
+
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 _APT = "bash scripts/install-system-deps.sh (or: sudo apt-get install {})"
-
-
-def chromium_path():
-    """Chromium for the browser tests: $SHAPEMAPS_CHROMIUM, else the first on PATH."""
-    env = os.environ.get("SHAPEMAPS_CHROMIUM")
-    if env:
-        return env
-    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
 
 
 def _has_gl():

@@ -21,7 +21,7 @@ import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
 from shapemaps.studio._inputs import quantize
 from shapemaps.studio._wire import JPEG_MEAN_ERROR, JPEG_MIN_PSNR
-from conftest import chromium_path
+from shapemaps.studio._chromium import ARGS, chromium_path
 
 pytestmark = pytest.mark.browser
 
@@ -29,8 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 BOTTLE = ROOT / "samples" / "bottle"
 CHELSEA = ROOT / "samples" / "backgrounds" / "chelsea.png"
 CHROMIUM = chromium_path()
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +121,7 @@ def test_a_slider_previews_while_dragging_then_renders_full_size(page):
     history = page.evaluate("window.studio.history")
     previews = [h for h in history if h["size"] == "preview"]
     assert previews and all(h["w"] < 640 and h["format"] == "jpeg" for h in previews)  # reduced, JPEG
+    assert any(h["part"] < 1 for h in previews)  # only the part that changed, after the first
     assert history[-1]["size"] == "full" and history[-1]["w"] == 640 and history[-1]["format"] == "raw"
     ids = [h["id"] for h in history]
     assert ids == sorted(ids)  # never a stale picture after a newer one
@@ -132,28 +131,53 @@ def test_a_slider_previews_while_dragging_then_renders_full_size(page):
     assert f"{2 ** a:.4f}" in page.inner_text("#refraction")  # the matching ior is shown
 
 
-def test_a_preview_is_a_jpeg_within_its_stated_error(page, server):
+#: A preview drawn scaled up to the full size, against the full-size render: mean absolute error in codes.
+#: Measured on the sample (640x427, previews of 300x200 down to 150x100 at level 2), before JPEG:
+#: 3.9 (level 0), 4.7 (level 1), 5.7-6.1 codes (level 2); with the JPEG, on the page: 4.3 (level 0),
+#: 6.3 codes (level 2). On the benchmark's
+#: 1224x817 bottle (1 MP preview): 0 (level 0), 1.1 (level 1), 1.7 codes (level 2, 612x408).
+SCALED_MEAN_ERROR = 8.0
+
+
+@pytest.mark.parametrize("level", [None, 2])
+def test_a_preview_is_a_jpeg_within_its_stated_error(browser_page, server, level):
+    """The picture on screen mid-drag, assembled from a whole preview and the parts that changed since."""
+    page = browser_page
+    page.goto(server.url + ("" if level is None else f"?level={level}"))
+    settle(page)
     box = page.locator("#p-a").bounding_box()
     y = box["y"] + box["height"] / 2
     page.mouse.move(box["x"] + 0.75 * box["width"], y)
     page.mouse.down()
+    page.mouse.move(box["x"] + 0.55 * box["width"], y, steps=6)
+    page.wait_for_function("window.studio.inflight === 0")
     page.mouse.move(box["x"] + 0.4 * box["width"], y, steps=6)
     # held still, not released: the picture on screen is the preview of the current parameters
     page.wait_for_function("window.studio.shownSize === 'preview' && window.studio.shownId === window.studio.seq "
                            "&& window.studio.inflight === 0")
     shown = canvas_rgb(page).astype(int)
-    last = page.evaluate("window.studio.history.at(-1)")
+    history = page.evaluate("window.studio.history")
     params = page_params(page)
     page.mouse.up()
     settle(page)
-    assert last["format"] == "jpeg" and last["size"] == "preview"
+    last = history[-1]
+    assert last["format"] == "jpeg" and last["size"] == "preview" and last["level"] == (level or last["level"])
     assert all(last[k] >= 0 for k in ("render", "encode", "transfer", "decode", "draw"))  # the stages are timed
-    exact = quantize(server.studio.render(params, size="preview")[0], 8).astype(int)
+    previews = [h for h in history if h["size"] == "preview"]
+    assert previews[0]["part"] == 1 and any(h["part"] < 0.7 for h in previews[1:]), previews  # parts: the layer's
+    exact = quantize(server.studio.render(params, size="preview", level=last["level"])[0], 8).astype(int)
     assert shown.shape == exact.shape and shown.shape[1] < 640
     err = np.abs(shown - exact)
     psnr = 10 * np.log10(255 ** 2 / np.mean(err ** 2))
-    # measured: mean 1.41 codes, PSNR 40.7 dB, max 20 codes on this 300x200 preview
+    # measured, assembled from a whole preview and 4-6 parts of 25 % of it (each pixel is then one JPEG's
+    # picture of its present code): mean 1.33 codes, PSNR 41.1 dB, max 20 on the 300x200 preview (level 0;
+    # 1.41 codes, 40.7 dB whole); 150x100 (level 2): mean 1.53 codes, 40.4 dB, max 21
     assert err.mean() <= JPEG_MEAN_ERROR and psnr >= JPEG_MIN_PSNR, (err.mean(), psnr)
+    # drawn scaled up, as the page shows it, against the full-size render
+    full = quantize(sample_composite(params), 8).astype(int)
+    up = cv2.resize(shown.astype(np.uint8), (640, 427), interpolation=cv2.INTER_LINEAR).astype(int)
+    assert np.abs(up - full).mean() <= SCALED_MEAN_ERROR, np.abs(up - full).mean()
+    assert page.page_errors == []
 
 
 def test_exported_png_equals_render_composite(page, tmp_path):

@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import shapemaps.render as render
 import shapemaps.studio as studio
 from shapemaps.tools.shapecomp import main as shapecomp
-from shapemaps.studio import _inputs, _net, _server, _session, _views, _wire
+from shapemaps.studio import _delta, _inputs, _net, _server, _session, _views, _wire
 from shapemaps.studio._inputs import encode_png, load_input, quantize
 from shapemaps.tools import shapestudio as shapestudio_cli
 from shapemaps.tools.shapestudio import main as shapestudio
@@ -75,7 +75,7 @@ def png_header(width, height):
         chunk(b"IEND", b"")
 
 
-@pytest.mark.parametrize("module", [_inputs, _net, _server, _session, _views, _wire])
+@pytest.mark.parametrize("module", [_delta, _inputs, _net, _server, _session, _views, _wire])
 def test_doctests(module):
     assert doctest.testmod(module).failed == 0
 
@@ -147,6 +147,57 @@ def test_render_is_the_compositor_and_previews_are_reduced(small_studio):
 
     down = cv2.resize(full, preview.shape[1::-1], interpolation=cv2.INTER_AREA)
     assert np.mean(np.abs(down - preview)) < 0.08
+
+
+def test_preview_levels_halve_the_pixels(small_studio):
+    factor = small_studio.preview_factor()
+    for level in (0, 1, 2):
+        image, _ = small_studio.render({"a": 0.2}, size="preview", level=level)
+        assert image.shape[:2] == (round(72 * factor / 2 ** (level / 2)), round(96 * factor / 2 ** (level / 2)))
+    assert small_studio.state()["preview_levels"] == [pytest.approx(factor / 2 ** (k / 2)) for k in (0, 1, 2)]
+    with pytest.raises(render.ShapemapError, match="`level` must be one of 0, 1, 2"):
+        small_studio.render({}, size="preview", level=3)
+
+
+def test_a_preview_part_is_exactly_what_changed_since_the_base(served, small_studio):
+    """Parts applied one after another onto the first picture give each new picture code for code."""
+    body = {"id": 1, "client": "p", "params": {"a": 0.1}, "size": "preview", "format": "raw", "base": None}
+    resp, data = request(served, "POST", "/api/render", body)
+    assert resp.status == 200 and resp.getheader("X-Rect") is None  # no base: the whole picture
+    w, h = int(resp.getheader("X-Width")), int(resp.getheader("X-Height"))
+    shown = np.frombuffer(data, np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+    f = small_studio.preview_factor()
+    for k, params in enumerate(({"a": 0.4}, {"a": 0.4}, {"a": -0.6, "gloss": 2.0}, {"a": -0.6, "at": [9, 4]}), 2):
+        resp, data = request(served, "POST", "/api/render", {**body, "id": k, "params": params, "base": k - 1})
+        x, y, rw, rh = map(int, resp.getheader("X-Rect").split(","))
+        assert resp.getheader("X-Base") == str(float(k - 1)) and len(data) == rw * rh * 4
+        shown[y:y + rh, x:x + rw] = np.frombuffer(data, np.uint8).reshape(rh, rw, 4)[:, :, :3]
+        assert_array_equal(shown, quantize(small_studio.render(params, size="preview")[0], 8))
+        if k == 3:
+            assert (rw, rh) == (0, 0) and data == b""  # nothing changed, nothing sent
+        elif k in (2, 4):  # a and gloss change only the covered part of the layer (c = 0 in its top 5 rows)
+            assert 0 < rw * rh < w * h and y >= int(5 * f) and y + rh <= np.ceil(40 * f) + 1 \
+                and x + rw <= np.ceil(56 * f) + 1, (x, y, rw, rh)
+    # a base the server no longer has, or of another size (another level): the whole picture
+    for extra in ({"base": 1}, {"base": 5, "level": 1}, {"base": 99}):
+        resp, data = request(served, "POST", "/api/render", {**body, "id": k + 1, **extra})
+        assert resp.getheader("X-Rect") is None and len(data) == int(resp.getheader("X-Width")) * \
+            int(resp.getheader("X-Height")) * 4
+        k += 1
+    # without `base` in the request (an older page) nothing is kept
+    request(served, "POST", "/api/render", {k: v for k, v in {**body, "id": 50, "client": "old"}.items()
+                                           if k != "base"})
+    assert served.frames.get("old", 50.0) is None
+
+
+def test_frames_are_bounded():
+    frames = _delta.Frames(clients=2, frames=2)
+    codes = np.zeros((2, 2, 3), np.uint8)
+    for client in ("a", "b", "c"):
+        for k in range(3):
+            frames.put(client, k, codes)
+    assert frames.get("a", 2) is None and frames.get("b", 0) is None and frames.get("b", 2) is codes
+    assert frames.part("c", 1, 5, codes + 1) == (0, 0, 2, 2) and frames.part("c", 99, 6, codes) is None
 
 
 def test_a_stale_request_is_skipped(small_studio):
@@ -369,6 +420,9 @@ def test_bad_requests_get_400_and_one_line(served, capfd):
              ("/api/render", {**render_req, "view": []}, "`view` must be one of"),
              ("/api/render", {**render_req, "size": {"a": 1}}, "`size` must be one of"),
              ("/api/render", {**render_req, "format": "gif"}, "`format` must be one of"),
+             ("/api/render", {**render_req, "level": 3}, "`level` must be one of 0, 1, 2"),
+             ("/api/render", {**render_req, "level": True}, "`level` must be one of 0, 1, 2"),
+             ("/api/render", {**render_req, "base": "1"}, "`base` must be a number"),
              ("/api/render", {**render_req, "client": "x" * 100_000}, "`client` must be a text of at most 64"),
              ("/api/export", {"params": {}, "bits": "abc"}, "`bits` must be 8 or 16; got 'abc'"),
              ("/api/export", {"params": {}, "bits": True}, "`bits` must be 8 or 16"),

@@ -1,4 +1,7 @@
-"""Regenerate docs/images/shapestudio.png: the page with the shipped samples, in Debian's Chromium.
+"""Regenerate docs/images/shapestudio.png: the page with the shipped samples, in Chromium.
+
+Chromium is found as the tests find it: ``$SHAPEMAPS_CHROMIUM``, else the
+first ``chromium`` (or ``chromium-browser``, ``google-chrome``) on PATH.
 
 The bottle is shown with painted shading (docs/format.md §8) and one light whose ring
 sits on the picture: its dark and bright paintings are samples/bottle/dark.png
@@ -17,9 +20,8 @@ from playwright.sync_api import sync_playwright
 
 import shapemaps.render as render
 import shapemaps.studio as studio
+from shapemaps.studio._chromium import ARGS, chromium_path
 
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 BOTTLE = Path(__file__).resolve().parents[2] / "samples" / "bottle"
 
 
@@ -35,6 +37,9 @@ def paintings(folder):
 
 
 def main():
+    chromium = chromium_path()
+    if chromium is None:
+        raise SystemExit("no Chromium: install it (sudo apt-get install chromium) or set SHAPEMAPS_CHROMIUM")
     with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as profile:
         dark, bright = paintings(Path(tmp))
         regions = BOTTLE / "regions.png" if (BOTTLE / "regions.png").is_file() else None
@@ -44,7 +49,7 @@ def main():
             st.params = render.resolve_params({**st.params, "alpha_rgb": (0.35, 1.0, 0.85)})
         server = studio.serve_in_thread(st)
         with sync_playwright() as p:
-            ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", headless=True,
+            ctx = p.chromium.launch_persistent_context(profile, executable_path=chromium, headless=True,
                                                        args=ARGS, viewport={"width": 1120, "height": 1000})
             page = ctx.new_page()
             page.goto(server.url)

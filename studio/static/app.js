@@ -9,13 +9,20 @@
   const MAX_INFLIGHT = Math.max(1, +query.get("inflight") || 1);
   // ?preview=raw sends previews as exact RGBA too (for measuring; see benchmarks/bench_studio.py)
   const PREVIEW_FORMAT = query.get("preview") === "raw" ? "raw" : "jpeg";
+  // ?parts=0 sends every preview whole; ?level=N and ?budget=MS: see learn() below (for measuring)
+  const PARTS = query.get("parts") !== "0";
+  const LEVELS = 3;
+  const PIN_LEVEL = query.has("level") ? Math.min(LEVELS - 1, Math.max(0, Math.round(+query.get("level")) || 0)) : null;
+  const BUDGET = +query.get("budget") || 30;
+  const tune = { level: PIN_LEVEL ?? 0, n: 0, ms: 0, fixed: 0, blocked: [] };
   const client = Math.random().toString(36).slice(2);
   const S = {                       // the page's state, exposed as window.studio for tests
     params: {}, defaults: {}, state: null, view: "composite",
-    seq: 0, shownId: 0, shownSize: null, inflight: 0, pending: false, dragging: false,
+    seq: 0, shownId: 0, shownSize: null, inflight: 0, pending: false, dragging: false, base: null, tune: null,
     errors: 0, lastError: null, renders: 0, history: [],
   };
   window.studio = S;
+  S.tune = tune;
 
   // ---------- helpers ----------
   const fmt = (v, d = 3) => (Math.abs(v) >= 1000 ? v.toFixed(0) : Number(v).toFixed(d));
@@ -48,10 +55,15 @@
   // A preview (size "preview", while dragging) comes as a JPEG, decoded off the main thread by
   // createImageBitmap; the release (size "full") as the exact RGBA8 codes. A request stops counting as
   // in flight once its body has arrived, so the server renders the next one while this one decodes.
+  // A preview is only the rectangle that changed since the last preview received ("base"; the server
+  // keeps what it sent, studio/_delta.py): pictures are drawn in the order they arrive, and a part only
+  // onto the very picture it was cut against, else it is dropped and the next preview comes whole.
   // Every stage is timed into S.history (render and encode from the server's headers).
+  let drawing = Promise.resolve();
   function request(size) {
     const id = ++S.seq, t0 = performance.now(), view = S.view;
     const format = size === "preview" && PREVIEW_FORMAT === "jpeg" ? "jpeg" : "raw";
+    const level = size === "preview" ? tune.level : 0;
     S.inflight += 1;
     let counted = true;
     const done = () => {
@@ -59,38 +71,76 @@
       counted = false; S.inflight -= 1;
       if (S.pending && S.inflight < MAX_INFLIGHT) { S.pending = false; request(S.dragging ? "preview" : "full"); }
     };
-    const body = { id, client, params: S.params, view, size, format };
+    const body = { id, client, params: S.params, view, size, format, level };
+    if (size === "preview" && PARTS) body.base = S.base;
     postJSON("/api/render", body).then(async (resp) => {
       if (resp.status === 409) return;                     // superseded on the server: a newer one runs
       if (!resp.ok) { showError(await errorOf(resp)); return; }
       const tHead = performance.now();
-      const w = +resp.headers.get("X-Width"), h = +resp.headers.get("X-Height");
-      let picture;
-      if (format === "jpeg") picture = await resp.blob(); else picture = await resp.arrayBuffer();
-      const tBody = performance.now();
+      const rect = resp.headers.get("X-Rect"), base = resp.headers.get("X-Base");
+      const r = { id, size, format, view, level, w: +resp.headers.get("X-Width"), h: +resp.headers.get("X-Height"),
+        rect: rect ? rect.split(",").map(Number) : null, base: base === null ? null : +base,
+        render: +resp.headers.get("X-Render-Ms"), encode: +resp.headers.get("X-Encode-Ms"),
+        range: resp.headers.get("X-Range"), t0, tHead };
+      let picture = format === "jpeg" ? await resp.blob() : await resp.arrayBuffer();
+      r.tBody = performance.now();
+      // the next preview may be only what changed since this one (if this one is going to be drawn)
+      S.base = size === "preview" && PARTS && id > S.shownId ? id : null;
       done();
       if (id <= S.shownId) return;                         // stale: a newer picture is already shown
       if (format === "jpeg") {
-        picture = await createImageBitmap(picture, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+        picture = picture.size ? createImageBitmap(picture, { colorSpaceConversion: "none", premultiplyAlpha: "none" })
+          : null;                                          // an empty part: nothing changed
       }
-      const tDecoded = performance.now();
-      if (id <= S.shownId) { if (picture.close) picture.close(); return; }  // a newer one won while decoding
-      const cv = $("canvas");
-      if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
-      const g = cv.getContext("2d");
-      if (format === "jpeg") { g.drawImage(picture, 0, 0); picture.close(); }
-      else g.putImageData(new ImageData(new Uint8ClampedArray(picture), w, h), 0, 0);
-      const t = performance.now();
-      S.shownId = id; S.shownSize = size; S.renders += 1;
-      const render = +resp.headers.get("X-Render-Ms"), encode = +resp.headers.get("X-Encode-Ms");
-      S.history.push({ id, size, format, w, h, t, ms: t - t0, render, encode,
-        wait: tHead - t0 - render - encode, transfer: tBody - tHead, decode: tDecoded - tBody, draw: t - tDecoded });
-      if (S.history.length > 2000) S.history.splice(0, 1000);
-      clearError("render");
-      legend(view, resp.headers.get("X-Range"));
-      $("status").textContent = `${size} ${w}×${h} · ${Math.round(t - t0)} ms`;
+      drawing = drawing.then(async () => draw(r, await picture)).catch((e) => showError(`a picture failed (${e.message})`));
     }).catch((e) => showError(`the server did not answer (${e.message})`)).finally(done);
   }
+  function draw(r, picture) {
+    const tDecoded = performance.now(), cv = $("canvas"), g = cv.getContext("2d");
+    const close = () => { if (picture && picture.close) picture.close(); };
+    if (r.id <= S.shownId) { close(); return; }           // a newer one won while this one decoded
+    if (r.rect) {
+      if (r.base !== S.shownId || cv.width !== r.w || cv.height !== r.h) {  // not the picture it was cut against
+        close(); if (S.base === r.id) S.base = null; return;
+      }
+      if (picture) g.drawImage(picture, r.rect[0], r.rect[1]);
+    } else {
+      if (cv.width !== r.w || cv.height !== r.h) { cv.width = r.w; cv.height = r.h; }
+      if (r.format === "jpeg") g.drawImage(picture, 0, 0);
+      else g.putImageData(new ImageData(new Uint8ClampedArray(picture), r.w, r.h), 0, 0);
+    }
+    close();
+    const t = performance.now();
+    S.shownId = r.id; S.shownSize = r.size; S.renders += 1;
+    const part = r.rect ? r.rect[2] * r.rect[3] / (r.w * r.h) : 1;
+    const h = { id: r.id, size: r.size, format: r.format, level: r.level, w: r.w, h: r.h, part, t, ms: t - r.t0,
+      render: r.render, encode: r.encode, wait: r.tHead - r.t0 - r.render - r.encode, transfer: r.tBody - r.tHead,
+      decode: tDecoded - r.tBody, draw: t - tDecoded };
+    S.history.push(h);
+    if (S.history.length > 2000) S.history.splice(0, 1000);
+    if (r.size === "preview") learn(h);
+    clearError("render");
+    legend(r.view, r.range);
+    $("status").textContent = `${r.size} ${r.w}×${r.h} · ${Math.round(t - r.t0)} ms`;
+  }
+  // The preview level while dragging: 0 is --preview-pixels, each level halves the pixels (the picture is
+  // drawn scaled up; the release is always full size). The page keeps the largest level whose moving
+  // average from request to picture stays within BUDGET ms, and tries a larger one when the smaller's
+  // time, its size-dependent part doubled, would fit in 0.8 BUDGET (not for 5 s after leaving it).
+  // ?level=N pins a level; ?budget=MS sets the budget (default 30 ms: 30 previews/s with one in flight).
+  function learn(h) {
+    if (PIN_LEVEL !== null || h.level !== tune.level) return;
+    tune.n += 1;
+    if (tune.n <= 2) return;                               // the first pictures at a level build its caches
+    const k = tune.n === 3 ? 1 : 0.3;
+    tune.ms += k * (h.ms - tune.ms); tune.fixed += k * (Math.max(0, h.wait) - tune.fixed);
+    if (tune.n < 6) return;
+    if (tune.ms > BUDGET && tune.level < LEVELS - 1) {
+      tune.blocked[tune.level] = h.t + 5000; setLevel(tune.level + 1);
+    } else if (tune.level > 0 && h.t > (tune.blocked[tune.level - 1] || 0) &&
+               tune.fixed + 2 * (tune.ms - tune.fixed) < 0.8 * BUDGET) setLevel(tune.level - 1);
+  }
+  function setLevel(level) { tune.level = level; tune.n = 0; tune.ms = 0; tune.fixed = 0; }
   // A parameter changed: preview while dragging, the full size otherwise (and on release).
   function update(live) {
     fitCanvas();
