@@ -5,6 +5,7 @@ compositing equation and Fresnel. The commands that use it live in
 :mod:`shapemaps.tools`.
 """
 
+from ._blend import BLEND_MODES, blend, blend_function
 from ._color import linear_to_srgb, srgb_to_linear
 from ._composite import DEFAULTS, REFLECTION_MODES, Compositor, composite, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT, default_background, default_environment
@@ -49,6 +50,9 @@ from ._scene import Layer, Scene, gloss_from_map, load_scene, render_scene
 
 __all__ = [
     "BACK_MODES",
+    "BLEND_MODES",
+    "blend",
+    "blend_function",
     "BlurPyramid",
     "DEFAULT_MAX_PIXELS",
     "ImageInfo",

@@ -23,6 +23,7 @@ from ._mock3d import mock3d_settings, render_mock3d
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
+from . import _blend as _modes  # blend modes (the name _blend is the linear mix below)
 from . import _shading
 from . import _shadows
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
@@ -67,6 +68,7 @@ DEFAULTS = {
     "lights_only": False,
     # shadows, docs/format.md §8 (render/_shadows.py, docs/shading.md)
     **_shadows.SHADOW_DEFAULTS,
+    **_modes.BLEND_DEFAULTS,  # blend modes of the layer and of the reflection (render/_blend.py)
     "profile": "native",  # or "mock3d": the authors' program's arithmetic (render/_mock3d.py, docs/mock3d.md)
     "mock3d": None,  # the mock3d profile's uniforms and lights (render.mock3d_settings)
 }
@@ -166,6 +168,7 @@ def resolve_params(params, *, names=None):
     p["at"] = V.pair(p["at"], name("at"), kind=int, lo=-V.MAX_COORD, hi=V.MAX_COORD)
     _shading.check_shading_params(p, name)
     p["profile"] = V.choice(p["profile"], name("profile"), PROFILES)
+    _modes.check_blend_params(p, name)
     if p["profile"] == "mock3d" or p["mock3d"] is not None:
         p["mock3d"] = mock3d_settings(p["mock3d"])
     return p
@@ -336,6 +339,8 @@ class Compositor:
             fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
             sub = lay.within(fg_box, region)
             work[sub] = _blend(fg, work[sub], fg_alpha * np.float32(p["alpha_g"]))
+        if p["blend"] != "normal":  # a blend mode: the layer's result meets what lies behind it (render/_blend.py)
+            _modes.blend_layer(self, lay, p, region, fg_box, work, bg[region])
         if linear:
             work = linear_to_srgb(work)
         np.clip(work, 0, 1, out=work)
@@ -464,6 +469,8 @@ class Compositor:
         refraction, reflection, f = self._lookups(lay, p)
         if reflection is None:
             inside = refraction
+        elif p["reflection_blend"] != "normal":
+            inside = _modes.mix_reflection(reflection, refraction, f, p["reflection_blend"])
         elif p["mirror"]:
             inside = reflection
         else:
@@ -865,6 +872,14 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
     bg_shadow : float, default 0
         Opacity of the layer's shadow on the background plane `bg_distance`
         behind it (the background darkens, the object does not).
+    blend : str, default 'normal'
+        Blend mode of the layer over what lies behind it, a W3C separable mode
+        (normal, multiply, screen, add, overlay, soft-light, darken, lighten,
+        difference; add is a clamped linear dodge), the layer's coverage and α
+        its mask (render/_blend.py, docs/blend.md).
+    reflection_blend : str, default 'normal'
+        How EI(R) meets BI(T) inside the object, weighted by f: normal is the
+        Fresnel mix; multiply lets the environment illuminate what shows through.
 
     Returns
     -------

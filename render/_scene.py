@@ -16,6 +16,7 @@ to front; each layer refracts the composite of everything behind it::
     environment = "other.png"               # optional, this layer only
     at = [120, 40]
     gloss = 2.0
+    blend = "multiply"                      # optional: a blend mode (render/_blend.py, docs/blend.md)
 
     [[layers]]                              # painted shading (docs/format.md §8, docs/shading.md)
     shape = "bottle/shape.png"

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from reference_blend import over
+
 FRESNEL_LO = "0:0.111,0.3:0.111,0.4:0.120,0.45:0.162,0.48:0.283,0.5:1,1:1"
 FRESNEL_HI = "0:0.111,0.5:0.111,0.7:0.113,0.8:0.120,0.9:0.162,0.95:0.248,0.98:0.404,1:1"
 
@@ -148,6 +150,8 @@ def reference_composite(
     linear=False,
     refraction_image=None,
     environment_image=None,
+    blend="normal",
+    reflection_blend="normal",
 ):
     """Evaluate docs/format.md §4 pixel by pixel; returns float64 (H, W, 3).
 
@@ -155,6 +159,11 @@ def reference_composite(
     refracted lookup BI(T) only (a pre-blurred background); likewise
     ``environment_image`` replaces the environment for EI(R). Both are taken
     as already in the working space (no sRGB decoding applied to them).
+
+    ``blend`` and ``reflection_blend`` (reference_blend.py's modes): the layer, of
+    colour Cs and alpha M with M·Cs = α·FI + (1 − α)·c·L and M = α + (1 − α)·c (so that
+    normal is the equation above), is blended onto BI: M·B(BI, Cs) + (1 − M)·BI; inside
+    the object L = f·B(BI(T), EI(R)) + (1 − f)·BI(T) instead of the Fresnel mix.
     """
     sm = np.asarray(getattr(shape, "data", shape), dtype=np.float64)
     h, wid = sm.shape[:2]
@@ -236,10 +245,17 @@ def reference_composite(
                 alpha, fi = 0.0, [0.0, 0.0, 0.0]
             else:
                 alpha, fi = alpha_g * FA[i][j], FI[i][j]
-            out[I][J] = [
-                alpha * fi[k] + (1 - alpha) * (c * (f * e[k] + (1 - f) * bt[k]) + (1 - c) * bi[k])
-                for k in range(3)
-            ]
+            if blend == "normal" and reflection_blend == "normal":
+                out[I][J] = [
+                    alpha * fi[k] + (1 - alpha) * (c * (f * e[k] + (1 - f) * bt[k]) + (1 - c) * bi[k])
+                    for k in range(3)
+                ]
+                continue
+            inside = [over(reflection_blend, bt[k], e[k], f) for k in range(3)]
+            mask = alpha + (1 - alpha) * c
+            for k in range(3):
+                cs = (alpha * fi[k] + (1 - alpha) * c * inside[k]) / mask if mask > 0 else 0.0
+                out[I][J][k] = over(blend, bi[k], cs, mask)
 
     result = np.array(out, dtype=np.float64)
     if linear:

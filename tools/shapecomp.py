@@ -6,6 +6,7 @@ import sys
 import threading
 from pathlib import Path
 
+from ..render._blend import BLEND_MODES
 from ..render._composite import DEFAULTS, REFLECTION_MODES, Compositor, resolve_params
 from ..render._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT
 from ..render._errors import ShapemapError
@@ -35,6 +36,9 @@ examples:
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
   shapecomp result.ora --a 0.2 -o again.psd       # a result file is a painting again
+  shapecomp samples/sphere/shape.png -b photo.jpg --at 120,40 --blend screen -o screened.png
+  shapecomp samples/bottle/shape.png -b painted.png --a 0 --mirror --gloss 12 --reflection-blend multiply \\
+      -o lit_by_environment.png                   # the environment illuminates what shows through
   shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
       --light point:150,60,0.6 --specular --env-follows-light -o lit.png
   shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
@@ -57,7 +61,7 @@ light_angle (degrees about the layer's centre: a light circling the object).
 _PASS = ("a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
          "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center",
          "at", "edge", "tile", "linear", "allow_extreme", "optics", "object_depth", "bg_distance", "back", "tint", "density",
-         "style", "alpha_rgb", "specular", "shininess", "env_follows_light", "lights_only")
+         "style", "alpha_rgb", "specular", "shininess", "env_follows_light", "lights_only", "blend", "reflection_blend")
 
 
 def build_parser():
@@ -112,6 +116,10 @@ def build_parser():
                    help="environment blur sigma in environment pixels (default %(default)s)")
     g.add_argument("--gloss-map", metavar="FILE",
                    help="grey image, shape-map size: per-pixel gloss = value x G (x 8 without --gloss)")
+    g.add_argument("--reflection-blend", choices=BLEND_MODES, default=DEFAULTS["reflection_blend"], metavar="MODE",
+                   help="how the reflection meets the refracted background inside the object, weighted by f: "
+                        "normal (the Fresnel mix), multiply (the environment illuminates it), screen, add, ... "
+                        f"({', '.join(BLEND_MODES)}; default %(default)s)")
     g = p.add_argument_group("Fresnel")
     g.add_argument("--fresnel-lo", default=DEFAULTS["fresnel_lo"], metavar="CURVE",
                    help="curve t:f,t:f,... for a = -1 (default: Schlick, leaving glass)")
@@ -139,6 +147,9 @@ def build_parser():
                    help="global opacity of the foreground in [0, 1] (default %(default)s)")
     g.add_argument("--at", type=lambda s: pair(s, kind=int, name="--at"), default=DEFAULTS["at"], metavar="X,Y",
                    help="background pixel of the layer's top-left corner (default 0,0)")
+    g.add_argument("--blend", choices=BLEND_MODES, default=DEFAULTS["blend"], metavar="MODE",
+                   help="blend mode of the layer (glass and foreground) over what lies behind it, W3C formulas; "
+                        f"add is a clamped linear dodge ({', '.join(BLEND_MODES)}; default %(default)s)")
     g.add_argument("--tile", action="store_true", help="repeat the shape map over the whole background")
     g.add_argument("--linear", action="store_true", help="composite in linear light (inputs are sRGB)")
     g.add_argument("--bits", type=int, choices=(8, 16, 32),
