@@ -497,6 +497,9 @@ class Compositor:
 
                 CI = α·FI + (1 − α)·(c·(f·EI + (1 − f)·BI(T)) + (1 − c)·BI)
 
+            (with `blend` or `reflection_blend` other than normal, by the blend
+            modes' formulas of render/_blend.py instead).
+
             With dark/bright paintings or lights (docs/format.md §8) also ``diffuse`` S
             (= ``foreground`` there), ``bright_weight`` T and ``specular`` (0
             without it; ``reflection`` includes it), all (H, W, 3):
