@@ -237,7 +237,9 @@ class Studio:
                         "edge": list(render.EDGE_MODES),
                         "optics": list(render.OPTICS_MODES),
                         "back": list(render.BACK_MODES),
-                        "shadow_height": ["thickness", "field"]},
+                        "shadow_height": ["thickness", "field"],
+                        "blend": list(render.BLEND_MODES),
+                        "reflection_blend": list(render.BLEND_MODES)},
             "inputs": {slot: None if i is None else {"name": i.name, "width": i.size[0], "height": i.size[1],
                                                     "bits": i.bits}
                        for slot, i in inputs.items()},

@@ -17,6 +17,8 @@ L is off by (Lb + Ls)·ε at most. The division M·Cs / M that recovers the
 layer's colour costs nothing: M·B(Cb, (M·Cs + δ)/M) moves by Ls·δ.
 """
 
+import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -213,3 +215,97 @@ def test_cli_flag_is_the_keyword(tmp_path):
     want = render.composite(ROOT / "samples/sphere/shape.png", bg, render.default_environment(), at=(100, 100),
                             blend="screen", reflection_blend="multiply")
     assert_allclose(render.read_image(out)[..., :3], want, rtol=0, atol=0.51 / 65535)  # 16-bit quantisation
+
+
+# -- paint-program files: OpenRaster composite-op, Photoshop blend keys ---------------------------
+
+from shapemaps.tools import paintfiles  # noqa: E402
+from shapemaps.tools.paintfiles import BlendModeWarning, Layer, read_ora, read_psd, write_ora, write_psd  # noqa: E402
+
+SMALL = 96
+
+
+def _painting_layers(shape_blend="normal", fg_blend="normal"):
+    """A glass ball with a half-transparent label over a photograph crop, as role layers (top first)."""
+    sphere = render.read_shapemap(ROOT / "samples/sphere/shape.png")
+    import cv2
+
+    data = np.zeros((SMALL, SMALL, 4), np.float32)  # canvas-sized, as a painting's role layers are read
+    data[30:78, 20:68] = cv2.resize(sphere.data, (48, 48), interpolation=cv2.INTER_AREA)
+    bg = render.read_image(ROOT / "samples/backgrounds/astronaut.png")[100:100 + SMALL, 200:200 + SMALL, :3]
+    rng = np.random.default_rng(3)
+    fg = np.zeros((SMALL, SMALL, 4), np.float32)
+    fg[30:78, 20:68] = np.dstack([rng.random((48, 48, 3)), np.clip(rng.random((48, 48)) * 1.4 - 0.2, 0, 1)])
+    return [Layer("foreground", fg, blend=fg_blend),
+            Layer("shape", render.encode_shapemap(render.ShapeMap(data), bits=16), blend=shape_blend),
+            Layer("background", bg)], data, fg, bg
+
+
+def _flags(tmp_path, data, fg, bg):
+    render.write_shapemap(tmp_path / "s.png", render.ShapeMap(data))
+    render.write_image(tmp_path / "fg.png", fg, bits=16)
+    render.write_image(tmp_path / "bg.png", bg, bits=16)
+    return [str(tmp_path / "s.png"), "-f", str(tmp_path / "fg.png"), "-b", str(tmp_path / "bg.png"),
+            "-e", str(tmp_path / "bg.png"), "--bits", "16"]
+
+
+@pytest.mark.parametrize("suffix", [".ora", ".psd"])
+@pytest.mark.parametrize("where", ["shape", "foreground"])
+def test_a_multiply_painting_composites_as_blend_multiply(where, suffix, tmp_path):
+    layers, data, fg, bg = _painting_layers(**{f"{'shape' if where == 'shape' else 'fg'}_blend": "multiply"})
+    painting = tmp_path / f"painting{suffix}"
+    (write_ora if suffix == ".ora" else write_psd)(painting, layers, size=(SMALL, SMALL), bits=16)
+    if suffix == ".ora":  # the file says svg:multiply, as Krita and GIMP write it
+        with zipfile.ZipFile(painting) as zf:
+            ops = [node.get("composite-op") for node in ET.fromstring(zf.read("stack.xml")).iter("layer")]
+        assert ops.count("svg:multiply") == 1 and ops.count("svg:src-over") == 2
+    else:
+        assert [layer.blend for layer in read_psd(painting).layers].count("multiply") == 1
+    assert shapecomp([str(painting), "-q", "-o", str(tmp_path / "from_file.png")]) == 0
+    assert shapecomp([*_flags(tmp_path, data, fg, bg), "--blend", "multiply", "-q", "-o", str(tmp_path / "flags.png")]) == 0
+    got, want = render.read_image(tmp_path / "from_file.png"), render.read_image(tmp_path / "flags.png")
+    assert_array_equal(got, want)
+    normal = tmp_path / "normal.png"
+    assert shapecomp([*_flags(tmp_path, data, fg, bg), "-q", "-o", str(normal)]) == 0
+    assert np.abs(render.read_image(normal) - want).max() > 0.05  # multiply shows
+
+
+@pytest.mark.parametrize("suffix", [".ora", ".psd"])
+def test_the_blend_mode_is_written_back(suffix, tmp_path):
+    layers, data, fg, bg = _painting_layers(shape_blend="screen")
+    painting = tmp_path / "painting.ora"
+    write_ora(painting, layers, size=(SMALL, SMALL), bits=16)
+    result = tmp_path / f"result{suffix}"
+    assert shapecomp([str(painting), "-q", "-o", str(result)]) == 0
+    read = (read_ora if suffix == ".ora" else read_psd)(result)
+    shape = [layer for layer in read.layers if layer.name == "shape"][0]
+    assert shape.blend == "screen" and [layer.blend for layer in read.layers].count("screen") == 1
+    again, once = tmp_path / "again.png", tmp_path / "once.png"
+    assert shapecomp([str(result), "-q", "--bits", "16", "-o", str(again)]) == 0
+    assert shapecomp([str(painting), "-q", "--bits", "16", "-o", str(once)]) == 0
+    assert_array_equal(render.read_image(again), render.read_image(once))
+
+
+def test_an_unknown_mode_warns_in_one_line_and_is_normal(tmp_path, capsys):
+    layers, data, fg, bg = _painting_layers()
+    painting = tmp_path / "painting.ora"
+    write_ora(painting, layers, size=(SMALL, SMALL), bits=16)
+    dodged = tmp_path / "dodged.ora"
+    with zipfile.ZipFile(painting) as src, zipfile.ZipFile(dodged, "w") as dst:
+        for item in src.infolist():
+            data_ = src.read(item)
+            if item.filename == "stack.xml":  # the shape layer as Krita writes a Color Dodge layer
+                root = ET.fromstring(data_)
+                next(node for node in root.iter("layer") if node.get("name") == "shape").set(
+                    "composite-op", "svg:color-dodge")
+                data_ = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+            dst.writestr(item, data_)
+    assert [layer.blend for layer in read_ora(dodged).layers if layer.name == "shape"] == ["svg:color-dodge"]
+    with pytest.warns(BlendModeWarning, match="layer 'shape': blend mode 'svg:color-dodge' has no equivalent"):
+        assert paintfiles.painting_inputs(read_ora(dodged))["params"] == {"at": (0, 0)}
+    capsys.readouterr()
+    assert shapecomp([str(dodged), "-q", "-o", str(tmp_path / "dodged.png")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("shapecomp: warning: layer 'shape': blend mode 'svg:color-dodge'")
+    assert shapecomp([str(painting), "-q", "-o", str(tmp_path / "plain.png")]) == 0
+    assert_array_equal(render.read_image(tmp_path / "dodged.png"), render.read_image(tmp_path / "plain.png"))

@@ -314,6 +314,21 @@ def round_trip(page, tmp_path):
     assert_array_equal(render.read_image(out), render.read_image(png))
 
 
+def test_blend_mode_selects(page):
+    """The layer's blend mode and the reflection blend are menus of render.BLEND_MODES (docs/blend.md)."""
+    for name in ("blend", "reflection_blend"):
+        assert page.eval_on_selector_all(f"#p-{name} option", "os => os.map(o => o.value)") == list(render.BLEND_MODES)
+    assert page.locator("#other #p-blend, #other #p-reflection_blend").count() == 0  # not generic controls
+    assert page.locator("#layer #p-blend, #reflection #p-reflection_blend").count() == 2
+    page.select_option("#p-blend", "multiply")
+    settle(page)
+    page.select_option("#p-reflection_blend", "screen")
+    settle(page)
+    params = page_params(page)
+    assert (params["blend"], params["reflection_blend"]) == ("multiply", "screen")
+    assert_array_equal(canvas_rgb(page), quantize(sample_composite(params), 8))
+
+
 def test_corrupt_upload_shows_an_error_and_the_page_keeps_working(page, server):
     original = server.studio.inputs()[0]["background"]
     try:

@@ -11,6 +11,7 @@ import contextlib
 import signal
 import sys
 import threading
+import warnings
 
 from ..render._errors import ShapemapError
 
@@ -34,6 +35,26 @@ def sigterm_unwinds():
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def warnings_in_one_line(prog, category=UserWarning):
+    """Within the block, each warning of `category` prints as one line, ``prog: warning: message``, on stderr.
+
+    Other warnings are shown as Python shows them.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", category)
+        previous = warnings.showwarning
+
+        def show(message, kind, filename, lineno, file=None, line=None):
+            if issubclass(kind, category):
+                print(f"{prog}: warning: {str(message).splitlines()[0]}", file=sys.stderr)
+            else:
+                previous(message, kind, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
 
 
 def written_since(mark):

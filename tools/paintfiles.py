@@ -31,6 +31,12 @@ an sRGB ICC profile in its 16-bit PNGs, without which Krita stops on a
 profile dialog); :func:`result_layers` turns render passes and the inputs
 into such layers.
 
+Blend modes (docs/blend.md): the shape layer's blend mode (OpenRaster's
+``composite-op``, Photoshop's blend key), else the foreground's, is the
+layer's ``blend``; a mode with no equivalent draws a :class:`BlendModeWarning`
+naming it and is taken as normal. The shape layer of a result file's inputs
+carries it back.
+
 Reading guards (hostile files): the canvas and every layer are sized from
 stack.xml and the PNG headers before anything is decoded and held to the
 pixel cap; a zip member may not be longer than its PNG header allows;
@@ -43,6 +49,7 @@ import os
 import re
 import struct
 import sys
+import warnings
 import xml.etree.ElementTree as ET
 import zipfile
 import zlib
@@ -53,6 +60,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..render._blend import BLEND_MODES
 from ..render._composite import DEFAULTS, Compositor, resolve_params
 from ..render._dtype import as_float32
 from ..render._errors import ShapemapError
@@ -77,6 +85,14 @@ INPUTS_GROUP = "inputs"
 _WHOLE = "{https://github.com/shapemaps/shapemaps}whole-layers"
 #: The painted-shading passes (docs/format.md §8), written after those when the render has them.
 SHADING_PASSES = ("diffuse", "bright_weight", "specular", "shadow", "ao")  # shadow, ao: issue 13
+#: OpenRaster composite-op -> blend mode (docs/blend.md); written back by the inverse.
+ORA_BLEND = {"svg:src-over": "normal", "svg:multiply": "multiply", "svg:screen": "screen", "svg:plus": "add",
+             "svg:overlay": "overlay", "svg:soft-light": "soft-light", "svg:darken": "darken",
+             "svg:lighten": "lighten", "svg:difference": "difference"}
+#: psd-tools BlendMode name -> blend mode.
+PSD_BLEND = {"NORMAL": "normal", "MULTIPLY": "multiply", "SCREEN": "screen", "LINEAR_DODGE": "add",
+             "OVERLAY": "overlay", "SOFT_LIGHT": "soft-light", "DARKEN": "darken", "LIGHTEN": "lighten",
+             "DIFFERENCE": "difference"}
 _THUMBNAIL = 256
 _MAX_DEPTH = 32           # nested groups in stack.xml
 _MAX_NODES = 10_000       # elements in stack.xml
@@ -102,6 +118,9 @@ class Layer:
         Names of the groups it sits in, outermost first.
     shown : bool, optional
         Visible together with its groups (default: `visible`).
+    blend : str
+        Its blend mode (render.BLEND_MODES); when read, a mode with no
+        equivalent keeps the file's own name (``svg:color-dodge``, ``HARD_MIX``).
     """
 
     name: str
@@ -112,6 +131,7 @@ class Layer:
     visible: bool = True
     groups: tuple = ()
     shown: bool = None
+    blend: str = "normal"
 
     def __post_init__(self):
         if self.shown is None:
@@ -334,7 +354,9 @@ def read_ora(path):
                         name = node.get("name", "")
                         image = _decode_png(_read_png_member(zf, node.get("src"), f"{path}: layer {name!r}"), name)
                         opacity = min(1.0, max(0.0, _number(node, "opacity", 1.0, path)))
-                        layers.append(Layer(name, image, x, y, opacity, visible, groups, shown and visible))
+                        op = node.get("composite-op", "svg:src-over")
+                        layers.append(Layer(name, image, x, y, opacity, visible, groups, shown and visible,
+                                            ORA_BLEND.get(op, op)))
 
             top = root.find("stack")
             walk(top if top is not None else [], 0, 0, (), True)
@@ -487,7 +509,7 @@ def write_ora(path, layers, *, size=None, bits=8, whole=False):
         ET.SubElement(parent, "layer", {
             "name": layer.name, "src": src, "x": str(int(layer.x)), "y": str(int(layer.y)),
             "opacity": f"{float(layer.opacity):.4f}", "visibility": "visible" if layer.visible else "hidden",
-            "composite-op": "svg:src-over"})
+            "composite-op": _ORA_OP.get(layer.blend, "svg:src-over")})
         entries.append((src, png(layer.image)))
     merged = flatten(layers, (w, h))
     scale = min(1.0, _THUMBNAIL / max(w, h))
@@ -553,8 +575,9 @@ def read_psd(path):
             groups.insert(0, parent.name.rstrip("\x00"))
             shown = shown and bool(parent.visible)
             parent = parent.parent
+        mode = layer.blend_mode.name
         layers.append(Layer(layer.name.rstrip("\x00"), _rgba(_psd_codes(data, bits)), layer.left, layer.top,
-                            layer.opacity / 255, bool(layer.visible), tuple(groups), shown))
+                            layer.opacity / 255, bool(layer.visible), tuple(groups), shown, PSD_BLEND.get(mode, mode)))
     layers.reverse()  # psd-tools lists bottom first
     return Painting((psd.width, psd.height), layers, bits)
 
@@ -585,6 +608,7 @@ def write_psd(path, layers, *, size=None, bits=8):
     """
     psd_tools = require("psd_tools", "psd")
     from psd_tools.api.layers import Group
+    from psd_tools.constants import BlendMode
 
     if bits not in (8, 16):
         raise ShapemapError(f"`bits` must be 8 or 16; got {bits!r}")
@@ -605,6 +629,8 @@ def write_psd(path, layers, *, size=None, bits=8):
         pixel = psd.create_pixel_layer_from_array(codes(layer.image), name=layer.name, top=int(layer.y),
                                                   left=int(layer.x), opacity=int(round(layer.opacity * 255)))
         pixel.visible = bool(layer.visible)
+        if layer.blend in _PSD_KEY:
+            pixel.blend_mode = BlendMode[_PSD_KEY[layer.blend]]
         if layer.groups:
             groups.setdefault(layer.groups[0], []).append(pixel)
     for name, members in groups.items():
@@ -620,6 +646,23 @@ def write_psd(path, layers, *, size=None, bits=8):
         psd.image_resources[Resource.ICC_PROFILE] = ImageResource(key=Resource.ICC_PROFILE.value, data=srgb_icc())
     with atomic_path(path) as tmp:  # psd-tools writes the merged image from the layers
         psd.save(tmp)
+
+
+_ORA_OP = {mode: op for op, mode in ORA_BLEND.items()}
+_PSD_KEY = {mode: key for key, mode in PSD_BLEND.items() if mode != "normal"}
+
+
+class BlendModeWarning(UserWarning):
+    """A paint-program file's blend mode with no equivalent here: composited as normal."""
+
+
+def layer_blend(layer):
+    """A layer's blend mode as the renderer takes it; one with no equivalent warns and is normal."""
+    if layer.blend in BLEND_MODES:
+        return layer.blend
+    warnings.warn(f"layer {layer.name.rstrip(chr(0))!r}: blend mode {layer.blend!r} has no equivalent here "
+                  f"({', '.join(BLEND_MODES)}); composited as normal", BlendModeWarning, stacklevel=2)
+    return "normal"
 
 
 #: Readers by suffix.
@@ -717,6 +760,11 @@ def painting_inputs(painting):
         out["foreground"] = as_float32(_place(fg, size, origin))
         if fg.opacity < 1:
             out["params"]["alpha_g"] = float(fg.opacity)
+    blend = layer_blend(shape)  # the object's blend mode, else the foreground's (docs/blend.md)
+    if blend == "normal" and out["foreground"] is not None:
+        blend = layer_blend(fg)
+    if blend != "normal":
+        out["params"]["blend"] = blend
     return out
 
 
@@ -890,13 +938,14 @@ def pass_layers(passes):
 def input_layers(comp, params):
     """The compositor's inputs as role layers in a hidden ``inputs`` group, whole.
 
-    ``shape`` (at ``at``, its own size), ``background``, ``environment``
-    (when it is not the background) and ``foreground`` (on the shape layer,
-    its opacity α_G): read back, they give the same compositor.
+    ``shape`` (at ``at``, its own size, its blend mode ``blend``), ``background``,
+    ``environment`` (when it is not the background) and ``foreground`` (on the
+    shape layer, its opacity α_G): read back, they give the same compositor.
     """
     x, y = (int(v) for v in params.get("at", DEFAULTS["at"]))
     group = dict(groups=(INPUTS_GROUP,), shown=False)
-    layers = [Layer("shape", encode_shapemap(comp.shape, bits=16), x, y, **group)]
+    layers = [Layer("shape", encode_shapemap(comp.shape, bits=16), x, y, blend=params.get("blend", "normal"),
+                    **group)]
     if comp.foreground is not None:
         alpha_g = float(params.get("alpha_g", DEFAULTS["alpha_g"]))
         layers.insert(0, Layer("foreground", np.dstack([comp.foreground, comp.foreground_alpha]), x, y,
@@ -975,7 +1024,8 @@ def _pass_names(passes):
     return PASS_ORDER + tuple(name for name in SHADING_PASSES if name in passes)
 
 
-__all__ = ["INPUTS_GROUP", "Layer", "Painting", "PASS_ORDER", "READERS", "ROLES", "SHADING_PASSES", "WRITERS", "add_layer_arg",
+__all__ = ["BlendModeWarning", "INPUTS_GROUP", "Layer", "ORA_BLEND", "PSD_BLEND", "layer_blend",
+           "Painting", "PASS_ORDER", "READERS", "ROLES", "SHADING_PASSES", "WRITERS", "add_layer_arg",
            "flatten", "input_layers", "is_paintfile", "layered_codes", "max_pixels", "merged_ora",
            "merged_psd", "painting_inputs", "pass_layers", "picture", "picture_bits", "png_header", "read_input_codes", "read_ora",
            "read_painting", "read_psd", "read_sidecar", "refuse_kra", "result_layers", "shapecomp_painting",

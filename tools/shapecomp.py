@@ -20,9 +20,9 @@ from .sequence import MAX_FPS, MOVIE_SUFFIXES, frame_name, parse_sweep, swept_li
 from ..render import _validate as V
 from ..render._snell import BACK_MODES, OPTICS_MODES
 from .batch import add_batch_args, run_batch
-from .paintfiles import (PASS_ORDER, SHADING_PASSES, WRITERS, is_paintfile, picture, picture_bits, refuse_kra,
-                         shapecomp_painting, sidecar_path, write_passes)
-from .clitools import IMAGE_OUTPUTS, colour, make_parser, pair, progress, run_cli
+from .paintfiles import (PASS_ORDER, SHADING_PASSES, WRITERS, BlendModeWarning, is_paintfile, picture, picture_bits,
+                         refuse_kra, shapecomp_painting, sidecar_path, write_passes)
+from .clitools import IMAGE_OUTPUTS, colour, make_parser, pair, progress, run_cli, warnings_in_one_line
 
 EPILOG = """\
 examples:
@@ -417,7 +417,8 @@ def _batch(args):
     from .clitools import written_since
 
     mark = len(WRITTEN)
-    status = _run_batch(args)
+    with warnings_in_one_line("shapecomp", BlendModeWarning):  # a painting's blend mode with no equivalent
+        status = _run_batch(args)
     if status == 0 and not args.quiet:
         print(f"shapecomp: {written_since(mark)}", file=sys.stderr)
     return status

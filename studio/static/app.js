@@ -179,7 +179,7 @@
   const KNOWN = new Set(["a", "ior", "alpha_g", "scale", "w", "gloss", "translucency", "adaptive_blur", "fresnel_lo",
     "fresnel_hi", "fresnel_t", "mirror", "no_reflection", "reflection", "env_distance", "env_center", "at", "edge",
     "tile", "linear", "allow_extreme", "lights", "style", "alpha_rgb", "specular", "shininess", "env_follows_light",
-    "lights_only"]);
+    "lights_only", "blend", "reflection_blend"]);
   const setters = {};               // name -> function refreshing the control from S.params
 
   function slider(box, name, label, min, max, step, { readout, title } = {}) {
@@ -251,6 +251,7 @@
     slider(f, "env_distance", "env distance", 0, 5, 0.01, { title: "plane mode: distance of the environment plane, layer shorter sides" });
     pair(f, "env_center", "env centre", "0.01", false);
     slider(f, "gloss", "gloss", 0, 30, 0.1, { title: "environment blur σ, environment pixels" });
+    select(f, "reflection_blend", "reflection blend", S.state.choices.reflection_blend);  // docs/blend.md
 
     select(fc, "fresnel_t", "Fresnel t", S.state.choices.fresnel_t);
     const which = el("select", { id: "fresnel-curve" }, el("option", { value: "fresnel_hi" }, "f₊ (a = +1)"), el("option", { value: "fresnel_lo" }, "f₋ (a = −1)"));
@@ -264,6 +265,7 @@
     l.append(el("p", { class: "hint" }, "Drag the picture to move the layer."));
     checkbox(l, "tile", "tile");
     checkbox(l, "linear", "linear light");
+    select(l, "blend", "blend mode", S.state.choices.blend);  // over what lies behind the layer (docs/blend.md)
 
     if ("lights" in S.defaults) buildShading();
 
