@@ -32,9 +32,10 @@ layer's own colour Cs with the mask M onto the backdrop BI::
 replaces Cs by B(BI, Cs): CI = M·B(BI, Cs) + (1 − M)·BI. Mode ``normal`` is
 today's equation and takes today's code path untouched. The renderer first
 composites as ``normal`` and then recovers M·Cs = CI − (1 − M)·BI from it, so
-the hook is one call after the composite; every B above is Lipschitz in Cs, so
-the float32 rounding of that subtraction stays of the order of float32 rounding
-in the result, however small M is.
+the hook is one call after the composite. Each mode is evaluated in premultiplied
+form, M·B(Cb, Cs) from M·Cs and M (clipping Cs to [0, 1] is clipping M·Cs to
+[0, M]), so nothing is divided by M: the float32 rounding of that subtraction
+stays of the order of float32 rounding in the result, however small M is.
 
 **The reflection** (``reflection_blend``): inside the object EI(R) is the
 source and the refracted background BI(T) the backdrop, with the Fresnel weight
@@ -55,6 +56,10 @@ import numpy as np
 
 from . import _validate as V
 from ._errors import ShapemapError
+from ._shading import _pool  # the renderer's worker threads
+
+#: Rows per band of the banded evaluation (as render/_shading.py).
+_BAND = 64
 
 #: The blend modes, W3C names (docs/format.md §4, docs/renderer.md).
 BLEND_MODES = ("normal", "multiply", "screen", "add", "overlay", "soft-light", "darken", "lighten", "difference")
@@ -62,45 +67,59 @@ BLEND_MODES = ("normal", "multiply", "screen", "add", "overlay", "soft-light", "
 BLEND_DEFAULTS = {"blend": "normal", "reflection_blend": "normal"}
 
 
-def _multiply(cb, cs):
-    return cb * cs
+# Each mode in premultiplied form: M·B(Cb, Cs) from Cb, P = M·Cs (P in [0, M]) and the mask M,
+# so that no division by M is needed (M·Cs is what the normal composite holds) and the
+# branch tests Cs ≤ ½ read P ≤ M/2. With M = 1 they are B(Cb, Cs) itself.
+_ONE, _TWO = np.float32(1), np.float32(2)
 
 
-def _screen(cb, cs):
-    return cb + cs - cb * cs
+def _normal(cb, p, m):
+    return p
 
 
-def _add(cb, cs):
-    return np.minimum(cb + cs, np.float32(1))
+def _multiply(cb, p, m):
+    return cb * p
 
 
-def _overlay(cb, cs):
-    # HardLight(Cs, Cb) with the roles swapped: the backdrop decides multiply or screen
+def _screen(cb, p, m):  # M·(Cb + Cs − Cb·Cs)
+    return p + cb * (m - p)
+
+
+def _add(cb, p, m):  # M·min(1, Cb + Cs)
+    return np.minimum(m * cb + p, m)
+
+
+def _overlay(cb, p, m):
+    # HardLight(Cs, Cb), the roles swapped: the backdrop chooses multiply (2Cb·Cs) or
+    # Screen(Cs, 2Cb − 1) = Cs·(2 − 2Cb) + 2Cb − 1
     twice = cb + cb
-    return np.where(cb <= 0.5, twice * cs, _screen(cs, twice - np.float32(1)))
+    return np.where(cb <= 0.5, twice * p, p * (_TWO - twice) + m * (twice - _ONE))
 
 
-def _soft_light(cb, cs):
+def _soft_light(cb, p, m):
+    # M·Cb + M·(2Cs − 1)·G with G = Cb·(1 − Cb) where Cs ≤ ½, else D(Cb) − Cb
     d = np.where(cb <= 0.25, ((np.float32(16) * cb - np.float32(12)) * cb + np.float32(4)) * cb, np.sqrt(cb))
-    k = np.float32(2) * cs - np.float32(1)  # 2Cs − 1: negative in the darkening half
-    return np.where(cs <= 0.5, cb + k * cb * (np.float32(1) - cb), cb + k * (d - cb))
+    k = p + p - m  # M·(2Cs − 1): ≤ 0 in the darkening half
+    g = np.where(k <= 0, cb * (_ONE - cb), d - cb)
+    g *= k
+    g += m * cb
+    return g
 
 
-def _darken(cb, cs):
-    return np.minimum(cb, cs)
+def _darken(cb, p, m):
+    return np.minimum(m * cb, p)
 
 
-def _lighten(cb, cs):
-    return np.maximum(cb, cs)
+def _lighten(cb, p, m):
+    return np.maximum(m * cb, p)
 
 
-def _difference(cb, cs):
-    return np.abs(cb - cs)
+def _difference(cb, p, m):
+    return np.abs(m * cb - p)
 
 
-_FUNCTIONS = {"normal": lambda cb, cs: cs, "multiply": _multiply, "screen": _screen, "add": _add,
-              "overlay": _overlay, "soft-light": _soft_light, "darken": _darken, "lighten": _lighten,
-              "difference": _difference}
+_FUNCTIONS = {"normal": _normal, "multiply": _multiply, "screen": _screen, "add": _add, "overlay": _overlay,
+              "soft-light": _soft_light, "darken": _darken, "lighten": _lighten, "difference": _difference}
 
 
 def check_blend_params(p, name=lambda key: f"`{key}`"):
@@ -136,7 +155,7 @@ def blend_function(backdrop, source, *, mode):
     V.choice(mode, "`mode`", BLEND_MODES)
     cb = np.asarray(backdrop, np.float32)
     cs = np.asarray(source, np.float32)
-    return np.asarray(_FUNCTIONS[mode](cb, cs), np.float32)
+    return np.asarray(_FUNCTIONS[mode](cb, cs, _ONE), np.float32)
 
 
 def blend(backdrop, source, mask, *, mode):
@@ -167,20 +186,33 @@ def blend(backdrop, source, mask, *, mode):
     m = np.asarray(mask, np.float32)[..., None]
     if mode != "normal":
         cb, cs = np.clip(cb, 0, 1), np.clip(cs, 0, 1)
-    return _masked(mode, cb, cs, m)
-
-
-def _masked(mode, cb, cs, m):
-    """M·B(Cb, Cs) + (1 − M)·Cb, as Cb + M·(B − Cb); `m` broadcasts against the colours."""
-    out = _FUNCTIONS[mode](cb, cs) - cb
-    out *= m
-    out += cb
+    out = _FUNCTIONS[mode](cb, cs * m, m)
+    out += cb - m * cb
     return out
+
+
+def _in_bands(rows, task):
+    """``task(band)`` for bands of :data:`_BAND` rows, on the shading pool's threads.
+
+    numpy releases the GIL, and a band's temporaries stay in the cache, so the
+    arithmetic costs less CPU time as well as less wall time.
+    """
+    bands = [slice(r, min(rows, r + _BAND)) for r in range(0, rows, _BAND)]
+    if len(bands) == 1:
+        task(bands[0])
+    else:
+        list(_pool().map(task, bands))
 
 
 def mix_reflection(reflection, refraction, f, mode):
     """L = f·B(BI(T), EI(R)) + (1 − f)·BI(T) over the coverage box (``reflection_blend``, not normal)."""
-    return blend(refraction, reflection, f, mode=mode)
+    out = np.empty_like(refraction)
+
+    def task(band):
+        out[band] = blend(refraction[band], reflection[band], f[band], mode=mode)
+
+    _in_bands(out.shape[0], task)
+    return out
 
 
 def blend_layer(comp, lay, p, region, fg_box, work, backdrop):
@@ -197,12 +229,18 @@ def blend_layer(comp, lay, p, region, fg_box, work, backdrop):
         alpha = fg_alpha * np.float32(p["alpha_g"])
         sub = lay.within(fg_box, region)
         mask[sub] = alpha + (1 - alpha) * mask[sub]
-    cb = np.clip(backdrop, 0, 1)
-    m = mask[:, :, None]
-    premultiplied = work - (1 - m) * cb  # M·Cs
-    cs = np.divide(premultiplied, m, out=np.zeros_like(premultiplied), where=m > 0)
-    np.clip(cs, 0, 1, out=cs)
-    work[...] = _masked(p["blend"], cb, cs, m)
+
+    def task(band):
+        cb = np.clip(backdrop[band], 0, 1)
+        m = mask[band][:, :, None]
+        base = cb - m * cb  # (1 − M)·BI
+        premultiplied = work[band] - base  # M·Cs
+        np.clip(premultiplied, 0, m, out=premultiplied)  # Cs in [0, 1]
+        out = _FUNCTIONS[p["blend"]](cb, premultiplied, m)
+        out += base
+        work[band] = out
+
+    _in_bands(work.shape[0], task)
     return work
 
 
