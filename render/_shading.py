@@ -26,6 +26,7 @@ this.
 import os
 from concurrent.futures import ThreadPoolExecutor
 
+import cv2
 import numpy as np
 
 from . import _validate as V
@@ -101,7 +102,9 @@ class ShadingInputs:
     px : (1, w) float32, py : (h, 1) float32
         P's x and y (docs/format.md §8) in layer shorter sides.
     c : (h, w) float32
-    dark, bright : (h, w, 3) float32 or None; dark_alpha, bright_alpha : (h, w) float32 or None
+    dark : (h, w, 3) float32 or None; dark_alpha : (h, w) float32 or None
+    span : (h, w, 3) float32 or None; alpha_span : (h, w) float32 or None
+        bright − dark and alpha(bright) − alpha(dark).
     control : (h, w, 3) float32 or None
         The alpha-control image.
     """
@@ -126,9 +129,21 @@ class ShadingInputs:
 
         (d_rgb, d_a), (b_rgb, b_a) = dark, bright
         self.dark, self.dark_alpha = take(d_rgb), take(d_a)
-        self.bright, self.bright_alpha = take(b_rgb), take(b_a)
+        # B − D and alpha(B) − alpha(D): S = D + (B − D)·T needs no more than these
+        self.span = None if d_rgb is None else cv2.subtract(take(b_rgb), self.dark)
+        self.alpha_span = None if d_a is None else cv2.subtract(take(b_a), self.dark_alpha)
         self.control = take(control)
         self.shape = self.c.shape
+        self._n_dot_p = None
+
+    def neg_n_dot_p(self):
+        """−n·P (h, w) float32, so that n·(L − P) = nx·lx + ny·ly + nz·lz − n·P (built on first use)."""
+        if self._n_dot_p is None:
+            out = self.nx * self.px
+            out += self.ny * self.py
+            np.negative(out, out=out)
+            self._n_dot_p = out
+        return self._n_dot_p
 
 
 def _bands(h):
@@ -146,54 +161,59 @@ def _banded(h, run):
 
 
 def _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shadow, out_b, out_s):
-    """bᵢ·attenᵢ·shadowᵢ (and max(Rᵢ_z, 0)^p·shadowᵢ) of one light for rows `rs`."""
+    """bᵢ·attenᵢ·shadowᵢ (and max(Rᵢ_z, 0)^p·shadowᵢ) of one light for rows `rs`.
+
+    Every step is one pass of OpenCV (or numpy) into a buffer of the band:
+    no temporaries beyond two scratch arrays of the band's size.
+    """
     nx, ny, nz = inp.nx[rs], inp.ny[rs], inp.nz[rs]
-    if light.kind == "point":
-        lx, ly, lz = (np.float32(v) for v in light.position(at, layer_hw))
-        ax = lx - inp.px  # (1, w)
-        ay = ly - inp.py[rs]  # (h, 1)
-        inv = ax * ax + (ay * ay + lz * lz)  # dist², broadcast to (h, w)
-        np.sqrt(inv, out=inv)
-        dist = inv.copy() if light.decay > 0 else None
-        np.maximum(inv, np.float32(1e-12), out=inv)
-        np.divide(1, inv, out=inv)
-        cos = nx * ax
-        cos += ny * ay
-        cos += nz * lz
-        cos *= inv
-    else:
-        dx, dy, dz = (np.float32(v) for v in light.unit_direction())
-        cos = nx * dx
-        cos += ny * dy
-        cos += nz * dz
-        dist = None
     b = out_b[rs]
+    cos = np.empty_like(b)
+    inv = None
+    if light.kind == "point":
+        lx, ly, lz = (float(v) for v in light.position(at, layer_hw))
+        ax = np.float32(lx) - inp.px  # (1, w)
+        ay = np.float32(ly) - inp.py[rs]  # (h, 1)
+        inv = np.empty_like(b)
+        np.add(ax * ax, ay * ay + np.float32(lz * lz), out=inv)  # dist²
+        cv2.sqrt(inv, dst=inv)
+        cv2.max(inv, 1e-12, dst=inv)
+        cv2.divide(1.0, inv, dst=inv)  # 1 / dist
+        # n·(L − P) = nx·lx + ny·ly + nz·lz − n·P, then over dist
+        cv2.scaleAdd(nx, lx, inp.neg_n_dot_p()[rs], dst=cos)
+        cv2.scaleAdd(ny, ly, cos, dst=cos)
+        cv2.scaleAdd(nz, lz, cos, dst=cos)
+        cv2.multiply(cos, inv, dst=cos)
+    else:
+        dx, dy, dz = (float(v) for v in light.unit_direction())
+        cv2.multiply(nx, dx, dst=cos)
+        cv2.scaleAdd(ny, dy, cos, dst=cos)
+        cv2.scaleAdd(nz, dz, cos, dst=cos)
     if lo == 0 and hi == 1:
         np.clip(cos, 0, 1, out=b)
     else:
-        np.subtract(cos, np.float32(lo), out=b)
-        b *= np.float32(1 / (hi - lo))
+        cv2.subtract(cos, float(lo), dst=b)
+        cv2.multiply(b, 1 / (hi - lo), dst=b)
         np.clip(b, 0, 1, out=b)
-    if dist is not None:
-        dist *= np.float32(light.decay)
-        dist += 1
-        b /= dist
+    if inv is not None and light.decay > 0:
+        # 1/(1 + k·dist) = inv/(inv + k), inv = 1/dist
+        cv2.multiply(b, inv, dst=b)
+        att = cv2.add(inv, float(light.decay))
+        cv2.divide(b, att, dst=b)
     if shadow is not None:
-        b *= shadow[rs]
+        cv2.multiply(b, shadow[rs], dst=b)
     if want_spec:
-        if light.kind == "point":  # R_z = 2(n·l)n_z − l_z
-            rz = cos * nz
-            rz *= 2
-            rz -= lz * inv
+        rz = out_s[rs]  # R_z = 2(n·l)n_z − l_z, then max(R_z, 0)^p in place
+        cv2.multiply(cos, nz, dst=rz, scale=2)
+        if inv is not None:
+            cv2.scaleAdd(inv, -lz, rz, dst=rz)
         else:
-            rz = cos * (2 * nz) - dz
-        np.maximum(rz, 0, out=rz)
-        hl = _power(rz, shininess)
+            cv2.subtract(rz, dz, dst=rz)
+        _power(rz, shininess)
         if inp.inside is not None:
-            hl *= inp.inside[rs]  # a highlight only where there is an object
+            cv2.multiply(rz, inp.inside[rs], dst=rz)  # a highlight only where there is an object
         if shadow is not None:
-            hl *= shadow[rs]
-        out_s[rs] = hl
+            cv2.multiply(rz, shadow[rs], dst=rz)
 
 
 def light_term(inp, light, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False, shadow=None):
@@ -225,51 +245,81 @@ def combine_terms(terms, lights, shape, base=None):
     has_spec = any(s is not None for _, s in terms) or (base is not None and base[1] is not None)
     out_t = np.empty((h, w, 3), np.float32)
     out_s = np.empty((h, w, 3), np.float32) if has_spec else None
+    weights = [tuple(float(v) * float(light.intensity) for v in light.colour) for light in lights]
 
     def run(rs):
         for which, out in ((0, out_t), (1, out_s)):
-            if out is None:
-                continue
-            grey = None
-            target = out[rs]
-            if base is not None and base[which] is not None:
-                target[...] = base[which][rs]
-            else:
-                target[...] = 0
-            for term, light in zip(terms, lights):
-                arr = term[which]
-                if arr is None:
-                    continue
-                colour = np.asarray(light.colour, np.float64) * light.intensity
-                a = arr[rs]
-                if colour[0] == colour[1] == colour[2]:
-                    if grey is None:
-                        grey = a * np.float32(colour[0])
-                    else:
-                        grey += a * np.float32(colour[0]) if colour[0] != 1 else a
-                else:
-                    target += a[:, :, None] * colour.astype(np.float32)
-            if grey is not None:
-                target += grey[:, :, None]
+            if out is not None:
+                _weighted_sum(out[rs], [(term[which][rs], wgt) for term, wgt in zip(terms, weights)
+                                        if term[which] is not None],
+                              None if base is None or base[which] is None else base[which][rs])
 
     _banded(h, run)
     return out_t, out_s
 
 
+def _weighted_sum(target, items, base):
+    """target (n, w, 3) = base + Σ a·(r, g, b) over items (a (n, w), (r, g, b)), without (n, w, 3) temporaries.
+
+    Grey weights add into one plane, coloured ones into three planes, merged
+    once into the interleaved target (numpy's broadcasting of an (n, w, 1)
+    array against 3 channels walks an inner loop of length 3: 8x slower).
+    """
+    grey, planes = None, None
+    for a, (r, g, b) in items:
+        if r == g == b:
+            if grey is None:
+                grey = cv2.multiply(a, r)
+            else:
+                cv2.scaleAdd(a, r, grey, dst=grey)
+    for a, wgt in items:
+        if wgt[0] == wgt[1] == wgt[2]:
+            continue
+        if planes is None:
+            planes = [cv2.multiply(a, c) if grey is None else cv2.scaleAdd(a, c, grey) for c in wgt]
+        else:
+            for plane, c in zip(planes, wgt):
+                cv2.scaleAdd(a, c, plane, dst=plane)
+    if planes is None and grey is not None:
+        planes = [grey] * 3
+    if planes is None:
+        if base is None:
+            target[...] = 0
+        else:
+            np.copyto(target, base)
+        return
+    cv2.merge(planes, dst=target)
+    if base is not None:
+        cv2.add(target, base, dst=target)
+
+
+#: ln of the smallest highlight kept: max(R_z, 0)^p below e^−60 ≈ 1e−26 is 0 (exp of less is slow:
+#: OpenCV's exp takes a scalar path where its result underflows to a denormal or 0).
+_LOG_FLOOR = -60.0
+_TINY = float(np.exp(np.float32(_LOG_FLOOR))) * 2
+
+
 def _power(x, p):
-    """x**p for x ≥ 0, by repeated squaring when p is a whole number (exact, fast)."""
-    if p == int(p) and 0 < p <= 4096:
-        p = int(p)
-        result = None
-        base = x
-        while True:
-            if p & 1:
-                result = base.copy() if result is None else result * base
-            p >>= 1
-            if not p:
-                return result
-            base = base * base
-    return np.power(x, np.float32(p))
+    """x**p in place for x (any sign: max(x, 0) is taken), p > 0, float32.
+
+    exp(p·ln x) by OpenCV, five passes whatever p (repeated squaring takes
+    2·log2(p) passes of numpy: 14 for p = 200); results under 1e−26 are 0.
+    The relative error is ≈ p·|ln x|·6e−8 (7e−7 at p = 200 where x^p = 1e−3),
+    like the float32 rounding of x itself.
+
+    Examples
+    --------
+    >>> x = np.array([[-0.5, 0.0, 0.5, 0.9, 1.0]], np.float32)
+    >>> [round(float(v), 6) for v in _power(x, 3)[0]]
+    [0.0, 0.0, 0.125, 0.729, 1.0]
+    """
+    cv2.max(x, 0.0, dst=x)
+    cv2.log(x, dst=x)  # −inf at 0
+    cv2.multiply(x, float(p), dst=x)
+    cv2.max(x, _LOG_FLOOR, dst=x)
+    cv2.exp(x, dst=x)
+    cv2.threshold(x, _TINY, 0, cv2.THRESH_TOZERO, dst=x)
+    return x
 
 
 def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
@@ -336,26 +386,23 @@ def shaded_painting(inp, T, alpha_rgb):
     alpha = np.empty((h, w), np.float32)
 
     def run(rs):
-        d, t = inp.dark[rs], T[rs]
-        out = rgb[rs]
-        np.subtract(inp.bright[rs], d, out=out)
-        out *= t
-        out += d
-        mean = t[:, :, 0] + t[:, :, 1]
-        mean += t[:, :, 2]
-        mean *= np.float32(1 / 3)
-        np.clip(mean, 0, 1, out=mean)
-        a = alpha[rs]
-        da = inp.dark_alpha[rs]
-        np.subtract(inp.bright_alpha[rs], da, out=a)
-        a *= mean
-        a += da
+        t, out, a = T[rs], rgb[rs], alpha[rs]
+        cv2.multiply(inp.span[rs], t, dst=out)  # S = D + (B − D)·T
+        cv2.add(out, inp.dark[rs], dst=out)
+        cv2.transform(t, _MEAN, dst=a)  # clamp(mean T, 0, 1)
+        np.clip(a, 0, 1, out=a)
+        cv2.multiply(inp.alpha_span[rs], a, dst=a)
+        cv2.add(a, inp.dark_alpha[rs], dst=a)
         if inp.control is not None:
-            a *= alpha_control(inp.control[rs], alpha_rgb)
+            cv2.multiply(a, alpha_control(inp.control[rs], alpha_rgb), dst=a)
         np.clip(a, 0, 1, out=a)
 
     _banded(h, run)
     return rgb, alpha
+
+
+#: The mean of three channels, for cv2.transform.
+_MEAN = np.full((1, 3), 1 / 3)
 
 
 def light_centre_shift(lights, gain, at, layer_hw):
