@@ -139,8 +139,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size", choices=SIZES, default="1080p")
     ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--compare", metavar="REV",
-                    help="also time render/ of this git revision (e.g. main), interleaved with the working one")
+    ap.add_argument("--compare", metavar="REV", action="append", default=[],
+                    help="also time render/ of this git revision (e.g. main), interleaved with the working "
+                         "one (repeatable)")
     args = ap.parse_args()
     h, w = SIZES[args.size]
     inputs = make_inputs(h, w)
@@ -148,7 +149,7 @@ def main():
     if args.compare:
         from _revision import render_at
 
-        implementations.append(render_at(args.compare))
+        implementations += [render_at(rev) for rev in args.compare]
     print(f"painted shading, {w}x{h} layer, best of {args.repeat}; load average {os.getloadavg()}, "
           f"{os.cpu_count()} CPUs")
     print(f"{'case':38s} {'cold':>9s} {'warm render':>12s} {'warm shading':>13s} {'(CPU time)':>12s} "

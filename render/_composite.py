@@ -404,12 +404,13 @@ class Compositor:
             return self._cached("lights-but-one", geometry + (k, rest), build)
 
         def build():
-            T, spec = _shading.bright_weight(inputs, p["lights"], at=p["at"], layer_hw=lay.hw, style=p["style"],
-                                             shininess=p["shininess"], specular=p["specular"], shadows=shadows,
-                                             terms=term, others=others)
-            result = _Shading(inputs.region, T, spec)
+            out = _shading.bright_weight(inputs, p["lights"], at=p["at"], layer_hw=lay.hw, style=p["style"],
+                                         shininess=p["shininess"], specular=p["specular"], shadows=shadows,
+                                         terms=term, others=others,
+                                         alpha_rgb=p["alpha_rgb"] if self.dark is not None else None)
+            result = _Shading(inputs.region, *out[:2])
             if self.dark is not None:
-                result.rgb, result.alpha = _shading.shaded_painting(inputs, T, p["alpha_rgb"])
+                result.rgb, result.alpha = out[2:]  # S and α_FI, from the same pass
             return result
 
         return self._cached("shading", key, build)
@@ -567,8 +568,7 @@ class Compositor:
         """The highlight Σ colourᵢ·Iᵢ·max(Rᵢ_z, 0)^p over the coverage box, or None (docs/format.md §8)."""
         if not (p["specular"] and any(light.specular for light in p["lights"])):
             return None
-        shading = self._shading(lay, p)
-        return shading.spec[lay.within(lay.box, shading.region)]
+        return self._shading(lay, p).spec  # over the coverage box (ShadingInputs.lit_box)
 
     def _lookup_environment(self, lay, p):
         he, we = self.environment.shape[:2]

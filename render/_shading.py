@@ -15,15 +15,18 @@ The artist paints the object twice, *dark* (D, as if unlit) and *bright*
 - specular (optional): colourᵢ·Iᵢ·shadowᵢ·max(Rᵢ_z, 0)^p with
   Rᵢ = 2(n·l)n − l, added to EI(R) so that the Fresnel weight carries it.
 
-Everything is float32 and evaluated in bands of rows on two threads (numpy
-releases the GIL; a band fits in the cache), so that a light dragged over a
-1080p layer costs a few tens of milliseconds. :class:`render.Compositor`
-caches the inputs (normals, crops) per placement and the result per lights,
-so that dragging `a` reuses the shading and dragging a light recomputes only
-this.
+Everything is float32, one pass of OpenCV calls over bands of rows on two
+threads (OpenCV releases the GIL; a band's arrays stay in the processor's
+cache from the lights' terms to S), into arrays recycled from earlier renders,
+so that a light dragged over a 1080p layer costs a few tens of milliseconds.
+:class:`render.Compositor` caches the inputs (normals, crops) per placement
+and the result per lights, so that dragging `a` reuses the shading and
+dragging a light recomputes only this.
 """
 
 import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import cv2
@@ -44,6 +47,48 @@ def _pool():
         _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)),
                                    thread_name_prefix="shapemaps-shading")
     return _POOL
+
+
+class _Recycler:
+    """Hands out float32 arrays, reusing those that nothing references any more.
+
+    A light drag makes six new frame-sized arrays per render (T, the highlight,
+    S, α_FI and the moved light's two terms) while the Compositor's cache lets
+    go of as many: fresh memory is zeroed by the kernel page by page on its
+    first write, which costs more than the arithmetic written into it. An
+    array is reused when the recycler holds its only reference
+    (``sys.getrefcount``; a view keeps its base referenced), so no array that
+    a cache, a caller or a view still holds is ever handed out again. At most
+    :data:`IDLE` unreferenced arrays are kept.
+    """
+
+    IDLE = 8
+
+    def __init__(self):
+        self._arrays = []
+        self._lock = threading.Lock()
+
+    def empty(self, shape):
+        shape = tuple(int(n) for n in shape)
+        with self._lock:
+            idle = 0
+            for a in self._arrays:  # not enumerate: its reused tuple would hold a reference
+                if sys.getrefcount(a) == 3:  # the list, `a` and getrefcount's argument
+                    if a.shape == shape:
+                        return a
+                    idle += 1
+            out = np.empty(shape, np.float32)
+            if idle >= self.IDLE:  # drop the oldest unreferenced array
+                for i in range(len(self._arrays)):
+                    if sys.getrefcount(self._arrays[i]) == 2:  # the list and the argument
+                        del self._arrays[i]
+                        break
+            self._arrays.append(out)
+            return out
+
+
+_RECYCLER = _Recycler()
+_empty = _RECYCLER.empty
 
 
 def alpha_control(rgb, alpha_rgb):
@@ -107,6 +152,8 @@ class ShadingInputs:
         bright − dark and alpha(bright) − alpha(dark).
     control : (h, w, 3) float32 or None
         The alpha-control image.
+    lit_box : (slice, slice) or None
+        The bounding box of c > 0 in the region: where highlights can be.
     """
 
     def __init__(self, lay, region, shape, w, dark, bright, control):
@@ -114,7 +161,11 @@ class ShadingInputs:
         data = shape.data[rows[:, None], cols[None, :]]
         x, y, self.c = (np.ascontiguousarray(data[:, :, k]) for k in (0, 1, 3))
         self.nx, self.ny, self.nz = normal_field(x, y, self.c, w)
-        self.inside = None if (self.c > 0).all() else (self.c > 0).astype(np.float32)
+        covered = self.c > 0
+        self.inside = None if covered.all() else covered.astype(np.float32)
+        # the highlight lives where c > 0: it is computed over this box of the region only
+        lit_r, lit_c = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
+        self.lit_box = (slice(lit_r[0], lit_r[-1] + 1), slice(lit_c[0], lit_c[-1] + 1)) if lit_r.size else None
         h, wd = lay.hw
         m = np.float32(lay.m)
         r0, c0 = lay.origin
@@ -160,14 +211,14 @@ def _banded(h, run):
             run(rs)
 
 
-def _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shadow, out_b, out_s):
-    """bᵢ·attenᵢ·shadowᵢ (and max(Rᵢ_z, 0)^p·shadowᵢ) of one light for rows `rs`.
+def _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, shadow, term):
+    """bᵢ·attenᵢ·shadowᵢ (and max(Rᵢ_z, 0)^p·shadowᵢ over the lit box) of one light for rows `rs`.
 
     Every step is one pass of OpenCV (or numpy) into a buffer of the band:
     no temporaries beyond two scratch arrays of the band's size.
     """
     nx, ny, nz = inp.nx[rs], inp.ny[rs], inp.nz[rs]
-    b = out_b[rs]
+    b = term.b[rs]
     cos = np.empty_like(b)
     inv = None
     if light.kind == "point":
@@ -202,60 +253,56 @@ def _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shad
         cv2.divide(b, att, dst=b)
     if shadow is not None:
         cv2.multiply(b, shadow[rs], dst=b)
-    if want_spec:
-        rz = out_s[rs]  # R_z = 2(n·l)n_z − l_z, then max(R_z, 0)^p in place
-        cv2.multiply(cos, nz, dst=rz, scale=2)
-        if inv is not None:
-            cv2.scaleAdd(inv, -lz, rz, dst=rz)
-        else:
-            cv2.subtract(rz, dz, dst=rz)
-        _power(rz, shininess)
-        if inp.inside is not None:
-            cv2.multiply(rz, inp.inside[rs], dst=rz)  # a highlight only where there is an object
-        if shadow is not None:
-            cv2.multiply(rz, shadow[rs], dst=rz)
+    if term.spec is None:
+        return
+    band, lit = _lit_rows(inp, rs)
+    if band is None:
+        return
+    rz = term.spec[lit]  # R_z = 2(n·l)n_z − l_z, then max(R_z, 0)^p in place
+    cv2.multiply(cos[band], nz[band], dst=rz, scale=2)
+    if inv is not None:
+        cv2.scaleAdd(inv[band], -lz, rz, dst=rz)
+    else:
+        cv2.subtract(rz, dz, dst=rz)
+    _power(rz, shininess)
+    full = (slice(rs.start + band[0].start, rs.start + band[0].stop), band[1])  # in the region
+    if inp.inside is not None:
+        cv2.multiply(rz, inp.inside[full], dst=rz)  # a highlight only where there is an object
+    if shadow is not None:
+        cv2.multiply(rz, shadow[full], dst=rz)
 
 
-def light_term(inp, light, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False, shadow=None):
-    """One light's colourless weight bᵢ·attenᵢ·shadowᵢ and its highlight over a region.
+def _lit_rows(inp, rs):
+    """The part of band `rs` in the lit box: (relative to the band, relative to the box), or (None, None)."""
+    box = inp.lit_box
+    if box is None:
+        return None, None
+    r0, r1 = max(rs.start, box[0].start), min(rs.stop, box[0].stop)
+    if r0 >= r1:
+        return None, None
+    return ((slice(r0 - rs.start, r1 - rs.start), box[1]),
+            (slice(r0 - box[0].start, r1 - box[0].start), slice(None)))
 
-    Returns
-    -------
-    b : (h, w) float32
-    spec : (h, w) float32 or None
-        max(Rᵢ_z, 0)^p·shadowᵢ, when `specular` and the light makes highlights.
+
+class _Term:
+    """One light's arrays, or a sum of them: b (or T), and the highlight over the lit box.
+
+    Made empty by a cache's build and filled by the one banded pass of
+    :func:`bright_weight`; `ready` once filled (a pass interrupted leaves it
+    unready, and the next pass fills it again).
     """
-    lo, hi = style
+
+    def __init__(self, b, spec):
+        self.b, self.spec, self.ready = b, spec, False
+
+
+def _empty_term(inp, channels, spec):
     h, w = inp.shape
-    want_spec = bool(specular) and light.specular
-    out_b = np.empty((h, w), np.float32)
-    out_s = np.empty((h, w), np.float32) if want_spec else None
-    _banded(h, lambda rs: _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, want_spec, shadow,
-                                      out_b, out_s))
-    return out_b, out_s
-
-
-def combine_terms(terms, lights, shape, base=None):
-    """T = Σ bᵢ·colourᵢ·Iᵢ and the highlight Σ specᵢ·colourᵢ·Iᵢ, (h, w, 3) float32 each.
-
-    `base`, a (T, spec) pair from an earlier call (e.g. the sum over the other
-    lights), is added to the sums.
-    """
-    h, w = shape
-    has_spec = any(s is not None for _, s in terms) or (base is not None and base[1] is not None)
-    out_t = np.empty((h, w, 3), np.float32)
-    out_s = np.empty((h, w, 3), np.float32) if has_spec else None
-    weights = [tuple(float(v) * float(light.intensity) for v in light.colour) for light in lights]
-
-    def run(rs):
-        for which, out in ((0, out_t), (1, out_s)):
-            if out is not None:
-                _weighted_sum(out[rs], [(term[which][rs], wgt) for term, wgt in zip(terms, weights)
-                                        if term[which] is not None],
-                              None if base is None or base[which] is None else base[which][rs])
-
-    _banded(h, run)
-    return out_t, out_s
+    shape = (h, w) if channels == 1 else (h, w, channels)
+    box = inp.lit_box
+    has_spec = spec and box is not None
+    lit = (box[0].stop - box[0].start, box[1].stop - box[1].start) + shape[2:]
+    return _Term(_empty(shape), _empty(lit) if has_spec else None)
 
 
 def _weighted_sum(target, items, base):
@@ -266,12 +313,12 @@ def _weighted_sum(target, items, base):
     array against 3 channels walks an inner loop of length 3: 8x slower).
     """
     grey, planes = None, None
-    for a, (r, g, b) in items:
-        if r == g == b:
+    for a, wgt in items:
+        if wgt[0] == wgt[1] == wgt[2]:
             if grey is None:
-                grey = cv2.multiply(a, r)
+                grey = cv2.multiply(a, wgt[0])
             else:
-                cv2.scaleAdd(a, r, grey, dst=grey)
+                cv2.scaleAdd(a, wgt[0], grey, dst=grey)
     for a, wgt in items:
         if wgt[0] == wgt[1] == wgt[2]:
             continue
@@ -293,38 +340,46 @@ def _weighted_sum(target, items, base):
         cv2.add(target, base, dst=target)
 
 
-#: ln of the smallest highlight kept: max(R_z, 0)^p below e^−60 ≈ 1e−26 is 0 (exp of less is slow:
-#: OpenCV's exp takes a scalar path where its result underflows to a denormal or 0).
+#: ln of the smallest highlight kept: max(R_z, 0)^p below e^−60 ≈ 1e−26 is 0.
 _LOG_FLOOR = -60.0
-_TINY = float(np.exp(np.float32(_LOG_FLOOR))) * 2
+#: R_z is raised to at least this before its logarithm: OpenCV's log of 0 (−inf) is 15x slower
+#: than of a number, and its exp of anything under −87 (a denormal or 0) 60x slower.
+_TINY = 1e-30
 
 
 def _power(x, p):
     """x**p in place for x (any sign: max(x, 0) is taken), p > 0, float32.
 
-    exp(p·ln x) by OpenCV, five passes whatever p (repeated squaring takes
-    2·log2(p) passes of numpy: 14 for p = 200); results under 1e−26 are 0.
-    The relative error is ≈ p·|ln x|·6e−8 (7e−7 at p = 200 where x^p = 1e−3),
-    like the float32 rounding of x itself.
+    exp(p·ln x) by OpenCV, six passes whatever p (repeated squaring takes
+    2·log2(p) passes of numpy: 14 for p = 200); results under 1e−26 and
+    those of x ≤ 1e−30 are 0. The relative error is ≈ p·|ln x|·6e−8
+    (7e−7 at p = 200 where x^p = 1e−3), like the float32 rounding of x itself.
 
     Examples
     --------
     >>> x = np.array([[-0.5, 0.0, 0.5, 0.9, 1.0]], np.float32)
-    >>> [round(float(v), 6) for v in _power(x, 3)[0]]
+    >>> [round(float(v), 6) for v in _power(x.copy(), 3)[0]]
     [0.0, 0.0, 0.125, 0.729, 1.0]
+    >>> [round(float(v), 6) for v in _power(x.copy(), 0.5)[0]]
+    [0.0, 0.0, 0.707107, 0.948683, 1.0]
     """
-    cv2.max(x, 0.0, dst=x)
-    cv2.log(x, dst=x)  # −inf at 0
+    floor = max(float(p) * float(np.log(np.float32(_TINY))), _LOG_FLOOR)
+    cv2.max(x, _TINY, dst=x)
+    cv2.log(x, dst=x)
     cv2.multiply(x, float(p), dst=x)
-    cv2.max(x, _LOG_FLOOR, dst=x)
+    cv2.max(x, floor, dst=x)
     cv2.exp(x, dst=x)
-    cv2.threshold(x, _TINY, 0, cv2.THRESH_TOZERO, dst=x)
+    cv2.threshold(x, float(np.exp(np.float32(floor))) * 1.001, 0, cv2.THRESH_TOZERO, dst=x)
     return x
 
 
 def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.0, specular=False,
-                  shadows=None, terms=None, others=None):
+                  shadows=None, terms=None, others=None, alpha_rgb=None):
     """The bright weight T (docs/format.md §8) and, with `specular`, the highlight over a region.
+
+    One banded pass over the rows computes the lights' terms that are not
+    cached, T, the highlight and (with `alpha_rgb`) the shaded painting, so
+    that each band's arrays are reused while they are in the processor's cache.
 
     Parameters
     ----------
@@ -340,37 +395,78 @@ def bright_weight(inp, lights, *, at, layer_hw, style=(0.0, 1.0), shininess=200.
     shadows : sequence of (h, w) float32 arrays or None, optional
         Per-light multipliers (shadowᵢ of docs/format.md §8); None or a None entry is 1.
     terms : callable, optional
-        terms(i, light, build) -> (b, spec): where the per-light terms come from
+        terms(i, light, build) -> term: where the per-light terms come from
         (a cache; :class:`render.Compositor` keeps them so that dragging one light
         recomputes that light alone). Default: build each.
     others : callable, optional
-        others(k, build) -> (T, spec) of every light but light k (a cache): when
+        others(k, build) -> the sum over every light but light k (a cache): when
         exactly light k was rebuilt, T is that plus light k's term alone.
+    alpha_rgb : (float, float, float), optional
+        With paintings in `inp`: also S and α_FI (:func:`shaded_painting`).
 
     Returns
     -------
     T : (h, w, 3) float32
-    spec : (h, w, 3) float32 or None
+    spec : (bh, bw, 3) float32 or None
+        Over the lit box (``inp.lit_box``, the bounding box of c > 0); None
+        without specular lights or covered pixels.
+    rgb, alpha : (h, w, 3), (h, w) float32
+        Only with `alpha_rgb` and paintings.
     """
+    lo, hi = style
     shadows = shadows or [None] * len(lights)
-    built, rebuilt = [], []
+    built, pending = [], []
     for i, light in enumerate(lights):
-        def build(light=light, shadow=shadows[i], i=i):
-            rebuilt.append(i)
-            return light_term(inp, light, at=at, layer_hw=layer_hw, style=style, shininess=shininess,
-                              specular=specular, shadow=shadow)
-        built.append(build() if terms is None else terms(i, light, build))
-    if others is not None and len(lights) > 1 and len(rebuilt) == 1:
+        want = bool(specular) and light.specular
+
+        def build(want=want):
+            return _empty_term(inp, 1, want)
+
+        term = build() if terms is None else terms(i, light, build)
+        if not term.ready:
+            pending.append((light, shadows[i], term))
+        built.append(term)
+    weights = [tuple(float(v) * float(light.intensity) for v in light.colour) for light in lights]
+    has_spec = any(t.spec is not None for t in built)
+    items = list(zip(built, weights))
+    base = pending_base = None
+    if others is not None and len(lights) > 1 and len(pending) == 1:
         # one light moved (a drag): the others' sum comes from the cache, then this light is added
-        k = rebuilt[0]
-        rest = [j for j in range(len(lights)) if j != k]
-        base = others(k, lambda: combine_terms([built[j] for j in rest], [lights[j] for j in rest], inp.shape))
-        out_t, out_s = combine_terms([built[k]], [lights[k]], inp.shape, base=base)
-    else:
-        out_t, out_s = combine_terms(built, lights, inp.shape)
-    if specular and out_s is None:
-        out_s = np.zeros_like(out_t) if any(light.specular for light in lights) else None
-    return out_t, out_s
+        k = next(i for i, t in enumerate(built) if t is pending[0][2])
+        base = others(k, lambda: _empty_term(inp, 3, has_spec))
+        if not base.ready:  # built now, in the same pass
+            pending_base = (base, items[:k] + items[k + 1:])
+        items = [items[k]]
+    h, w = inp.shape
+    out = _empty_term(inp, 3, has_spec)
+    T, lit_spec = out.b, out.spec
+    paint = alpha_rgb is not None and inp.span is not None
+    rgb = _empty((h, w, 3)) if paint else None
+    alpha = _empty((h, w)) if paint else None
+
+    def run(rs):
+        for light, shadow, term in pending:
+            _light_band(inp, rs, light, at, layer_hw, lo, hi, shininess, shadow, term)
+        _, lit = _lit_rows(inp, rs)
+        if pending_base is not None:
+            total, rest = pending_base
+            _weighted_sum(total.b[rs], [(t.b[rs], wgt) for t, wgt in rest], None)
+            if total.spec is not None and lit is not None:
+                _weighted_sum(total.spec[lit], [(t.spec[lit], wgt) for t, wgt in rest if t.spec is not None], None)
+        _weighted_sum(T[rs], [(t.b[rs], wgt) for t, wgt in items], None if base is None else base.b[rs])
+        if lit_spec is not None and lit is not None:
+            # (a sum cached while no light had a highlight has none: light k's switch is not in its key)
+            _weighted_sum(lit_spec[lit], [(t.spec[lit], wgt) for t, wgt in items if t.spec is not None],
+                          None if base is None or base.spec is None else base.spec[lit])
+        if paint:
+            _paint_band(inp, rs, T, alpha_rgb, rgb, alpha)
+
+    _banded(h, run)
+    for _, _, term in pending:
+        term.ready = True
+    if pending_base is not None:
+        pending_base[0].ready = True
+    return (T, lit_spec, rgb, alpha) if paint else (T, lit_spec)
 
 
 def shaded_painting(inp, T, alpha_rgb):
@@ -384,21 +480,21 @@ def shaded_painting(inp, T, alpha_rgb):
     h, w = inp.shape
     rgb = np.empty((h, w, 3), np.float32)
     alpha = np.empty((h, w), np.float32)
-
-    def run(rs):
-        t, out, a = T[rs], rgb[rs], alpha[rs]
-        cv2.multiply(inp.span[rs], t, dst=out)  # S = D + (B − D)·T
-        cv2.add(out, inp.dark[rs], dst=out)
-        cv2.transform(t, _MEAN, dst=a)  # clamp(mean T, 0, 1)
-        np.clip(a, 0, 1, out=a)
-        cv2.multiply(inp.alpha_span[rs], a, dst=a)
-        cv2.add(a, inp.dark_alpha[rs], dst=a)
-        if inp.control is not None:
-            cv2.multiply(a, alpha_control(inp.control[rs], alpha_rgb), dst=a)
-        np.clip(a, 0, 1, out=a)
-
-    _banded(h, run)
+    _banded(h, lambda rs: _paint_band(inp, rs, T, alpha_rgb, rgb, alpha))
     return rgb, alpha
+
+
+def _paint_band(inp, rs, T, alpha_rgb, rgb, alpha):
+    t, out, a = T[rs], rgb[rs], alpha[rs]
+    cv2.multiply(inp.span[rs], t, dst=out)  # S = D + (B − D)·T
+    cv2.add(out, inp.dark[rs], dst=out)
+    cv2.transform(t, _MEAN, dst=a)  # clamp(mean T, 0, 1)
+    np.clip(a, 0, 1, out=a)
+    cv2.multiply(inp.alpha_span[rs], a, dst=a)
+    cv2.add(a, inp.dark_alpha[rs], dst=a)
+    if inp.control is not None:
+        cv2.multiply(a, alpha_control(inp.control[rs], alpha_rgb), dst=a)
+    np.clip(a, 0, 1, out=a)
 
 
 #: The mean of three channels, for cv2.transform.

@@ -79,6 +79,31 @@ def test_general_shading_matches_the_oracle():
     assert np.abs(passes["specular"] - spec).max() <= 5e-6
 
 
+def test_paintings_wider_than_the_object_match_the_oracle_also_while_a_light_is_dragged():
+    # the highlight is computed over the coverage's box only, T and S over the whole painting
+    rng = np.random.default_rng(5)
+    sm = np.zeros((40, 44, 4), np.float32)
+    sm[9:33, 12:36] = ball(24)  # a ball 24 px across, with a margin of c = 0 round it
+    dark = rng.uniform(0, 1, (40, 44, 4)).astype(np.float32)
+    bright = rng.uniform(0, 1, (40, 44, 4)).astype(np.float32)
+    params = dict(w=0.8, specular=True, shininess=30)
+    comp = render.Compositor(sm, np.zeros((40, 44, 3), np.float32), dark=dark, bright=bright)
+    for x in (6, 20, 38):  # the first render builds every light, the next ones drag light 0
+        lights = [render.Light(at=(x, 8), height=0.5, colour=(1, 0.7, 0.4)), render.Light(at=(30, 35), height=0.3),
+                  render.Light(kind="directional", direction=(-0.5, 0.3, 1), intensity=0.5)]
+        passes = comp.render_passes(lights=lights, **params, **FLAT)
+        want = oracle_shade(sm, [{**l.to_dict(), "at": l.at, "direction": l.direction} for l in lights],
+                            dark=dark, bright=bright, w=0.8, shininess=30)
+        # measured: T 2.5e-7, S 2.4e-7, alpha 1.8e-7; specular 5.8e-6 (float32's n·l times p: the
+        # earlier repeated squaring gave 6.1e-6 here), bounded as in the specular test below
+        assert np.abs(passes["bright_weight"] - want["T"]).max() <= 2e-6
+        assert np.abs(passes["diffuse"] - want["S"]).max() <= 2e-6
+        assert np.abs(passes["alpha"] - want["alpha"]).max() <= 2e-6
+        assert np.abs(passes["specular"] - want["spec"] * sm[..., 3:]).max() <= 2e-7 * 30 + 1e-6
+    assert "lights-but-one" in comp._cache  # the drag path was taken
+
+
+
 def test_point_light_moved_right_brightens_the_right_side():
     sm = ball()
     left = shaded(sm, ["point:8,24,0.3"], plain(48, 0.0), plain(48, 1.0))["composite"][..., 0]
@@ -268,3 +293,35 @@ def test_dragging_one_of_several_lights_gives_the_fresh_result():
         # measured: max |diff| 0 (the drag path is taken: "lights-but-one" is in the cache)
         for name in ("composite", "bright_weight", "specular"):
             assert np.abs(a[name] - b[name]).max() <= 1e-6
+
+
+def test_a_dragged_light_that_gains_its_highlight_gives_the_fresh_result():
+    # the others' sum was cached while no light had a highlight; then the dragged light turns its on
+    sm = ball()
+    params = dict(specular=True, shininess=30, **FLAT)
+    comp = render.Compositor(sm, GREY, dark=plain(48, 0.1), bright=plain(48, 0.9))
+    other = "point:30,40,0.3:specular=off"
+    for light in ("point:10,10,0.5:specular=off", "point:14,10,0.5:specular=off", "point:18,10,0.5"):
+        a = comp.render_passes(lights=[light, other], **params)
+    fresh = render.Compositor(sm, GREY, dark=plain(48, 0.1), bright=plain(48, 0.9))
+    b = fresh.render_passes(lights=[light, other], **params)
+    # measured: max |diff| 0
+    for name in ("composite", "bright_weight", "specular"):
+        assert np.abs(a[name] - b[name]).max() <= 1e-6
+    assert b["specular"].max() > 0.5
+
+
+def test_recycled_arrays_are_only_those_nothing_holds():
+    recycler = _shading._Recycler()
+    held = recycler.empty((4, 5))
+    view = recycler.empty((4, 5))[1:]  # a view holds its base
+    first = recycler.empty((4, 5))
+    assert first is not held and first is not view.base
+    first_id = id(first)
+    del first  # now nothing holds it: it is handed out again
+    again = recycler.empty((4, 5))
+    assert id(again) == first_id and len(recycler._arrays) == 3
+    for n in range(20):  # unreferenced arrays of other shapes are let go beyond IDLE of them
+        recycler.empty((3, 3 + n))
+    assert len(recycler._arrays) <= 3 + recycler.IDLE + 1
+    assert any(a is held for a in recycler._arrays) and any(a is again for a in recycler._arrays)
