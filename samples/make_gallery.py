@@ -56,6 +56,22 @@ GALLERY = {
                       "strip:15,420,200,440",
                       "painted shading (docs/shading.md): the same painted bottle under a light at its left, "
                       "above it and at its right, cropped"),
+    "blend_modes": ([f"shapecomp samples/bottle/shape.png -f samples/bottle/foreground.png --blend {m} "
+                     f"-o out/blend_{m}.png" for m in ("normal", "multiply", "screen", "difference")],
+                    "strip:15,420,200,440",
+                    "blend modes (docs/blend.md): the same glass and label over the same photograph, "
+                    "`--blend` normal, multiply, screen and difference, cropped"),
+    "environment_illumination": ([
+        "shapecomp samples/bottle/shape.png -b samples/bottle/bright.png --a 0 --no-reflection -o out/painting.png",
+        "shapecomp samples/bottle/shape.png -b samples/bottle/bright.png --a 0 --mirror --gloss 12 "
+        "--reflection-blend multiply -o out/lit_by_studio.png",
+        "shapecomp samples/bottle/shape.png -b samples/bottle/bright.png -e samples/backgrounds/astronaut.png "
+        "--a 0 --mirror --gloss 20 --reflection-blend multiply -o out/lit_by_photo.png"],
+        "strip:15,420,200,440",
+        "environment illumination, as the paper suggests (a glossy reflection combined by multiplication; "
+        "docs/blend.md): the bright painting as the background, alone, then multiplied by the blurred "
+        "studio environment and by a blurred photograph seen along the shape map's normal (`--mirror`: "
+        "f = 1; `--a 0`: no refraction), cropped"),
 }
 
 

@@ -36,9 +36,9 @@ examples:
   shapecomp shots/*.png -b plates/plate_%04d.png -o comps/ --jobs 2
   shapecomp painting.ora -o result.ora --passes passes/
   shapecomp result.ora --a 0.2 -o again.psd       # a result file is a painting again
-  shapecomp samples/sphere/shape.png -b photo.jpg --at 120,40 --blend screen -o screened.png
-  shapecomp samples/bottle/shape.png -b painted.png --a 0 --mirror --gloss 12 --reflection-blend multiply \\
-      -o lit_by_environment.png                   # the environment illuminates what shows through
+  shapecomp samples/bottle/shape.png -f samples/bottle/foreground.png --blend multiply -o multiplied.png
+  shapecomp samples/bottle/shape.png -b samples/bottle/bright.png --a 0 --mirror --gloss 12 \\
+      --reflection-blend multiply -o lit.png      # the blurred environment illuminates the painting
   shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
       --light point:150,60,0.6 --specular --env-follows-light -o lit.png
   shapecomp samples/bottle/shape.png --dark samples/bottle/dark.png --bright samples/bottle/bright.png \\
