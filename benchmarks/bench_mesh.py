@@ -1,12 +1,21 @@
 """mesh2shapemap speed: a 131k-face torus knot at 1024², 2x2 samples.
 
     python benchmarks/bench_mesh.py [--repeat N] [--size 1024] [--no-raster]
+    python benchmarks/bench_mesh.py --two-sided [--repeat 5]   # issue 18: within 1.2x of one-sided
 
 Prints the end-to-end time (read the mesh file, trace, shade, write a 16-bit
 PNG) per backend, median of N, and the ray rates of Embree and of trimesh's
 pure-Python engine side by side; the pure-Python engine is timed on a slice of
 the same rays and its full-job time extrapolated from its rate.
+
+``--two-sided`` times instead the Embree run end to end with and without the
+back map (``two_sided=True``, writing ``map.png`` and ``map_back.png``), in
+turn (one-sided, two-sided, one-sided, ...) so that load changes hit both
+alike, and prints the ratio beside the issue's target (1.2x), with the CPU
+time and the load average.
 """
+
+import os
 
 import argparse
 import statistics
@@ -50,8 +59,11 @@ def main(argv=None):
     p.add_argument("--size", type=int, default=1024)
     p.add_argument("--samples", type=int, default=2)
     p.add_argument("--no-raster", action="store_true")
+    p.add_argument("--two-sided", action="store_true", help="one-sided vs --two-sided, in turn (issue 18)")
     args = p.parse_args(argv)
     warnings.simplefilter("ignore")  # a few grazing rays are counted, not news here
+    if args.two_sided:
+        return two_sided(args)
 
     mesh = torus_knot(segments=2048, sides=32)
     S, N = args.size, args.samples
@@ -94,6 +106,39 @@ def main(argv=None):
     est = len(origins) / r["triangle first"] + len(thick) / r["triangle all"]
     print(f"the same rays with trimesh's pure-Python engine: about {est:.0f} s "
           f"(Embree: {len(origins) / r['embree first'] + len(thick) / r['embree all']:.2f} s)")
+
+
+def two_sided(args):
+    mesh = torus_knot(segments=2048, sides=32)
+    S, N = args.size, args.samples
+    print(f"mesh: torus knot, {len(mesh.faces)} faces; image {S}x{S}, {N}x{N} samples; embree; "
+          f"{args.repeat} runs of each, in turn; load average {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        src, out = Path(tmp) / "knot.ply", Path(tmp) / "map.png"
+        mesh.export(src)
+
+        def one():
+            render.write_shapemap(out, mesh_to_shapemap(src, size=S, samples=N))
+
+        def two():
+            sm, back = mesh_to_shapemap(src, size=S, samples=N, two_sided=True)
+            render.write_back_map(render.back_map_path(out), back)
+            render.write_shapemap(out, sm)
+
+        times = {"one-sided": ([], []), "two-sided": ([], [])}
+        one(), two()  # warm
+        for _ in range(args.repeat):
+            for name, fn in (("one-sided", one), ("two-sided", two)):
+                t, c = time.perf_counter(), time.process_time()
+                fn()
+                times[name][0].append(time.perf_counter() - t)
+                times[name][1].append(time.process_time() - c)
+    med = {k: (statistics.median(w), statistics.median(c)) for k, (w, c) in times.items()}
+    for name, (w, c) in med.items():
+        print(f"{name:10s}: {w:6.2f} s wall, {c:6.2f} s CPU (median)")
+    print(f"two-sided / one-sided: {med['two-sided'][0] / med['one-sided'][0]:.2f}x wall, "
+          f"{med['two-sided'][1] / med['one-sided'][1]:.2f}x CPU (target: within 1.2x); "
+          f"load average now {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

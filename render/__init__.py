@@ -6,6 +6,8 @@ compositing equation and Fresnel. The commands that use it live in
 """
 
 from ._blend import BLEND_MODES, blend, blend_function
+from ._backmap import (BackMap, as_back_map, back_map_from_shapemap, back_map_path, decode_back_map,
+                       encode_back_map, read_back_map, write_back_map)
 from ._color import linear_to_srgb, srgb_to_linear
 from ._composite import DEFAULTS, REFLECTION_MODES, Compositor, composite, resolve_params
 from ._data import DEFAULT_BACKGROUND, DEFAULT_ENVIRONMENT, default_background, default_environment
@@ -53,6 +55,14 @@ __all__ = [
     "BLEND_MODES",
     "blend",
     "blend_function",
+    "BackMap",
+    "as_back_map",
+    "back_map_from_shapemap",
+    "back_map_path",
+    "decode_back_map",
+    "encode_back_map",
+    "read_back_map",
+    "write_back_map",
     "BlurPyramid",
     "DEFAULT_MAX_PIXELS",
     "ImageInfo",

@@ -26,6 +26,7 @@ from ._sample import EDGE_MODES
 from . import _blend as _modes  # blend modes (the name _blend is the linear mix below)
 from . import _shading
 from . import _shadows
+from . import _snell
 from ._snell import BACK_MODES, OPTICS_MODES, snell_lookups
 from . import _validate as V
 
@@ -201,6 +202,9 @@ class Compositor:
         (dark) or white (bright) with the given one's alpha.
     alpha_control : (h, w[, C]) array or path, optional
         Region image whose r, g, b take the opacities `alpha_rgb` (docs/format.md §8).
+    back_map : BackMap, (h, w, 4) array or path, optional
+        The object's back (render.read_back_map, docs/format.md "The back
+        map"): the Snell mode then refracts out through it (docs/snell.md).
 
     Examples
     --------
@@ -211,7 +215,7 @@ class Compositor:
     """
 
     def __init__(self, shape, background, environment=None, foreground=None, *, dark=None, bright=None,
-                 alpha_control=None):
+                 alpha_control=None, back_map=None):
         self.shape = as_shapemap(shape)
         self.shape_source = shape if isinstance(shape, (str, Path)) else None  # the mock3d profile reads it raw
         self.background, _ = split_alpha(_load(background, "background"))
@@ -241,6 +245,7 @@ class Compositor:
             control = self._layer_image(alpha_control, "alpha_control")
             rgb, _ = split_alpha(control)
             self.alpha_control = rgb if rgb.ndim == 3 else np.repeat(rgb[:, :, None], 3, axis=2)
+        self.back_map = _snell.check_back_map(back_map, self.shape)
         self._cache = {}
 
     def _layer_image(self, image, name):
@@ -774,7 +779,7 @@ class _Layout:
 
 
 def composite(shape, background, environment=None, foreground=None, *, dark=None, bright=None,
-              alpha_control=None, **params):
+              alpha_control=None, back_map=None, **params):
     """Composite a shape-mapped layer over a background (docs/format.md §4).
 
     Parameters
@@ -789,6 +794,9 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
         Painted shading (docs/format.md §8, docs/shading.md): the dark and bright
         paintings blended by `lights` into the foreground (not with
         `foreground`), and the region image of `alpha_rgb`.
+    back_map : BackMap, (h, w, 4) array or path, optional
+        Snell mode: the object's back (docs/format.md, "The back map"); the
+        ray leaves through it instead of through the mirrored front.
     a : float, default 0.5
         Index control in [−1, 1] (a = log2 η); set `ior` instead to give η.
     ior : float, optional
@@ -837,7 +845,7 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
         middle, layer shorter sides.
     back : {'mirror', 'flat'}
         Snell mode: the back surface is the front mirrored about the
-        mid-plane, or a plane.
+        mid-plane, or a plane (without a `back_map`).
     tint : (float, float, float), default (1, 1, 1)
         Tinted glass: the refracted background is multiplied by
         tint^(d·density) per channel (Beer–Lambert absorption through the
@@ -904,4 +912,4 @@ def composite(shape, background, environment=None, foreground=None, *, dark=None
     -0.0333
     """
     return Compositor(shape, background, environment, foreground, dark=dark, bright=bright,
-                      alpha_control=alpha_control).render(**params)
+                      alpha_control=alpha_control, back_map=back_map).render(**params)

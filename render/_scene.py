@@ -24,6 +24,7 @@ to front; each layer refracts the composite of everything behind it::
     bright = "bottle/bright.png"
     alpha_control = "bottle/regions.png"    # optional, with alpha_rgb = [r, g, b]
     style = [0.0, 1.0]
+    # back_map = "bunny_back.png"           # optional: the Snell mode's back (docs/snell.md)
     specular = true
     env_follows_light = 0.25
 
@@ -51,7 +52,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_LAYER_FILES = ("shape", "foreground", "environment", "gloss_map", "dark", "bright", "alpha_control")
+_LAYER_FILES = ("shape", "foreground", "environment", "gloss_map", "dark", "bright", "alpha_control", "back_map")
 
 
 @dataclass
@@ -65,6 +66,7 @@ class Layer:
     dark: Path = None
     bright: Path = None
     alpha_control: Path = None
+    back_map: Path = None
     params: dict = field(default_factory=dict)
 
 
@@ -199,5 +201,5 @@ def render_scene(scene):
             params["gloss"] = gloss_from_map(read_image(layer.gloss_map), params.get("gloss", 0.0))
         params.setdefault("lights", scene.lights)
         image = Compositor(layer.shape, image, env, layer.foreground, dark=layer.dark, bright=layer.bright,
-                           alpha_control=layer.alpha_control).render(**params)
+                           alpha_control=layer.alpha_control, back_map=layer.back_map).render(**params)
     return image

@@ -50,6 +50,9 @@ EZ_MIN = 0.05
 TZ_MIN = 1e-3
 #: Default number of lookups of the thickness map per method.
 DEFAULT_STEPS = {"fixed-point": 7, "march": 48}
+#: ... and with a back map: a torus knot's tube rims (the back's steepest slopes) need 10
+#: fixed-point iterations for p90 <= 2 px at 512² (8: 2.02, 10: 1.75, 16: 1.63 px; docs/snell.md).
+DEFAULT_STEPS_TWO_SIDED = {"fixed-point": 10, "march": 64}
 
 
 def schlick(cos, ior):
@@ -104,7 +107,8 @@ def _check(ior, object_depth, bg_distance, w, back, method):
 
 
 def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=None, w=0.5,
-                 back="mirror", cols=None, rows=None, method="fixed-point", steps=None, _prepared=None):
+                 back="mirror", back_map=None, cols=None, rows=None, method="fixed-point", steps=None,
+                 _prepared=None):
     """Where each pixel's eye ray meets the background, by Snell's law at both surfaces.
 
     Parameters
@@ -125,13 +129,21 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
         Normal flattening of docs/format.md §3, in (0, 1]; w = 1 when (x, y) are true normals.
     back : {'mirror', 'flat'}
         The back surface: the front mirrored about the mid-plane, or a plane.
+        Ignored with `back_map`.
+    back_map : BackMap or (h, w, 4) float32, optional
+        The object's back (render.BackMap: back normal x, y, front and back
+        depth in layer shorter sides from the layer plane), over the same
+        pixels: the ray enters at the front depth and leaves where it crosses
+        the back depth, through the back normal (two-sided mode). `object_depth`
+        then plays no part in the path; material is where both maps have it.
     cols, rows : (h, w) float32, optional
         Background pixel of each array pixel (default: the array indices).
     method : {'fixed-point', 'march'}
         How the crossing of the back surface is found (``back='mirror'``).
     steps : int, optional
-        Lookups of the thickness map: fixed-point iterations (default 7) or
-        uniform march steps (default 48, then one secant refinement).
+        Lookups of the thickness map: fixed-point iterations (default 7; 10
+        with a back map) or uniform march steps (default 48; 64 with a back
+        map; then one secant refinement).
 
     Returns
     -------
@@ -158,6 +170,12 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
       which the ray is out of the object), keeps the first sign change of
       f(s) = h₀ + h(p(s)) − s and refines it by one secant step.
 
+    With a back map, h₀ is the front depth at the entry pixel and h(p) is
+    minus the back depth (pixels; extended beyond the object by its nearest
+    covered pixel, so the rim's lookups see the rim's depth), and the
+    iteration starts from the straight chord through the entry pixel's own
+    back. Without one, the symmetric path is computed exactly as before.
+
     Measured on the exact glass ball (256², η = 1.5, D = 3; docs/snell.md),
     median / 90th-percentile error of the background coordinate:
     fixed-point 0.003 / 0.067 px with 7 or 8 lookups (0.005 / 0.71 with 4); the
@@ -183,24 +201,35 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
     if m is None:
         m = min(h_, w_)
     if steps is None:
-        steps = DEFAULT_STEPS[method]
+        steps = (DEFAULT_STEPS if back_map is None else DEFAULT_STEPS_TWO_SIDED)[method]
     if cols is None:
         cols = np.broadcast_to(np.arange(w_, dtype=np.float32)[None, :], d.shape)
     if rows is None:
         rows = np.broadcast_to(np.arange(h_, dtype=np.float32)[:, None], d.shape)
     out_c = np.array(cols, np.float32)
     out_r = np.array(rows, np.float32)
-    if ior == 1 or object_depth == 0:  # no interface (Schlick would still reflect at grazing angles)
+    if ior == 1 or (object_depth == 0 and back_map is None):  # no interface (Schlick would still reflect at grazing angles)
         return out_c, out_r, np.ones(d.shape, np.float32), np.zeros(d.shape, bool)
+    if back_map is not None:
+        prep = _prepare_two_sided(x, y, d, c, back_map, m) if _prepared is None else _prepared
+        return _lookup_bands(prep, out_c, out_r, dict(
+            eta=float(ior), half=0.0, plane=float(bg_distance * m), w=float(w), back="map", method=method,
+            steps=int(steps), hmax=prep["gmax"], hmap=prep["gmap"], xyc=prep["xyc"]), prep["front"])
     prep = _prepare(x, y, d, c) if _prepared is None else _prepared
-    covered, cov, xm, ym = prep["covered"], prep["cov"], prep["xm"], prep["ym"]
     half = object_depth * m / 2
     hmap = prep["dcov"] * np.float32(half)  # half thickness, pixels
     optics = dict(eta=float(ior), half=float(half), plane=float(bg_distance * m), w=float(w), back=back,
                   method=method, steps=int(steps), hmax=prep["dmax"] * half, hmap=hmap,
                   xyc=prep["xyc"] if back == "mirror" else None)
-    weight = np.ones(d.shape, np.float32)
-    tir = np.zeros(d.shape, bool)
+    return _lookup_bands(prep, out_c, out_r, optics, hmap)
+
+
+def _lookup_bands(prep, out_c, out_r, optics, h0):
+    """Trace every row band (see :func:`snell_lookup`); h0 is the front's height above the layer plane."""
+    covered, cov, xm, ym = prep["covered"], prep["cov"], prep["xm"], prep["ym"]
+    h_, w_ = cov.shape
+    weight = np.ones(cov.shape, np.float32)
+    tir = np.zeros(cov.shape, bool)
     # Row bands of 64K pixels keep the ~60 temporaries of a pixel's path in the CPU cache (1.5-2x faster
     # at 1080p), each cut to its covered columns.
     band = max(1, _BAND_PIXELS // w_)
@@ -210,7 +239,8 @@ def snell_lookup(x, y, d, c=None, *, ior, object_depth=1.0, bg_distance=1.0, m=N
         if span.size == 0:
             continue
         sl = (slice(r0, r1), slice(span[0], span[-1] + 1))
-        dc, dr, weight[sl], tir[sl] = _trace(xm[sl], ym[sl], hmap[sl], cov[sl], r0, span[0], **optics)
+        h_init = optics["hmap"][sl] if optics["back"] == "map" else None
+        dc, dr, weight[sl], tir[sl] = _trace(xm[sl], ym[sl], h0[sl], cov[sl], r0, span[0], h_init=h_init, **optics)
         out_c[sl] += dc
         out_r[sl] += dr
     return out_c, out_r, weight, tir
@@ -229,7 +259,32 @@ def _prepare(x, y, d, c=None):
                 xyc=np.dstack([xm, ym, cov]))
 
 
-def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps, hmax, hmap, xyc):
+def _prepare_two_sided(x, y, d, c, back_map, m):
+    """What the two-sided path needs of the shape map and its back map (cacheable per layout).
+
+    Material is where both have it; h(p) = −back·m is extended beyond it by its
+    nearest material pixel (scipy's exact Euclidean distance transform)."""
+    from scipy import ndimage
+
+    data = np.asarray(getattr(back_map, "data", back_map), np.float32)
+    if data.shape != d.shape + (4,):
+        raise ShapemapError(f"the back map is {data.shape[1]}x{data.shape[0]} but the shape map is "
+                            f"{d.shape[1]}x{d.shape[0]}; they must match")
+    front, rear = data[:, :, 2], data[:, :, 3]
+    covered = (d > 0) & (front > rear) if c is None else (np.asarray(c) > 0) & (d > 0) & (front > rear)
+    cov = covered.astype(np.float32)
+    f32m = np.float32(m)
+    gmap = -rear * f32m
+    if covered.any() and not covered.all():
+        idx = ndimage.distance_transform_edt(~covered, return_distances=False, return_indices=True)
+        gmap = gmap[idx[0], idx[1]]
+    gmap = np.ascontiguousarray(gmap, np.float32)
+    bx, by = data[:, :, 0] * cov, data[:, :, 1] * cov
+    return dict(covered=covered, cov=cov, xm=x * cov, ym=y * cov, front=front * f32m * cov, gmap=gmap,
+                gmax=float(gmap.max(initial=0)), xyc=np.dstack([bx, by, cov]))
+
+
+def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps, hmax, hmap, xyc, h_init=None):
     """Displacement, weight and TIR flag of one band of rows (see :func:`snell_lookup`)."""
     nrow, ncol = h0.shape
     jj = np.arange(c0, c0 + ncol, dtype=np.float32)[None, :]
@@ -254,7 +309,7 @@ def _trace(xs, ys, h0, cov, r0, c0, *, eta, half, plane, w, back, method, steps,
         bx = by = f32(0)
         bz = f32(-1)
     else:
-        hx = _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax)
+        hx = _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax, h_init=h_init, cov=cov)
         s = h0 + hx
         lat_c, lat_r = s * qc, s * qr  # lateral travel inside
         z_exit = -hx
@@ -311,15 +366,17 @@ def _transmit(cos, r0):
     return (1 - r0) * (1 - c2)
 
 
-def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
+def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax, h_init=None, cov=None):
     """Half thickness h at the ray's first crossing of z = −h(p) (see :func:`snell_lookup`).
 
     The ray is p(s) = p₀ + s·q at depth z = h₀ − s; the crossing solves
-    s = h₀ + h(p(s)).
+    s = h₀ + h(p(s)). `h_init` (two-sided) starts the iteration from
+    s₀ = h₀ + h_init instead of 2h₀; h may then be negative (a back in front
+    of the layer plane), and `cov` says where there is material.
     """
     if method == "fixed-point":
         ac, ar = jj + h0 * qc, ii + h0 * qr  # p(h0); p(h0 + h) = a + h·q
-        h = h0  # s₀ = 2h₀: the straight chord
+        h = h0 if h_init is None else h_init  # s₀ = 2h₀ (symmetric): the straight chord
         pc, pr = np.empty_like(h0), np.empty_like(h0)
         for _ in range(steps):
             np.multiply(h, qc, out=pc)
@@ -331,10 +388,10 @@ def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
     # uniform march over s ∈ [0, h₀ + h_max]: below that depth the ray is out of the object
     ds = (h0 + np.float32(hmax)) / np.float32(steps)
     s_lo = np.zeros_like(h0)
-    f_lo = 2 * h0  # f(s) = h₀ + h(p(s)) − s; f(0) = 2h₀
+    f_lo = 2 * h0 if h_init is None else h0 + h_init  # f(s) = h₀ + h(p(s)) − s; f(0) = 2h₀ (symmetric)
     s_hi = ds * np.float32(steps)
     f_hi = np.full_like(h0, -1)
-    found = h0 <= 0
+    found = h0 <= 0 if h_init is None else cov <= 0
     for k in range(1, steps + 1):
         sk = ds * np.float32(k)
         f = h0 + _lookup(hmap, jj + sk * qc, ii + sk * qr) - sk
@@ -347,11 +404,13 @@ def _crossing(hmap, h0, qc, qr, jj, ii, method, steps, hmax):
         found |= hit
     # linear interpolation of f inside the bracket (one secant step)
     s = s_lo + (s_hi - s_lo) * f_lo / np.maximum(f_lo - f_hi, np.float32(1e-12))
+    if h_init is not None:
+        return (s - h0) * cov
     return np.maximum(s - h0, 0) * (h0 > 0)
 
 
 def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.5, back="mirror",
-              return_error=False):
+              back_map=None, return_error=False):
     """The artistic index control a that best matches the Snell mode on a shape map.
 
     The artistic mode moves the background by a·s·m·d·(−x, +y) pixels (docs/format.md §4);
@@ -363,7 +422,7 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
     Parameters
     ----------
     shape : ShapeMap or (h, w, 4) float32 array
-    ior, object_depth, bg_distance, w, back
+    ior, object_depth, bg_distance, w, back, back_map
         As in :func:`snell_lookup`.
     scale : float, default 0.25
         The artistic displacement scale s; only the product a·s is fitted, so a
@@ -400,8 +459,9 @@ def suggest_a(shape, *, ior, object_depth=1.0, bg_distance=1.0, scale=0.25, w=0.
     x, y, d, c = sm.x, sm.y, sm.d, sm.c
     h, wd = d.shape
     m = min(h, wd)
+    back_map = check_back_map(back_map, sm)
     cols, rows, weight, tir = snell_lookup(x, y, d, c, ior=ior, object_depth=object_depth,
-                                           bg_distance=bg_distance, w=w, back=back, m=m)
+                                           bg_distance=bg_distance, w=w, back=back, m=m, back_map=back_map)
     jj = np.arange(wd, dtype=np.float64)[None, :]
     ii = np.arange(h, dtype=np.float64)[:, None]
     ax = -(d * x).astype(np.float64) * scale * m  # artistic displacement per unit a
@@ -427,6 +487,19 @@ def _default_curves(p):
             and np.array_equal(p["fresnel_hi"], parse_curve(FRESNEL_HI)))
 
 
+def check_back_map(back_map, shape):
+    """`back_map` (None, BackMap, array or path) as a :class:`render.BackMap` the size of `shape`."""
+    if back_map is None:
+        return None
+    from ._backmap import as_back_map
+
+    bm = as_back_map(back_map)
+    if bm.shape != shape.shape:
+        raise ShapemapError(f"the back map is {bm.shape[1]}x{bm.shape[0]} but the shape map is "
+                            f"{shape.shape[1]}x{shape.shape[0]}; they must match")
+    return bm
+
+
 def snell_lookups(comp, lay, p):
     """BI(T), EI(R) and f over the coverage box in Snell mode (``Compositor._lookups``).
 
@@ -439,12 +512,19 @@ def snell_lookups(comp, lay, p):
     """
     g = lay.fields
     eta = 2.0 ** min(max(p["a"], -16.0), 16.0)  # so that η² stays finite in float32
-    key = (p["at"], p["tile"], eta, p["object_depth"], p["bg_distance"], p["w"], p["back"])
-    prepared = comp._cached("snell-fields", (p["at"], p["tile"]), lambda: _prepare(g.x, g.y, g.d, g.c))
+    bm = getattr(comp, "back_map", None)
+    back = p["back"] if bm is None else "map"
+    key = (p["at"], p["tile"], eta, p["object_depth"], p["bg_distance"], p["w"], back)
+    if bm is None:
+        prepared = comp._cached("snell-fields", (p["at"], p["tile"]), lambda: _prepare(g.x, g.y, g.d, g.c))
+    else:
+        prepared = comp._cached("snell-fields", (p["at"], p["tile"], "map"), lambda: _prepare_two_sided(
+            g.x, g.y, g.d, g.c, lay.crop_box(bm.data), lay.m))
     cols, rows, weight, tir = comp._cached(
         "snell", key, lambda: snell_lookup(g.x, g.y, g.d, g.c, ior=eta, object_depth=p["object_depth"],
                                            bg_distance=p["bg_distance"], m=lay.m, w=p["w"], back=p["back"],
-                                           cols=g.cols, rows=g.rows, _prepared=prepared))
+                                           back_map=bm, cols=g.cols,
+                                           rows=g.rows, _prepared=prepared))
     sigma = p["translucency"]
     if p["adaptive_blur"] > 0:
         moved = np.hypot(cols - g.cols, rows - g.rows)

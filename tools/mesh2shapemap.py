@@ -14,6 +14,7 @@ examples:
   mesh2shapemap samples/meshes/wine_bottle.glb -o bottle.png --size 512 --preview bottle_preview.png
   mesh2shapemap model.obj -o side.png --view left --rotate 0,0,15 --samples 3 --extent 2.5
   mesh2shapemap props/ -o maps/ --size 512 --jobs 2      # a batch: maps/<name>_shape.png
+  mesh2shapemap bunny.ply -o bunny.png --two-sided       # also bunny_back.png, for --optics snell --back-map
 
 World axes as in glTF/OBJ: +y up, the object's front faces +z; the camera is
 orthographic and looks along -z (docs/format.md §1). --view left puts the camera at -x,
@@ -21,6 +22,10 @@ the same as --rotate 0,90,0; --rotate turns the object after --view about the
 image's x (right), y (up) and z (towards you) axes, in that order, in degrees.
 Thickness d is the length of the view ray inside the mesh; rays that meet an
 open surface are repaired by ray parity and reported as a warning.
+--two-sided also writes the back map (docs/format.md, "The back map") beside
+the output: OUT_back.EXT with the first entry, the last exit and the outward
+normal there; pixels whose ray crosses the surface more than twice are taken
+as solid from first entry to last exit and marked.
 """
 
 
@@ -51,6 +56,9 @@ def build_parser():
     g.add_argument("--thickness-scale", type=float, metavar="L",
                    help="L world units map to d = 1 instead of the largest (consistent across frames)")
     g.add_argument("--flat", action="store_true", help="face normals instead of interpolated vertex normals")
+    g.add_argument("--two-sided", action="store_true",
+                   help="also write the back map OUT_back.EXT (16-bit PNG/TIFF, float EXR/.npy/.npz): the exit "
+                        "normal and the front and back depths, for shapecomp --optics snell --back-map")
     g.add_argument("--crease", type=float, default=30.0, metavar="DEG",
                    help="edges sharper than DEG keep crisp normals (default %(default)s; 180 smooths all)")
     g = p.add_argument_group("output")
@@ -98,18 +106,27 @@ def _check(args):
     V.number(args.margin, "--margin", lo=0, hi=0.5, hi_open=True)
     V.integer(args.samples, "--samples", lo=1, hi=16)
     V.number(args.crease, "--crease", lo=0, hi=180)
+    if args.two_sided and args.backend == "raster":
+        raise ShapemapError("--two-sided needs a ray backend (--backend embree or triangle), not raster")
+    if args.two_sided and args.thickness != "max":
+        raise ShapemapError("--two-sided needs --thickness max")
     if args.thickness_scale is not None:
         V.number(args.thickness_scale, "--thickness-scale", lo=0, hi=1e12, lo_open=True)
 
 
 def _files(args):
     """(inputs, outputs, folders): every file read, every file any option writes."""
-    return [args.mesh], [("-o", args.output, SHAPEMAP_OUTPUTS), ("--preview", args.preview, IMAGE_OUTPUTS)], ()
+    from ..render import back_map_path
+
+    back = ("--two-sided", str(back_map_path(args.output)), SHAPEMAP_OUTPUTS) if args.two_sided else None
+    return [args.mesh], [o for o in (("-o", args.output, SHAPEMAP_OUTPUTS), back,
+                                     ("--preview", args.preview, IMAGE_OUTPUTS)) if o is not None], ()
 
 
 def _run(args):
     from .. import render
     from ..authoring.mesh import MeshRepairWarning, mesh_to_shapemap
+    from ..render import _io as render_io
 
     size = parse_size(args.size)
     rotate = _numbers(args.rotate, "--rotate", (3,)) if args.rotate else None
@@ -125,18 +142,22 @@ def _run(args):
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", MeshRepairWarning)
-            sm = mesh_to_shapemap(
+            out = mesh_to_shapemap(
                 args.mesh, size=size, view=args.view, rotate=rotate, margin=args.margin,
                 extent=extent, samples=args.samples, thickness=args.thickness,
                 thickness_scale=args.thickness_scale, flat=args.flat, crease=args.crease,
-                backend=args.backend, progress=tick)
+                backend=args.backend, two_sided=args.two_sided, progress=tick)
+    sm, back = out if args.two_sided else (out, None)
     for w in caught:
         if not args.quiet:
             print(f"mesh2shapemap: warning: {w.message}", file=__import__("sys").stderr)
     preview = shape_preview(sm) if args.preview else None
-    render.write_shapemap(args.output, sm, bits=args.bits)
-    if preview is not None:
-        render.write_image(args.preview, preview, bits=8)
+    with render_io.atomic_outputs():  # the map and its back map appear together or not at all
+        if back is not None:
+            render.write_back_map(render.back_map_path(args.output), back, bits=16)
+        render.write_shapemap(args.output, sm, bits=args.bits)
+        if preview is not None:
+            render.write_image(args.preview, preview, bits=8)
     return 0
 
 

@@ -138,6 +138,9 @@ def build_parser():
                         "(default %(default)s)")
     g.add_argument("--back", choices=BACK_MODES, default=DEFAULTS["back"],
                    help="snell: back surface = the front mirrored about the mid-plane, or flat (default %(default)s)")
+    g.add_argument("--back-map", metavar="FILE",
+                   help="snell: the object's back (mesh2shapemap --two-sided writes NAME_back.png): the ray leaves "
+                        "through its normal at its depth instead of through the mirrored front")
     g.add_argument("--suggest-a", action="store_true",
                    help="print the artistic a that best matches the snell mode for these --ior, --object-depth, "
                         "--bg-distance, --back, --w, and render the artistic composite with it")
@@ -226,7 +229,7 @@ def _params(args):
     return params
 
 
-def _suggested(shape, params, blur_given):
+def _suggested(shape, params, blur_given, back_map=None):
     """--suggest-a: the artistic parameters closest to the Snell setup in `params` (printed).
 
     The fit matches displacements only, so the suggestion is rendered as it was
@@ -237,7 +240,7 @@ def _suggested(shape, params, blur_given):
 
     p = resolve_params({**params, "optics": "snell"}, names="flag")
     a, err = suggest_a(shape, ior=2.0 ** p["a"], object_depth=p["object_depth"], bg_distance=p["bg_distance"],
-                       scale=p["scale"], w=p["w"], back=p["back"], return_error=True)
+                       scale=p["scale"], w=p["w"], back=p["back"], back_map=back_map, return_error=True)
     print(f"suggested a = {a:.4f} at --scale {p['scale']:g} (a*s = {a * p['scale']:.4f})")
     print(f"endpoint error against the Snell lookups: median {err['median']:.2f} px, p90 {err['p90']:.2f} px, "
           f"RMS {err['rms']:.2f} px (the Snell displacement itself: median {err['snell_median']:.2f} px)")
@@ -272,7 +275,7 @@ def _files(args):
     else:
         inputs = [args.shape, args.background or DEFAULT_BACKGROUND, args.environment or DEFAULT_ENVIRONMENT,
                   args.foreground, args.gloss_map]
-    inputs += [getattr(args, k, None) for k in ("dark", "bright", "alpha_control")]
+    inputs += [getattr(args, k, None) for k in ("dark", "bright", "alpha_control", "back_map")]
     suffix = Path(args.output).suffix.lower()
     outputs, folders = [("-o", args.output, MOVIE_SUFFIXES if args.sweep else (*IMAGE_OUTPUTS, *WRITERS))], []
     if args.sweep and not suffix:
@@ -300,7 +303,11 @@ def _run(args):
         return 0
     if not args.shape:
         raise ShapemapError("a shape map (SHAPE) or --scene is required")
+    if args.back_map and args.optics != "snell":
+        raise ShapemapError("--back-map is for --optics snell (the artistic mode has no back)")
     if is_paintfile(args.shape):
+        if args.back_map:
+            raise ShapemapError("--back-map goes with a shape-map file, not a paint-program file")
         comp, params, bits = shapecomp_painting(args, _params(args))
         return _output(args, comp, params, bits, [args.shape])
     background = args.background or DEFAULT_BACKGROUND
@@ -309,7 +316,7 @@ def _run(args):
         raise ShapemapError("-f/--foreground and --dark/--bright exclude each other "
                             "(the lights blend dark and bright into the foreground)")
     inputs = [args.shape, background, environment, args.foreground, args.gloss_map, args.dark, args.bright,
-              args.alpha_control]
+              args.alpha_control, args.back_map]
     refuse_kra(*inputs)
     check_output_path(args.output, inputs)
     for path in inputs:
@@ -318,10 +325,10 @@ def _run(args):
     comp = over_plate(background, environment,
                       lambda bg, env: Compositor(args.shape, picture(bg), picture(env), picture(args.foreground),
                                                  dark=args.dark, bright=args.bright,
-                                                 alpha_control=args.alpha_control))
+                                                 alpha_control=args.alpha_control, back_map=args.back_map))
     params = _params(args)
     if args.suggest_a:
-        params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None)
+        params = _suggested(comp.shape, params, blur_given=args.adaptive_blur is not None, back_map=comp.back_map)
     if args.gloss_map:
         params["gloss"] = gloss_from_map(read_image(args.gloss_map), args.gloss)
     bits = args.bits or picture_bits(background)

@@ -29,7 +29,10 @@ class MeshReport:
 
     ``thickness_unit`` is the world length that became d = 1 (the largest
     thickness under ``thickness='max'``, `thickness_scale` otherwise, 0 for
-    ``'normal-z'``); ``repaired_share`` is repaired pixels / covered pixels.
+    ``'normal-z'``); ``repaired_share`` is repaired pixels / covered pixels;
+    ``object_depth`` is that unit in layer shorter sides (the Snell mode's L
+    that gives the mesh's true thickness); ``multi_crossing_pixels`` counts the
+    back map's marked pixels (0 without `two_sided`).
     """
 
     backend: str
@@ -43,6 +46,8 @@ class MeshReport:
     covered_pixels: int
     repaired_share: float
     thickness_unit: float
+    object_depth: float
+    multi_crossing_pixels: int
     seconds: float
 
 
@@ -92,9 +97,49 @@ def _shading_mesh(mesh, flat, crease):
     return trimesh.graph.smooth_shade(mesh, angle=np.radians(crease), facet_minarea=None)
 
 
+def _view_normals(mesh, tri_xy, f, px, py, R, flat):
+    """View-space unit normals at view-space points (px, py) of faces f: face normals, or
+    vertex normals interpolated with the point's barycentric coordinates."""
+    if flat:
+        return _to_view(mesh.face_normals[f], R)
+    bary = barycentric_2d(tri_xy[f], np.stack([px, py], axis=1))
+    corner = mesh.faces[f]
+    vn = mesh.vertex_normals
+    world = (bary[:, 0:1] * vn[corner[:, 0]] + bary[:, 1:2] * vn[corner[:, 1]]
+             + bary[:, 2:3] * vn[corner[:, 2]])
+    normals = _to_view(world, R)
+    normals /= np.maximum(np.sqrt((normals * normals).sum(axis=1, keepdims=True)), 1e-12)
+    return normals
+
+
+def _back_map(mesh, tri_xy, R, ends, size, window, plane, flat):
+    """The back map (render.BackMap) from the first and last hit of each thickness ray."""
+    from ...render import BackMap
+
+    W, H = size
+    shorter = min(window[1] - window[0], window[3] - window[2])  # world length of the layer's shorter side
+    ok = ends["crossings"] >= 2  # a ray that enters and leaves
+    pix = ends["pix"][ok]
+    normals = _view_normals(mesh, tri_xy, ends["face"][ok], ends["x"][ok], ends["y"][ok], R, flat)
+    normals[normals[:, 2] > 0] *= -1  # outward where the ray leaves: away from the viewer
+    n = np.bincount(pix, minlength=W * H)
+    per = np.maximum(n, 1)
+
+    def mean(values):
+        return np.bincount(pix, weights=values, minlength=W * H) / per
+
+    front = mean((ends["z_front"][ok] - plane) / shorter)
+    back = mean((ends["z_back"][ok] - plane) / shorter)
+    crossings = np.zeros(W * H, np.int64)
+    np.maximum.at(crossings, pix, ends["crossings"][ok])
+    data = np.stack([mean(normals[:, 0]), mean(normals[:, 1]), front, back], axis=-1)
+    data[n == 0] = 0
+    return BackMap(data.reshape(H, W, 4).astype(np.float32), (crossings > 2).reshape(H, W)), crossings
+
+
 def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=None, margin=0.05,
                      extent=None, samples=2, thickness="max", thickness_scale=None, flat=False,
-                     crease=30.0, backend="embree", return_report=False, progress=None):
+                     crease=30.0, backend="embree", two_sided=False, return_report=False, progress=None):
     """Render a shape map of a mesh: view-space normals and thickness (docs/format.md §2).
 
     Parameters
@@ -126,6 +171,11 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
         Degrees: edges sharper than this keep a crisp normal (smooth shading
         is split there); 180 smooths everything.
     backend : {'embree', 'triangle', 'raster'}
+    two_sided : bool
+        Also return the back map (render.BackMap) from the same rays: the
+        first entry and the last exit of the view ray, the outward normal at
+        the exit, and a mark where the ray crossed the surface more than
+        twice (see Notes). Ray backends only.
     return_report : bool
         Also return a :class:`MeshReport`.
     progress : callable, optional
@@ -134,6 +184,8 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     Returns
     -------
     shapemap : render.ShapeMap
+    back : render.BackMap
+        Only with `two_sided`.
     report : MeshReport
         Only with `return_report`.
 
@@ -156,6 +208,18 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     Thickness: all hits along a ray, sorted, summed where the winding number
     is positive; rays that do not close are repaired by ray parity (see
     ``inside_length``), counted in the report and warned about.
+
+    Back map (`two_sided`): from the same thickness rays, the view-space depth
+    of the first hit (front) and of the last (back), in layer shorter sides
+    relative to the layer plane: the plane through the middle of the mesh's
+    depth range in this view, or, with `extent`, through the world origin (so
+    that frames placed alike share it). The back normal is the last hit's,
+    interpolated as the front's and turned to face away from the viewer.
+    Averages per pixel as for thickness. A ray with more than two crossings
+    (a torus from the side) is taken as solid from its first entry to its
+    last exit, the pixel is marked (``BackMap.multi``) and counted in the
+    report (``multi_crossing_pixels``); rays with a single hit (grazing) are
+    left out of the back map.
 
     Examples
     --------
@@ -186,6 +250,10 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     if not (np.isfinite(crease) and 0 <= crease <= 180):
         raise ShapemapError(f"`crease` must be in [0, 180] degrees; got {crease!r}")
     trace = _backend(backend)
+    if two_sided and backend == "raster":
+        raise ShapemapError("`two_sided` needs a ray backend (embree or triangle), not raster")
+    if two_sided and thickness != "max":
+        raise ShapemapError("`two_sided` needs thickness='max' (the rays through the mesh)")
     R = view_rotation(view, rotate)
 
     mesh = load_mesh(mesh_or_path)
@@ -206,7 +274,8 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
         if progress is not None:
             progress(min(done[0], total), total)
 
-    res = trace(mesh, R, (W, H), window, samples, thickness=thickness == "max", progress=tick)
+    extra = {"two_sided": True} if two_sided else {}
+    res = trace(mesh, R, (W, H), window, samples, thickness=thickness == "max", progress=tick, **extra)
 
     # shading: per-sample normals, averaged per pixel over the samples that hit
     N = samples
@@ -214,16 +283,7 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
     hit = res.face >= 0
     ri, rj = np.nonzero(hit)
     f = res.face[ri, rj]
-    if flat:
-        normals = _to_view(mesh.face_normals[f], R)
-    else:
-        bary = barycentric_2d(tri_xy[f], np.stack([xs[rj], ys[ri]], axis=1))
-        corner = mesh.faces[f]
-        vn = mesh.vertex_normals
-        world = (bary[:, 0:1] * vn[corner[:, 0]] + bary[:, 1:2] * vn[corner[:, 1]]
-                 + bary[:, 2:3] * vn[corner[:, 2]])
-        normals = _to_view(world, R)
-        normals /= np.maximum(np.sqrt((normals * normals).sum(axis=1, keepdims=True)), 1e-12)
+    normals = _view_normals(mesh, tri_xy, f, xs[rj], ys[ri], R, flat)
     # the visible side: a face seen from behind (inside of an open cup) shows -n
     fn = mesh.face_normals[f]
     back = fn[:, 0] * R[2, 0] + fn[:, 1] * R[2, 1] + fn[:, 2] * R[2, 2] < 0
@@ -254,11 +314,19 @@ def mesh_to_shapemap(mesh_or_path, *, size=(1024, 1024), view="front", rotate=No
             f"rays met an open or inconsistent surface and were repaired by ray parity "
             f"({100 * share:.2f}% of covered pixels)", MeshRepairWarning, stacklevel=2)
     sm = ShapeMap.from_channels(*(a.reshape(H, W).astype(np.float32) for a in (nx, ny, d, c)))
+    out = (sm,)
+    multi = 0
+    if two_sided:
+        plane = 0.0 if extent is not None else 0.5 * float(verts[:, 2].min() + verts[:, 2].max())
+        back_map, crossings = _back_map(mesh, tri_xy, R, res.ends, (W, H), window, plane, flat)
+        out += (back_map,)
+        multi = int((crossings > 2).sum())
     if not return_report:
-        return sm
+        return out[0] if len(out) == 1 else out
     report = MeshReport(
         backend=backend, faces=int(len(mesh.faces)), watertight=watertight, window=window,
         rays=res.rays, thickness_rays=res.thickness_rays, repaired_rays=res.repaired_rays,
         repaired_pixels=int(repaired.sum()), covered_pixels=n_cov, repaired_share=share,
-        thickness_unit=unit, seconds=time.perf_counter() - start)
-    return sm, report
+        thickness_unit=unit, object_depth=unit / min(window[1] - window[0], window[3] - window[2]),
+        multi_crossing_pixels=multi, seconds=time.perf_counter() - start)
+    return (*out, report)

@@ -66,7 +66,7 @@ def inside_length(t, s):
     return length, ~consistent & (k > 0)
 
 
-def pad_hits(ray, t, s, n_rays, *, eps=0.0):
+def pad_hits(ray, t, s, n_rays, *, eps=0.0, faces=None):
     """Gather flat hit lists into sorted, padded (R, K) arrays.
 
     Hits of one ray closer than `eps` are merged first: two with the same
@@ -81,10 +81,15 @@ def pad_hits(ray, t, s, n_rays, *, eps=0.0):
     s : (M,) int
         +1 entering, -1 leaving.
     n_rays : int
+    faces : (M,) int, optional
+        The face of each hit: then the first and last hit of each ray are
+        returned too (the two-sided map's first entry and last exit).
 
     Returns
     -------
     t_pad, s_pad : (n_rays, K) arrays for :func:`inside_length`.
+    ends : :class:`RayEnds`
+        Only with `faces`.
 
     Examples
     --------
@@ -97,8 +102,13 @@ def pad_hits(ray, t, s, n_rays, *, eps=0.0):
     s = np.asarray(s, dtype=np.int32)
     order = np.lexsort((t, ray))
     ray, t, s = ray[order], t[order], s[order]
+    if faces is not None:
+        faces = np.asarray(faces, dtype=np.int64)[order]
     if eps > 0 and len(ray) > 1:
-        ray, t, s = _merge_close(ray, t, s, eps)
+        keep = _merge_close(ray, t, s, eps)
+        ray, t, s = ray[keep], t[keep], s[keep]
+        if faces is not None:
+            faces = faces[keep]
     counts = np.bincount(ray, minlength=n_rays)
     K = int(counts.max()) if len(counts) else 0
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -107,7 +117,22 @@ def pad_hits(ray, t, s, n_rays, *, eps=0.0):
     s_pad = np.zeros((n_rays, K), np.int32)
     t_pad[ray, rank] = t
     s_pad[ray, rank] = s
-    return t_pad, s_pad
+    if faces is None:
+        return t_pad, s_pad
+    hit = counts > 0
+    first, last = start[hit], (start + counts - 1)[hit]
+    first_t, last_t = np.zeros(n_rays), np.zeros(n_rays)
+    last_face = np.full(n_rays, -1, np.int64)
+    first_t[hit], last_t[hit], last_face[hit] = t[first], t[last], faces[last]
+    return t_pad, s_pad, RayEnds(first_t, last_t, last_face, counts)
+
+
+class RayEnds:
+    """First entry and last exit of each ray (see :func:`pad_hits`): distances along the
+    ray, the face of the last hit (-1 for none) and the number of surface crossings."""
+
+    def __init__(self, first_t, last_t, last_face, count):
+        self.first_t, self.last_t, self.last_face, self.count = first_t, last_t, last_face, count
 
 
 def _merge_close(ray, t, s, eps):
@@ -119,7 +144,7 @@ def _merge_close(ray, t, s, eps):
     graze &= ~np.concatenate([[False], graze[:-1]])  # do not cancel a hit twice
     keep[1:][graze] = False
     keep[:-1][graze] = False
-    return ray[keep], t[keep], s[keep]
+    return keep
 
 
 def barycentric_2d(tri_xy, p):

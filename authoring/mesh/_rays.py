@@ -49,13 +49,13 @@ class EmbreeEngine:
         d = np.ascontiguousarray(np.broadcast_to(direction.astype(np.float32), o.shape))
         return self._scene.run(o, d).astype(np.int64)  # primID only: the fastest query
 
-    def all(self, origins, direction):
+    def all(self, origins, direction, *, faces=False):
         n = len(origins)
         origins = np.array(origins, dtype=np.float64)
         travelled = np.zeros(n)
         last = np.full(n, -1, np.int64)
         live = np.arange(n)
-        rays, ts, faces = [], [], []
+        rays, ts, hit_faces = [], [], []
         for _ in range(_MAX_HITS):
             if not len(live):
                 break
@@ -66,15 +66,16 @@ class EmbreeEngine:
             new = face != last[live]  # a ray stuck on the face it left is not a new hit
             rays.append(live[new])
             ts.append(travelled[live[new]])
-            faces.append(face[new])
+            hit_faces.append(face[new])
             last[live] = face
             step = t + self._eps
             origins[live] += step[:, None] * direction
             travelled[live] += self._eps
         ray = np.concatenate(rays) if rays else np.zeros(0, np.int64)
-        face = np.concatenate(faces) if faces else np.zeros(0, np.int64)
+        face = np.concatenate(hit_faces) if hit_faces else np.zeros(0, np.int64)
         t = np.concatenate(ts) if ts else np.zeros(0)
-        return ray, t, _sign(self._normals[face], direction)
+        sign = _sign(self._normals[face], direction)
+        return (ray, t, sign, face) if faces else (ray, t, sign)
 
 
 class TriangleEngine:
@@ -99,9 +100,10 @@ class TriangleEngine:
         d = np.broadcast_to(direction, origins.shape)
         return np.asarray(self._ray.intersects_first(origins, d), np.int64)
 
-    def all(self, origins, direction):
+    def all(self, origins, direction, *, faces=False):
         ray, t, face = self._hits(origins, direction, True)
-        return ray, t, _sign(self._normals[face], direction)
+        sign = _sign(self._normals[face], direction)
+        return (ray, t, sign, face) if faces else (ray, t, sign)
 
 
 RAY_ENGINES = {"embree": EmbreeEngine, "triangle": TriangleEngine}
@@ -123,8 +125,9 @@ def _chunks(n, progress):
 class RayTrace:
     """What a backend returns (see ``_core``): per-sample faces, per-pixel thickness."""
 
-    def __init__(self, face, thickness, repaired, rays, thickness_rays, repaired_rays):
+    def __init__(self, face, thickness, repaired, rays, thickness_rays, repaired_rays, ends=None):
         self.face = face                    # (N*H, N*W) int64, -1 = miss
+        self.ends = ends                    # two-sided: per thickness ray, see trace_rays
         self.thickness = thickness          # (H, W) float64 world units, mean over hit rays
         self.repaired = repaired            # (H, W) bool, a repaired ray in the pixel
         self.rays = rays                    # first-hit rays cast
@@ -133,13 +136,15 @@ class RayTrace:
 
 
 def trace_rays(mesh, rotation, size, window, samples, *, engine="embree", thickness=True,
-               progress=None):
+               two_sided=False, progress=None):
     """Cast the view's rays with a ray engine.
 
     First hits at every one of the N x N samples of each pixel (normals and
     coverage); all hits for thickness at one ray per fully covered pixel (its
     centre: thickness is smooth) and at every hitting sample of a pixel on the
-    silhouette, averaged per pixel.
+    silhouette, averaged per pixel. With `two_sided`, ``ends`` holds per
+    thickness ray its pixel, view-space (x, y), the view-space z of its first
+    and last hit, the last hit's face and its number of crossings.
     """
     W, H = size
     N = samples
@@ -177,11 +182,23 @@ def trace_rays(mesh, rotation, size, window, samples, *, engine="embree", thickn
     pix = np.concatenate([fi * W + fj, (si // N) * W + sj // N])
     length = np.empty(len(tx))
     bad = np.empty(len(tx), bool)
+    if two_sided:
+        z_first, z_last = np.empty(len(tx)), np.empty(len(tx))
+        last_face, crossings = np.empty(len(tx), np.int64), np.empty(len(tx), np.int64)
     for sl in _chunks(len(tx), progress):
-        ray, t, s = eng.all(origins(tx[sl], ty[sl]), direction)
-        t_pad, s_pad = pad_hits(ray, t, s, sl.stop - sl.start, eps=eps)
+        if two_sided:
+            ray, t, s, f = eng.all(origins(tx[sl], ty[sl]), direction, faces=True)
+            t_pad, s_pad, ends = pad_hits(ray, t, s, sl.stop - sl.start, eps=eps, faces=f)
+            z_first[sl], z_last[sl] = z0 - ends.first_t, z0 - ends.last_t
+            last_face[sl], crossings[sl] = ends.last_face, ends.count
+        else:
+            ray, t, s = eng.all(origins(tx[sl], ty[sl]), direction)
+            t_pad, s_pad = pad_hits(ray, t, s, sl.stop - sl.start, eps=eps)
         length[sl], bad[sl] = inside_length(t_pad, s_pad)
     n_per = np.bincount(pix, minlength=H * W)
     thick = (np.bincount(pix, weights=length, minlength=H * W) / np.maximum(n_per, 1)).reshape(H, W)
     repaired = (np.bincount(pix, weights=bad, minlength=H * W) > 0).reshape(H, W)
-    return RayTrace(face, thick, repaired, rays, int(len(tx)), int(bad.sum()))
+    ends = None
+    if two_sided:
+        ends = dict(pix=pix, x=tx, y=ty, z_front=z_first, z_back=z_last, face=last_face, crossings=crossings)
+    return RayTrace(face, thick, repaired, rays, int(len(tx)), int(bad.sum()), ends)

@@ -104,3 +104,69 @@ def torus_knot(p=2, q=3, *, segments=512, sides=24, tube=0.35):
     if mesh.volume < 0:
         mesh.invert()
     return mesh
+
+
+def _turned(mesh, degrees):
+    """`mesh` turned by (RX, RY, RZ) degrees about the world x, y, z axes, in that order."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", degrees, degrees=True).as_matrix()
+    mesh.apply_transform(T)
+    return mesh
+
+
+def ellipsoid(radii=(1.0, 0.6, 0.45), *, centre=(0.3, -0.2, 0.25), turn=(35.0, 25.0, 10.0), subdivisions=5):
+    """An ellipsoid, off the origin and turned so that its back is no mirror of its front.
+
+    Examples
+    --------
+    >>> m = ellipsoid(subdivisions=2)
+    >>> m.is_watertight, round(float(m.volume / (4 / 3 * np.pi * 0.27)), 2)
+    (True, 0.97)
+    """
+    import trimesh
+
+    mesh = trimesh.creation.icosphere(subdivisions)
+    mesh.apply_scale(radii)
+    _turned(mesh, turn)
+    mesh.apply_translation(centre)
+    return mesh
+
+
+def dome(*, radius=1.0, turn=(0.0, 20.0, 0.0), sections=256, rings=96):
+    """A half ball on its flat face, the flat face towards the back (−z), turned by `turn` degrees.
+
+    Examples
+    --------
+    >>> m = dome(sections=32, rings=8)
+    >>> m.is_watertight, round(float(m.volume / (2 / 3 * np.pi)), 2)
+    (True, 0.98)
+    """
+    a = np.linspace(0, np.pi / 2, rings + 1)
+    profile = [(0.0, 0.0)] + [(radius * np.cos(t), radius * np.sin(t)) for t in a[:-1]] + [(0.0, radius)]
+    mesh = _revolve(profile, sections)  # stands on y = 0 along +y
+    _turned(mesh, (90.0, 0.0, 0.0))  # +y -> +z: the dome faces the viewer, its flat face the back
+    return _turned(mesh, turn)
+
+
+def wedge(*, length=2.0, depth=0.8, height=1.2, turn=(-25.0, 30.0, 15.0)):
+    """A tilted wedge: a prism whose section is a right triangle (a flat back, a sloping front).
+
+    Examples
+    --------
+    >>> m = wedge()
+    >>> m.is_watertight, round(float(m.volume), 3)
+    (True, 0.96)
+    """
+    import trimesh
+
+    tri = np.array([[0.0, -height / 2, -depth / 2], [0.0, height / 2, -depth / 2], [0.0, -height / 2, depth / 2]])
+    verts = np.concatenate([tri + [-length / 2, 0, 0], tri + [length / 2, 0, 0]])
+    faces = np.array([[0, 2, 1], [3, 4, 5],                     # the two ends
+                      [0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [2, 0, 3], [2, 3, 5]])
+    mesh = trimesh.Trimesh(verts, faces, process=True)
+    if mesh.volume < 0:
+        mesh.invert()
+    mesh.fix_normals()
+    return _turned(mesh, turn)
