@@ -56,6 +56,15 @@ def _errors(mesh, sm, bm, rep, eta, D):
     return err[0], err[1], int(good.sum())
 
 
+def _sphere_map(n):
+    """docs/format.md §6's analytic unit-sphere map, (n, n, 4) float32, and its disk."""
+    v, u = np.mgrid[:n, :n]
+    px, py = (u + 0.5) / n * 2 - 1, 1 - (v + 0.5) / n * 2
+    inside = px**2 + py**2 < 1
+    d = np.where(inside, np.sqrt(np.clip(1 - px**2 - py**2, 0, 1)), 0)
+    return np.dstack([px * inside, py * inside, d, inside]).astype(np.float32), inside
+
+
 def _stats(e):
     return float(np.median(e)), float(np.percentile(e, 90))
 
@@ -100,12 +109,7 @@ def test_the_ball_is_the_same_with_and_without_a_back_map():
         assert _stats(two)[1] <= 0.1 and _stats(sym)[1] <= 0.1
         assert abs(_stats(two)[0] - _stats(sym)[0]) <= 0.002
     # the mirrored front as a back map, with the symmetric mode's 7 iterations, gives its very answer
-    n = 128
-    v, u = np.mgrid[:n, :n]
-    px, py = (u + 0.5) / n * 2 - 1, 1 - (v + 0.5) / n * 2
-    inside = px**2 + py**2 < 1
-    d = np.where(inside, np.sqrt(np.clip(1 - px**2 - py**2, 0, 1)), 0)
-    ball = np.dstack([px * inside, py * inside, d, inside]).astype(np.float32)
+    ball, _ = _sphere_map(128)
     back = render.back_map_from_shapemap(ball, object_depth=1)
     for eta, D in ((1.33, 1), (1.5, 3)):
         a = snell_lookup(*ball.transpose(2, 0, 1), ior=eta, bg_distance=D, w=1)
@@ -115,12 +119,7 @@ def test_the_ball_is_the_same_with_and_without_a_back_map():
 
 
 def test_a_flat_back_map_is_the_flat_back():
-    n = 96
-    v, u = np.mgrid[:n, :n]
-    px, py = (u + 0.5) / n * 2 - 1, 1 - (v + 0.5) / n * 2
-    inside = px**2 + py**2 < 1
-    d = np.where(inside, np.sqrt(np.clip(1 - px**2 - py**2, 0, 1)), 0)
-    dome = np.dstack([px * inside, py * inside, d, inside]).astype(np.float32)
+    dome, inside = _sphere_map(96)  # a half ball on its flat face
     back = render.back_map_from_shapemap(dome, back="flat", object_depth=0.5)
     a = snell_lookup(*dome.transpose(2, 0, 1), ior=1.5, bg_distance=1.5, w=1, object_depth=0.5, back="flat")
     b = snell_lookup(*dome.transpose(2, 0, 1), ior=1.5, bg_distance=1.5, w=1, back_map=back)
