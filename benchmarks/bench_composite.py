@@ -2,6 +2,7 @@
 
     python benchmarks/bench_composite.py                       # 512², 1080p, 4K; memory up to 8K
     python benchmarks/bench_composite.py --sizes 1080p --repeat 15 --memory 8k
+    python benchmarks/bench_composite.py --sizes 1080p --against /path/to/checkout --no-baseline --memory
 
 For each size the layer is a shape map as large as the background holding a
 glass ball whose diameter is 0.9 of the shorter side, with an RGBA foreground.
@@ -26,6 +27,12 @@ samples on OpenCV's 1/32-pixel grid; the baseline blurs exactly).
 Figures are medians, wall time and CPU time (all threads) side by side. The
 machine may be shared: the load average is printed beside them, and a CPU time
 well below the wall time means the process waited for a core.
+
+``--against CHECKOUT`` times another checkout of the repository (say a ``git
+archive`` of main) in the same process, interleaved render for render with this
+one (cold A, cold B, A, B, ...; then warm likewise), on the same inputs, and
+prints the largest difference between the two outputs. The targets of issue 14
+are printed beside the figures.
 """
 
 import argparse
@@ -46,6 +53,8 @@ from shapemaps.render._fresnel import blend_curves
 from shapemaps.render._pyramid import level_of_sigma, sigma_of_level
 
 SIZES = {"512": (512, 512), "1080p": (1080, 1920), "4k": (2160, 3840), "8k": (4320, 7680)}
+#: Issue 14's targets at 1080p, ms: (cold, warm).
+TARGETS = {"every effect": (150, 40), "refr+refl+Fresnel": (60, 20), "refr+refl+Fresnel, sharp": (None, None)}
 EVERY_EFFECT = dict(a=0.6, scale=0.25, gloss=3.0, translucency=2.0, adaptive_blur=0.1, alpha_g=0.8)
 CASES = {
     "every effect": EVERY_EFFECT,
@@ -170,6 +179,56 @@ def peak_rss(size):
     return int(out[1]) / 1024, (int(out[1]) - int(out[0])) / 1024
 
 
+def load_checkout(root):
+    """`render` of another checkout of the repository, imported as the package `shapemaps_ref`."""
+    import importlib
+
+    from _checkout import checkout_tree
+
+    sys.path.insert(0, str(checkout_tree(root, "shapemaps_ref")))
+    return importlib.import_module("shapemaps_ref.render")
+
+
+def interleaved(fns, repeat):
+    """Median (wall, CPU) seconds of each of `fns` (each called with i), called in turn A, B, A, B, ..."""
+    walls, cpus = [[] for _ in fns], [[] for _ in fns]
+    for i in range(repeat):
+        for j, fn in enumerate(fns):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn(i)
+            walls[j].append(time.perf_counter() - t0)
+            cpus[j].append(time.process_time() - c0)
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(walls, cpus)]
+
+
+def against(ref, args):
+    """This renderer and `ref`'s, cold and warm, interleaved; outputs compared."""
+    print(f"this renderer against {args.against} (interleaved, same inputs; ms wall (CPU), medians)")
+    print(f"{'size':>6} {'case':<25} {'cold':>16} {'cold, other':>17} {'target':>6}  "
+          f"{'warm':>16} {'warm, other':>17} {'target':>6} {'max diff':>9} {'load':>11}")
+    for name in args.sizes:
+        h, w = SIZES[name]
+        sm, bg, env, fg = make_inputs(h, w)
+        for case in args.cases:
+            params = CASES[case]
+            l0 = os.getloadavg()[0]
+            ours, theirs = render.composite(sm, bg, env, fg, **params), ref.composite(sm, bg, env, fg, **params)
+            diff = float(np.abs(ours - theirs).max())
+            cold = interleaved([lambda i: render.composite(sm, bg, env, fg, **params),
+                                lambda i: ref.composite(sm, bg, env, fg, **params)], max(3, args.repeat))
+            drag = list(params["a"] + np.linspace(-0.05, 0.05, 7))
+            comps = [render.Compositor(sm, bg, env, fg), ref.Compositor(sm, bg, env, fg)]
+            for comp in comps:
+                for a in drag:
+                    comp.render(**{**params, "a": float(a)})
+            warm = interleaved([lambda i, c=c: c.render(**{**params, "a": float(drag[i % len(drag)])}) for c in comps],
+                               args.repeat)
+            tc, tw = (t if name == "1080p" else None for t in TARGETS[case])
+            print(f"{name:>6} {case:<25} {ms(cold[0])} {ms(cold[1]):>17} {str(tc or '-'):>6}  "
+                  f"{ms(warm[0])} {ms(warm[1]):>17} {str(tw or '-'):>6} {diff:9.2g} {l0:5.1f}-{os.getloadavg()[0]:<5.1f}",
+                  flush=True)
+
+
 def ms(wall_cpu):
     return f"{wall_cpu[0] * 1e3:7.1f} ({wall_cpu[1] * 1e3:6.1f})"
 
@@ -187,14 +246,21 @@ def main(argv=None):
     ap.add_argument("--memory", nargs="*", default=["1080p", "4k", "8k"], choices=list(SIZES),
                     help="sizes whose peak memory is measured in a fresh process")
     ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--against", metavar="CHECKOUT", help="also time this other checkout, interleaved")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the scipy baseline table")
     args = ap.parse_args(argv)
     import cv2
 
     print(f"numpy {np.__version__}, OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
-    print("medians, ms wall (CPU); ratio = baseline / render, of wall times (of CPU times)")
-    print(f"{'size':>6} {'case':<25} {'cold':>16} {'baseline':>17} {'ratio':>12}  "
-          f"{'warm':>16} {'baseline':>17} {'ratio':>12} {'max diff':>9} {'load':>5}")
+    if args.against:
+        against(load_checkout(args.against), args)
+    if args.no_baseline:
+        args.sizes = []
+    else:
+        print("medians, ms wall (CPU); ratio = baseline / render, of wall times (of CPU times)")
+        print(f"{'size':>6} {'case':<25} {'cold':>16} {'baseline':>17} {'ratio':>12}  "
+              f"{'warm':>16} {'baseline':>17} {'ratio':>12} {'max diff':>9} {'load':>5}")
     rows = []
     for name in args.sizes:
         h, w = SIZES[name]
@@ -219,8 +285,10 @@ def main(argv=None):
             cyc = itertools.cycle(drag)
             warm_base = timed(lambda i: warm_base_obj.render(**{**bp, "a": float(next(cyc))}), args.baseline_repeat)
             load = os.getloadavg()[0]
+            tc, tw = (t if name == "1080p" else None for t in TARGETS[case])
             print(f"{name:>6} {case:<25} {ms(cold)} {ms(cold_base):>17} {ratio(cold_base, cold)}  "
-                  f"{ms(warm)} {ms(warm_base):>17} {ratio(warm_base, warm)} {diff:9.2g} {load:5.1f}")
+                  f"{ms(warm)} {ms(warm_base):>17} {ratio(warm_base, warm)} {diff:9.2g} {load:5.1f}"
+                  f"  target cold <= {tc or '-'}, warm <= {tw or '-'} ms")
             rows.append(dict(size=name, case=case, cold_ms=cold[0] * 1e3, cold_cpu_ms=cold[1] * 1e3,
                              cold_baseline_ms=cold_base[0] * 1e3, warm_ms=warm[0] * 1e3, warm_cpu_ms=warm[1] * 1e3,
                              warm_baseline_ms=warm_base[0] * 1e3, max_diff=diff, load=load))

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from ._color import linear_to_srgb, srgb_to_linear
-from ._dtype import check_image, split_alpha
+from ._dtype import check_image, split_alpha, to_codes
 from ._errors import ShapemapError
 from ._format import as_shapemap, read_image
 from ._mock3d import mock3d_settings, render_mock3d
@@ -648,8 +648,14 @@ class _Fields:
         self.x, self.y, self.d, self.c = x, y, d, c
         self.cols, self.rows = cols, rows
         self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign
-        self.dlen = d * np.hypot(x, y)
-        self.fully_covered = bool((c >= 1).all())
+        # |(x, y)|: np.hypot is slow; cv2.magnitude differs in the last bit with the arrays'
+        # alignment (its vector and scalar paths round differently), which a Fresnel curve's
+        # steep step turns into 6e-5 between two renders: IEEE operations, one at a time
+        self.length = x * x
+        self.length += y * y
+        np.sqrt(self.length, out=self.length)
+        self.dlen = d * self.length
+        self.fully_covered = cv2.minMaxLoc(c)[0] >= 1
         self.uncovered = (c <= 0).view(np.uint8)  # a cv2.copyTo mask
 
 
@@ -749,11 +755,13 @@ class _Layout:
         """t of docs/format.md §4 quantised to a LUT index (uint16; 1/65535 steps)."""
         g = self.fields
         if mode == "euclid":
-            t = np.minimum(1, np.hypot(g.x, g.y))
+            t = g.length
         elif mode == "linf":
-            t = np.minimum(1, np.maximum(np.abs(g.x), np.abs(g.y)))
+            t = np.maximum(np.abs(g.x), np.abs(g.y))
         else:
             t = 1 - self.normal(w)[2]
+        if size == 65536:
+            return to_codes(t, 16)
         return np.rint(np.clip(t, 0, 1) * (size - 1)).astype(np.uint16 if size <= 65536 else np.uint32)
 
     def transmittance(self, tint, density):

@@ -1,8 +1,11 @@
 """One value policy: images are float32 in [0, 1]; shape maps float32 (H, W, 4)."""
 
+import cv2
 import numpy as np
 
 from ._errors import ShapemapError
+
+_CODES = {8: (np.uint8, cv2.CV_8U), 16: (np.uint16, cv2.CV_16U)}
 
 
 def as_float32(image):
@@ -34,6 +37,35 @@ def as_float32(image):
     if image.dtype.kind == "f":
         return image.astype(np.float32)
     raise ShapemapError(f"unsupported image dtype {image.dtype}; use uint8, uint16 or float")
+
+
+def to_codes(values, bits=8):
+    """Integer codes rint(clip(values, 0, 1)·(2^bits − 1)) of a float image, in one pass.
+
+    Parameters
+    ----------
+    values : (H, W[, C]) float array
+    bits : {8, 16}
+
+    Returns
+    -------
+    codes : (H, W[, C]) uint8 or uint16
+        Rounded half to even, as ``np.rint`` does: OpenCV multiplies in float32,
+        then saturates and rounds (NumPy's clip, multiply, rint and cast take
+        four passes and three temporaries).
+
+    Examples
+    --------
+    >>> to_codes(np.array([[-0.1, 0.5, 1 / 510, 3 / 510, 1.5]], np.float32))
+    array([[  0, 128,   0,   2, 255]], dtype=uint8)
+    """
+    dtype, depth = _CODES[bits]
+    values = np.asarray(values, np.float32)
+    top = np.iinfo(dtype).max
+    if values.ndim not in (2, 3) or values.size <= 4:  # OpenCV takes a Mat of ≤ 4 values for a scalar
+        return np.rint(np.clip(values, 0, 1) * top).astype(dtype)
+    flat = values.reshape(values.shape[0], -1)
+    return cv2.multiply(flat, float(top), dtype=depth).reshape(values.shape)
 
 
 def check_image(image, *, name="image", channels=(1, 3, 4)):

@@ -24,7 +24,6 @@ height 0, so the height is ≥ 0 like the relief d·L·m/2.
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
 
 from ._errors import ShapemapError
 from ._format import as_shapemap
@@ -187,6 +186,8 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
     data = np.full((n, 5), -1.0)
     data[:, 2] = deg
     indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))])
+    import scipy.sparse as sp  # here, not at the top: a plain composite never needs it (import time)
+
     A = sp.csr_matrix((data[valid], cols[valid], indptr), shape=(n, n))
     A.has_sorted_indices = True
     u = _solve(A, rhs, tol)

@@ -53,14 +53,31 @@ def sample(image, cols, rows, *, edge="clamp", exact=False):
     if exact:
         return _sample_exact(image, cols, rows, border)
     if border == cv2.BORDER_WRAP:
-        # remap's wrap handles any offset, but far-off coordinates lose float precision.
+        # remap's wrap handles any offset within its 16-bit integer coordinates, but
+        # far-off ones lose float precision: fold those (np.mod is slow; most lookups,
+        # a sphere reflection's, lie within the image already)
         h, w = image.shape[:2]
-        cols = np.mod(cols + 0.5, w, dtype=np.float32) - 0.5
-        rows = np.mod(rows + 0.5, h, dtype=np.float32) - 0.5
+        if not _within(cols, _WRAP_SAFE):
+            cols = np.mod(cols + 0.5, w, dtype=np.float32) - 0.5
+        if not _within(rows, _WRAP_SAFE):
+            rows = np.mod(rows + 0.5, h, dtype=np.float32) - 0.5
     out = cv2.remap(image, cols, rows, cv2.INTER_LINEAR, borderMode=border)
     if out.ndim == 2:
         out = out[:, :, None]
     return out
+
+
+#: Positions remap's wrap takes as they are: float32 steps stay ≤ 1/1024 pixel, far
+#: below its 1/32-pixel grid, and the integer part inside its 16-bit coordinates.
+_WRAP_SAFE = 1 << 13
+
+
+def _within(values, limit):
+    """All of the float32 (h, w) array `values` in (−limit, limit) (NaN, refused upstream, is not looked at)."""
+    if values.size == 0:
+        return True
+    lo, hi = cv2.minMaxLoc(values if values.ndim == 2 else values.reshape(1, -1))[:2]
+    return -limit < lo and hi < limit
 
 
 def _edge_index(index, n, border):
