@@ -7,13 +7,21 @@
    0.5 MP copy, guided-filter refinement at full size; also 1 MP, with the IoU
    against the ray-cast silhouette): the library call, then the
    CLI end to end (read the PNG, write the 16-bit shape map). Target <= 10 s.
+   The mask step without and with the two-light check (issue 20), interleaved
+   (off, on, off, on ...), wall and CPU time, on that photo (the check finds
+   nothing to do) and on the same objects over the red cloth through a phone
+   camera (tests/_photo_scenes.camera_effects, level 2, JPEG 85), where it runs
+   GrabCut a second time.
 2. A 4096x4096 16-bit normal map of a sphere, --thickness normal-z: the library
    call, then the CLI end to end. Target <= 2 s.
 
-Medians of N runs (default 3), time.perf_counter; setup is outside the timed region.
+Medians of N runs (default 3), time.perf_counter (and time.process_time for the
+mask step: the machine is shared, so CPU time says more than wall time); setup is
+outside the timed region. The load average is printed beside the figures.
 """
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -32,6 +40,23 @@ def timed(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times), min(times)
+
+
+def timed_pair(fns, repeat):
+    """Interleaved runs of each fn in `fns` (A, B, A, B ...): per fn, median wall, median CPU."""
+    wall = [[] for _ in fns]
+    cpu = [[] for _ in fns]
+    for _ in range(repeat):
+        for k, fn in enumerate(fns):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu)]
+
+
+def load():
+    return "load average " + " / ".join(f"{v:.1f}" for v in os.getloadavg())
 
 
 def sphere_codes(n):
@@ -75,12 +100,30 @@ def main():
         iou = (m & true_mask).sum() / (m | true_mask).sum()
         print(f"12 MP photo, GrabCut mask only ({mp} MP copy + guided refinement): "
               f"median {med:.2f} s, best {best:.2f} s, IoU {iou:.4f}")
+    cases = [("astronaut backdrop, PNG", as_float)]
+    t0 = time.perf_counter()
+    cloth = scenes.camera_effects(scenes.render_scene(scenes.default_objects(), shape=photo.shape[:2],
+                                                      background="red cloth", n_lights=16, noise=0),
+                                  level=2) / np.float32(255)
+    print(f"setup: rendered the red-cloth photo through the camera in {time.perf_counter() - t0:.1f} s")
+    cases.append(("red cloth through a phone camera", cloth))
+    for name, image in cases:
+        out = {}
+
+        def run(lighting):
+            out[lighting] = grabcut_mask(image, lighting=lighting)
+
+        (w0, c0), (w1, c1) = timed_pair([lambda: run(False), lambda: run(True)], args.repeat)
+        ious = {k: (m & true_mask).sum() / (m | true_mask).sum() for k, m in out.items()}
+        print(f"12 MP photo, {name}: mask step without the two-light check wall {w0:.2f} s, "
+              f"CPU {c0:.2f} s, IoU {ious[False]:.4f}; with it wall {w1:.2f} s, CPU {c1:.2f} s, "
+              f"IoU {ious[True]:.4f}  ({load()})")
     med, best = timed(lambda: photo_to_shapemap(photo), args.repeat)
     print(f"12 MP photo, photo_to_shapemap (automatic mask): median {med:.2f} s, best {best:.2f} s")
     med, best = timed(lambda: photo_cli([str(tmp / "photo.png"), "-o", str(tmp / "shape.png"),
                                          "--quiet"]), args.repeat)
     print(f"12 MP photo, photo2shapemap CLI end to end (PNG in, 16-bit PNG out): "
-          f"median {med:.2f} s, best {best:.2f} s  (target <= 10 s)")
+          f"median {med:.2f} s, best {best:.2f} s  (target <= 10 s; {load()})")
 
     codes = sphere_codes(4096)
     render.write_image(tmp / "normal.png", codes / np.float32(65535), bits=16)

@@ -130,10 +130,79 @@ def placed(mesh, *, scale=1.0, offset=(0.0, 0.0), rotate=0.0):
 BACKGROUNDS = ("astronaut", "coffee", "chelsea", "rocket")
 
 
+# Warm backdrops (issue 20): procedural, seeded; the warm material lies beside
+# and under the objects as a table, a pot or a cloth would, and reaches the
+# frame's border only in part, so GrabCut's border seed sees little of it.
+WARM_BACKDROPS = ("wood", "terracotta", "red cloth")
+
+
+def _noise(shape, rng, sigma):
+    """Gaussian noise smoothed over `sigma` px, rescaled to unit standard deviation."""
+    import cv2
+
+    n = cv2.GaussianBlur(rng.normal(size=shape).astype(np.float32), (0, 0), sigma)
+    return n / max(float(n.std()), 1e-9)
+
+
+def _wall(shape, rng):
+    """A pale grey plaster wall, a little brighter at the top (float sRGB in [0, 1])."""
+    h, w = shape
+    ramp = np.linspace(0.78, 0.68, h)[:, None] + 0.015 * _noise(shape, rng, 2)
+    return np.dstack([ramp * 0.97, ramp * 0.98, ramp]).astype(np.float32)
+
+
+def warm_backdrop(name, shape, *, seed=0):
+    """A procedural warm backdrop from WARM_BACKDROPS, `shape` (H, W), uint8 sRGB.
+
+    - 'wood': a dark, reddish wooden table top over the lower third of the
+      frame (the objects stand on it, overlapping it): wavy grain, fine fibres.
+    - 'terracotta': a terracotta saucer under the sphere, as the coffee cup's
+      saucer lies under it (an ellipse shaded towards its rim, speckled), on the
+      plaster wall; it does not reach the frame's border.
+    - 'red cloth': a deep red cloth under both objects, up to a wavy line at
+      55 % of the height and over the bottom border's middle only, with smooth
+      folds and a woven texture.
+    """
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    ii, jj = np.mgrid[:h, :w].astype(np.float32)
+    u, v = jj / w, ii / h
+    out = _wall(shape, rng)
+    if name == "wood":
+        warp = 0.04 * np.sin(2 * np.pi * (1.3 * u + 0.2)) + 0.015 * _noise(shape, rng, 12)
+        grain = 0.5 + 0.5 * np.sin(2 * np.pi * 26 * (v + warp))
+        tone = 0.72 + 0.2 * grain + 0.05 * _noise(shape, rng, 0.7)
+        wood = np.dstack([0.50 * tone, 0.24 * tone, 0.10 * tone])
+        region = v > 0.68 + 0.01 * np.sin(2 * np.pi * u)
+        out[region] = wood[region]
+    elif name == "terracotta":
+        t = np.hypot((u - 0.30) / 0.25, (v - 0.80) / 0.14)
+        shade = 0.65 + 0.35 * np.clip(1 - t, 0, 1) ** 0.5 - 0.25 * np.exp(-((t - 0.85) / 0.08) ** 2)
+        speckle = 1 + 0.06 * _noise(shape, rng, 0.8) + 0.04 * _noise(shape, rng, 4)
+        pot = np.dstack([0.70 * shade * speckle, 0.32 * shade * speckle, 0.16 * shade * speckle])
+        region = t < 1
+        out[region] = pot[region]
+    elif name == "red cloth":
+        folds = 0.72 + 0.28 * np.sin(2 * np.pi * (3.2 * u + 0.8 * v + 0.15 * _noise(shape, rng, 10)))
+        weave = (1 + 0.05 * np.where((ii.astype(int) + jj.astype(int)) % 2 == 0, 1.0, -1.0)
+                 + 0.03 * _noise(shape, rng, 0.6))
+        cloth = np.dstack([0.60 * folds * weave, 0.06 * folds * weave, 0.07 * folds * weave])
+        region = (v > 0.55 + 0.04 * np.sin(2 * np.pi * (2 * u + 0.3))) & (
+            np.abs(u - 0.5) < 0.47 - 0.25 * np.clip(v - 0.75, 0, 1))
+        out[region] = cloth[region]
+    else:
+        raise ValueError(f"unknown warm backdrop {name!r}; one of {WARM_BACKDROPS}")
+    return np.clip(np.rint(out * 255), 0, 255).astype(np.uint8)
+
+
 def background_image(name, shape):
-    """A bundled scikit-image photograph, cropped and resized to `shape` (uint8 RGB)."""
+    """A bundled scikit-image photograph (or a WARM_BACKDROPS texture), cropped and
+    resized to `shape` (uint8 RGB)."""
     import cv2
     import skimage.data
+
+    if name in WARM_BACKDROPS:
+        return warm_backdrop(name, shape)
 
     img = getattr(skimage.data, name)()
     h, w = shape
@@ -204,7 +273,14 @@ def render_scene(objects, *, shape=(192, 256), background="astronaut", red_from=
         colour, _ = renderer.render(scene)
     finally:
         renderer.delete()
-    photo = colour[:, :, :3].astype(np.float64)
+    return sensor_noise(colour[:, :, :3], noise=noise, seed=seed)
+
+
+def sensor_noise(photo, *, noise=1.0, seed=0):
+    """Gaussian noise of `noise` 8-bit codes (seeded) added to a uint8 photo, as
+    :func:`render_scene` adds it: ``sensor_noise(render_scene(..., noise=0))`` is
+    ``render_scene(...)``."""
+    photo = photo.astype(np.float64)
     if noise:
         photo += np.random.default_rng(seed).normal(0.0, noise, photo.shape)
     return np.clip(np.rint(photo), 0, 255).astype(np.uint8)

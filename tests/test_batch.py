@@ -304,10 +304,11 @@ def test_photo2shapemap_batch_with_mask_folder(tmp_path, capsys):
     from shapemaps.tools.photo2shapemap import main as photo2shapemap
 
     v, u = np.mgrid[0:48, 0:48].astype(np.float32)
-    for k in range(2):  # a ball lit red from the right and green from above, on a flat blue backdrop
-        x, y = (u - 24 - k) / 16, (24 - v) / 16
+    for k in range(2):  # a ball lit by red from the right and green from above (each filling a
+        x, y = (u - 24 - k) / 16, (24 - v) / 16  # half-space: linear (1 + n) / 2), on a flat blue backdrop
         inside = (x**2 + y**2 < 1)[..., None]
-        photo = np.where(inside, np.dstack([np.clip(x, 0, 1), np.clip(y, 0, 1), np.zeros_like(x)]), [0.1, 0.2, 0.9])
+        lit = render.linear_to_srgb(np.dstack([(1 + x) / 2, (1 + y) / 2, np.zeros_like(x)]))
+        photo = np.where(inside, lit, [0.1, 0.2, 0.9])
         render.write_image(tmp_path / f"ball{k}.png", photo.astype(np.float32))
     (tmp_path / "cut.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")
     outs = {}

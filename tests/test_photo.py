@@ -14,8 +14,9 @@ import shapemaps.render as render
 from shapemaps.tools.photo2shapemap import main
 import cv2
 
-from shapemaps.authoring.photo import (auto_denoise, dome_thickness, estimate_noise,
-                                       photo_to_shapemap, srgb_to_linear)
+from shapemaps.authoring.photo import (MaskUncertainWarning, auto_denoise, dome_thickness,
+                                       estimate_noise, grabcut_mask, photo_to_shapemap,
+                                       srgb_to_linear)
 
 pytestmark = pytest.mark.gl
 
@@ -79,23 +80,27 @@ def test_the_renderer_is_lambertian_under_half_space_lights(objects, truth, phot
 
 
 # Measured (256x192): IoU / mean angle for mask file 1 / 2.96 deg; clean plate
-# 0.986 / 2.61 (each background); GrabCut astronaut 0.994 / 3.13, rocket 0.994 /
-# 3.12, chelsea 0.974 / 2.77, coffee 0.953 / 2.52 (warm backgrounds with the
-# object's own colours touch it); chroma key 0.994 / 3.03. Bounds: IoU as listed
-# (1 for a given mask), mean angle <= 4 degrees everywhere. Chroma key on flat
-# black / white / yellow: IoU 0.990 / 0.994 / 0.942 (yellow is the object's own
-# colour where it faces both lights), angles 3.05 / 2.99 / 2.95.
+# 0.986 / 2.61 (each background); GrabCut astronaut 0.994 / 3.45, rocket 0.994 /
+# 3.46, chelsea 0.993 / 3.21 (0.974 / 3.14 before the lighting pass), coffee
+# 0.993 / 3.32 (0.953 / 3.00 before: the saucer); chroma key 0.994 / 3.03. Bounds:
+# IoU as listed (1 for a given mask), mean angle <= 4 degrees everywhere. Chroma
+# key on flat black / white / yellow: IoU 0.990 / 0.994 / 0.942 (yellow is the
+# object's own colour where it faces both lights), angles 3.05 / 2.99 / 2.95.
 @pytest.mark.parametrize("mode, background, min_iou", [
     ("mask", "astronaut", 1.0), ("clean-plate", "astronaut", 0.98), ("clean-plate", "rocket", 0.98),
     ("clean-plate", "coffee", 0.98), ("grabcut", "astronaut", 0.98), ("grabcut", "rocket", 0.98),
-    ("grabcut", "chelsea", 0.96), ("grabcut", "coffee", 0.94), ("chroma", "bluescreen", 0.98),
+    ("grabcut", "chelsea", 0.98), ("grabcut", "coffee", 0.98), ("chroma", "bluescreen", 0.98),
     ("chroma", "black", 0.98), ("chroma", "white", 0.98), ("chroma", "yellow", 0.93)])
 def test_mask_modes_recover_silhouette_and_normals(mode, background, min_iou, truth, photos):
     mask, normals = truth
     photo, plate = photos[background]
     kwargs = {"mask": {"mask": mask}, "clean-plate": {"clean_plate": plate},
               "grabcut": {"auto_mask": "grabcut"}, "chroma": {"auto_mask": "auto"}}[mode]
-    sm = photo_to_shapemap(photo, **kwargs)
+    if background == "yellow":  # the model sees yellow object next to the yellow key: 1.4 %
+        with pytest.warns(MaskUncertainWarning):
+            sm = photo_to_shapemap(photo, **kwargs)
+    else:
+        sm = photo_to_shapemap(photo, **kwargs)
     assert iou(sm, mask) >= min_iou
     assert mean_angle(sm, mask, normals) <= 4.0
 
@@ -106,6 +111,90 @@ def test_the_colour_hint_is_what_makes_grabcut_work_on_warm_backgrounds(truth, p
     mask, _ = truth
     sm = photo_to_shapemap(photos["coffee"][0], auto_mask="grabcut", blue_hint=False)
     assert iou(sm, mask) < 0.85
+
+
+# ---- warm backdrops (issue 20): masks that know the lighting ----
+
+@pytest.fixture(scope="module")
+def warm_photos(objects):
+    """(backdrop, 'render' | 'camera') -> uint8 sRGB photo: the procedural warm backdrops
+    as rendered (1 code of noise), and through a phone camera (noise level 2, white
+    balance off, JPEG 85); the coffee cup's saucer through the camera too."""
+    out = {}
+    for bg in (*scenes.WARM_BACKDROPS, "coffee"):
+        clean = scenes.render_scene(objects, shape=SHAPE, background=bg, noise=0)
+        if bg in scenes.WARM_BACKDROPS:
+            out[bg, "render"] = scenes.sensor_noise(clean)
+        out[bg, "camera"] = scenes.camera_effects(clean, level=2)
+    return out
+
+
+# Measured, automatic mask (GrabCut), IoU / mean angle without -> with the lighting pass:
+# wood 0.9905 / 3.47 -> same (render), 0.9838 / 4.65 -> same (camera); terracotta (a
+# chroma key: the wall's border is flat; it takes the saucer in) 0.8199 / 3.51 -> 0.9939 /
+# 3.44, 0.8200 / 4.13 -> 0.9891 / 4.13; red cloth 0.9910 / 3.58 -> same,
+# 0.6284 / 25.41 -> 0.9807 / 4.11 (camera: GrabCut took the whole cloth); coffee
+# (camera) 0.7891 / 28.94 -> 0.9607 / 4.45 (the saucer); (the cat through the camera:
+# 0.9350 / 24.89 -> 0.9891 / 4.37, not tested). None warns (uncertain: 0-0.4 % of the mask).
+@pytest.mark.parametrize("background, kind", [
+    ("wood", "render"), ("wood", "camera"), ("terracotta", "render"), ("terracotta", "camera"),
+    ("red cloth", "render"), ("red cloth", "camera"), ("coffee", "camera")])
+def test_warm_backdrops_stay_out_of_the_mask(truth, warm_photos, background, kind):
+    mask, normals = truth
+    sm = photo_to_shapemap(warm_photos[background, kind])
+    assert iou(sm, mask) >= 0.95
+    assert mean_angle(sm, mask, normals) <= (4.0 if kind == "render" else 5.0)
+
+
+def test_the_lighting_pass_is_what_keeps_the_red_cloth_out(truth, warm_photos):
+    # GrabCut with the colour hint alone takes the whole red cloth in (measured IoU 0.628):
+    # its linear blue (about 0.01) is under the hint's threshold once JPEG has smeared it.
+    mask, _ = truth
+    photo = warm_photos["red cloth", "camera"] / np.float32(255)
+    before = grabcut_mask(photo, lighting=False)
+    after, unsure = grabcut_mask(photo, return_uncertain=True)
+    assert (before & mask).sum() / (before | mask).sum() < 0.8
+    assert (after & mask).sum() / (after | mask).sum() >= 0.95
+    assert unsure.where.shape == mask.shape and unsure.pixels == unsure.where.sum()
+    assert unsure.share < 0.01  # measured 81 px, 0.43 %
+
+
+def _ball_on_cloth(cloth_linear):
+    """A 96x96 sRGB photo of a ball lit as the model says, on a cloth of linear colour
+    `cloth_linear` below a grey wall; and the ball's mask."""
+    v, u = np.mgrid[1:-1:96j, -1:1:96j]
+    ball = u**2 + (v - 0.1) ** 2 < 0.45
+    lin = np.full((96, 96, 3), 0.5, np.float32)
+    lin[(v < -0.3) & (abs(u) < 0.9)] = cloth_linear
+    n = np.dstack([u, v - 0.1]) / 0.45**0.5
+    lin[ball] = np.dstack([0.4 * (1 + n[..., 0]), 0.4 * (1 + n[..., 1]), 0 * u])[ball]
+    return np.rint(255 * np.where(lin <= 0.0031308, lin * 12.92, 1.055 * lin ** (1 / 2.4) - 0.055)
+                   ).astype(np.uint8), ball
+
+
+def test_an_uncertain_mask_warns_with_its_area(tmp_path, capsys):
+    # A cloth of the very colour the lights give the ball's centre (linear (0.4, 0.4, 0)):
+    # GrabCut leaves it out, but the model cannot tell it from the ball where they touch
+    # (it is what a flat board facing the camera would look like). Measured 280 px, 8.8 %.
+    # (The chroma key takes the cloth in, and the model agrees: no warning there.)
+    photo, ball = _ball_on_cloth((0.4, 0.4, 0.0))
+    with pytest.warns(MaskUncertainWarning, match=r"uncertain over \d+ px \(\d+\.\d% of the mask\)") as rec:
+        sm = photo_to_shapemap(photo, auto_mask="grabcut")
+    assert (sm.c >= 0.5).sum() == ball.sum()
+    w = rec[0].message
+    assert w.pixels > 100 and 0.05 < w.share < 0.15
+    # The CLI says it in one line on stderr (and not with --quiet).
+    render.write_image(tmp_path / "p.png", photo / np.float32(255))
+    args = [str(tmp_path / "p.png"), "--auto-mask", "grabcut", "-o", str(tmp_path / "s.png")]
+    assert main(args) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(err) == 1 and err[0].startswith("photo2shapemap: warning: ") and "% of the mask" in err[0]
+    assert main([*args, "--quiet"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    # A cloth the lights cannot make (dark red, some blue): no warning.
+    photo, ball = _ball_on_cloth((0.3, 0.012, 0.01))
+    sm = photo_to_shapemap(photo, auto_mask="grabcut")
+    assert (sm.c >= 0.5).sum() == ball.sum()
 
 
 def test_a_16_bit_photo_gives_the_same_map(tmp_path, truth, photos):

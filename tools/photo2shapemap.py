@@ -1,6 +1,8 @@
 """photo2shapemap: a shape map from a photo lit by a red and a green light."""
 
 import argparse
+import sys
+import warnings
 from pathlib import Path
 
 from ..render import _validate as V
@@ -75,9 +77,11 @@ def build_parser():
                    help="size of the copy GrabCut works on, at most 1 (default: %(default)s; "
                         "its mask is refined at full size)")
     g.add_argument("--no-blue-hint", action="store_true",
-                   help="GrabCut: do not start bluish or near-black pixels as probable "
-                        "background (the two lights make neither on the object; use this when "
-                        "blue ambient light reaches it, or for a very dark object)")
+                   help="GrabCut: do not use the two-light colour model (bluish or near-black "
+                        "pixels start as probable background; a second pass takes out regions "
+                        "the lights cannot make, such as a warm backdrop, and a warning names "
+                        "the area where the model and the mask disagree); use this when blue "
+                        "ambient light reaches the object, or for a very dark object")
     g.add_argument("--feather", type=float, default=1.0, metavar="PX",
                    help="Gaussian sigma in pixels that softens the mask's edge into coverage "
                         "(default: %(default)s; 0 = hard edge)")
@@ -115,7 +119,8 @@ def build_parser():
                    help="what the uncovered area holds: yellow (1, 1, 0) as in the paper, or "
                         "neutral (0.5, 0.5, 0) (default: %(default)s)")
     add_shapemap_output_args(p)
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar, no warning about an uncertain automatic mask")
     add_batch_args(p)
     return p
 
@@ -172,7 +177,7 @@ def _files(args):
 
 def _handle(args):
     from .. import render
-    from ..authoring.photo import photo_to_shapemap, read_codes
+    from ..authoring.photo import MaskUncertainWarning, photo_to_shapemap, read_codes
 
     painting = read_painting(args.photo) if is_paintfile(args.photo) else None
     photo = read_input_codes(args.photo, roles=("photo",), layer=args.layer, painting=painting)
@@ -181,7 +186,9 @@ def _handle(args):
     mask = render.read_image(args.mask) if args.mask else _side_layer(painting, "mask")
     plate = render.read_image(args.clean_plate) if args.clean_plate else _side_layer(painting, "clean plate")
     thickness = _thickness(args, photo.shape[:2])
-    with progress(total=5, desc="photo2shapemap", quiet=args.quiet) as bar:
+    with progress(total=5, desc="photo2shapemap", quiet=args.quiet) as bar, \
+            warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", MaskUncertainWarning)
         sm = photo_to_shapemap(
             photo, mask=mask, clean_plate=plate, auto_mask=args.auto_mask,
             key_color=args.key_color, threshold=args.threshold, red_from=args.red_from,
@@ -192,6 +199,11 @@ def _handle(args):
             max_grabcut_pixels=int(args.grabcut_megapixels * 1e6),
             on_step=lambda label: bar.update(1))
         shown = shape_preview(sm) if args.preview else None
+    for w in caught:
+        if not issubclass(w.category, MaskUncertainWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        elif not args.quiet:
+            print(f"photo2shapemap: warning: {args.photo}: {w.message}", file=sys.stderr)
     render.write_shapemap(args.output, sm, bits=args.bits)
     if args.save_mask:
         render.write_image(args.save_mask, sm.c, bits=8)

@@ -12,6 +12,7 @@ from ._mask import (
     grabcut_mask,
     object_mask,
 )
+from ._lighting import MaskUncertainWarning, MaskUncertainty, lighting_consistent
 from ._photo import (
     apply_levels,
     auto_denoise,
@@ -25,6 +26,8 @@ from ._photo import (
 from ._io import read_codes
 
 __all__ = [
+    "MaskUncertainWarning",
+    "MaskUncertainty",
     "apply_levels",
     "auto_denoise",
     "border_is_flat",
@@ -36,6 +39,7 @@ __all__ = [
     "estimate_noise",
     "feather_coverage",
     "grabcut_mask",
+    "lighting_consistent",
     "object_mask",
     "photo_to_shapemap",
     "read_codes",

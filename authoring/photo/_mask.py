@@ -151,7 +151,8 @@ def chroma_key_mask(photo, *, key_color=None, threshold=None):
     return _clean(mask, radius=_radius_for(mask.shape))
 
 
-def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_hint=True):
+def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_hint=True,
+                 lighting=None, return_uncertain=False):
     """Object mask by OpenCV's GrabCut, seeded from the image border.
 
     The border band (2 % of the shorter side) is certain background, the
@@ -178,35 +179,94 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
         linear max(red, green) is under 0.05 of the photo's 99th percentile.
         Turn it off for photos with blue ambient light on the object or a
         very dark object in a bright scene.
+    lighting : bool, optional
+        Check GrabCut's mask against the two-light model
+        (:func:`lighting_consistent`: the implied normal inside the unit disk
+        for the albedo of the nearest object, no blue) and, where regions of
+        it break the model (a warm backdrop: wood, terracotta, a red cloth
+        has the object's hue but not its lighting), run GrabCut again with
+        them as background. Default: as `blue_hint` (the same assumption).
+    return_uncertain : bool
+        Also return a :class:`MaskUncertainty`: where the mask and the model
+        still disagree (needs `lighting`; else an empty one).
 
     Returns
     -------
     mask : (H, W) bool
+    uncertain : MaskUncertainty
+        Only with `return_uncertain`.
+
+    Examples
+    --------
+    A ball lit by the two lights (linear red 0.4 (1 + n_x), green
+    0.4 (1 + n_y)) on a grey wall, sitting on a cloth of the colour the
+    lights give its centre: the mask is right, but the lighting model
+    cannot tell the cloth next to the ball from the ball, and says so:
+
+    >>> v, u = np.mgrid[1:-1:96j, -1:1:96j]
+    >>> ball = u**2 + (v - 0.1)**2 < 0.45
+    >>> lin = np.full((96, 96, 3), 0.5, np.float32)
+    >>> lin[(v < -0.3) & (abs(u) < 0.9)] = (0.4, 0.4, 0.0)
+    >>> n = np.dstack([u, v - 0.1]) / 0.45**0.5
+    >>> lin[ball] = np.dstack([0.4 * (1 + n[..., 0]), 0.4 * (1 + n[..., 1]), 0 * u])[ball]
+    >>> photo = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * lin ** (1 / 2.4) - 0.055)
+    >>> m, unc = grabcut_mask(photo.astype(np.float32), return_uncertain=True)
+    >>> bool((m == ball).all()), unc.pixels, round(unc.share, 3)
+    (True, 280, 0.088)
     """
-    h, w = photo.shape[:2]
-    scale = min(1.0, (max_pixels / (h * w)) ** 0.5)
-    small_size = (max(8, int(round(w * scale))), max(8, int(round(h * scale))))
-    small = photo if scale == 1.0 else cv2.resize(photo, small_size, interpolation=cv2.INTER_AREA)
-    small8 = np.clip(np.rint(small * 255), 0, 255).astype(np.uint8)[:, :, ::-1].copy()
+    small, small8, scale = _working_copy(photo, max_pixels)
     seed = np.full(small8.shape[:2], cv2.GC_PR_FGD, np.uint8)
-    if blue_hint:
+    lighting = blue_hint if lighting is None else lighting
+    if blue_hint or lighting:
         from ._photo import srgb_to_linear
 
         lin = srgb_to_linear(small)
+    if blue_hint:
         rg = lin[:, :, :2].max(axis=2)
         seed[lin[:, :, 2] > 0.02 * rg + 0.004] = cv2.GC_PR_BGD
         # Every normal facing the camera sees part of one light or both: its
         # brighter channel is at least (1 - 1/sqrt(2)) / 2 = 0.15 of the object's
         # top, so near-black pixels are background too (0.05 of the photo's top).
         seed[rg < 0.05 * np.percentile(rg, 99)] = cv2.GC_PR_BGD
+    fg = run_grabcut(small8, seed, iterations=iterations)
+    unsure = np.zeros(fg.shape, bool)
+    if lighting and fg.any():
+        from ._lighting import refine_with_lighting
+
+        fg, unsure = refine_with_lighting(small8, fg, lin)
+    mask = _full_size(fg, photo, scale, refine=refine)
+    return (mask, _uncertainty(unsure, mask)) if return_uncertain else mask
+
+
+def run_grabcut(small8, seed, *, iterations):
+    """GrabCut (seeded RNG) from `seed`'s labels, the border band certain background.
+
+    `seed` (h, w) uint8 of cv2.GC_* labels is changed in place; returns the
+    cleaned foreground, (h, w) bool.
+    """
     b = _border_width(seed.shape)
     seed[:b] = seed[-b:] = cv2.GC_BGD
     seed[:, :b] = seed[:, -b:] = cv2.GC_BGD
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
     cv2.setRNGSeed(0)
     cv2.grabCut(small8, seed, None, bgd, fgd, iterations, cv2.GC_INIT_WITH_MASK)
-    fg = ((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD)).astype(np.float32)
-    fg = _clean(fg > 0.5, radius=_radius_for(fg.shape)).astype(np.float32)
+    return _clean((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), radius=_radius_for(seed.shape))
+
+
+def _working_copy(photo, max_pixels):
+    """(small float32, small uint8 BGR as GrabCut takes it, scale): at most `max_pixels`."""
+    h, w = photo.shape[:2]
+    scale = min(1.0, (max_pixels / (h * w)) ** 0.5)
+    small_size = (max(8, int(round(w * scale))), max(8, int(round(h * scale))))
+    small = photo if scale == 1.0 else cv2.resize(photo, small_size, interpolation=cv2.INTER_AREA)
+    small8 = np.clip(np.rint(small * 255), 0, 255).astype(np.uint8)[:, :, ::-1].copy()
+    return small, small8, scale
+
+
+def _full_size(fg, photo, scale, *, refine=True):
+    """The working copy's mask at the photo's size (guided-filter edge unless not `refine`)."""
+    h, w = photo.shape[:2]
+    fg = fg.astype(np.float32)
     if scale == 1.0:
         return fg > 0.5
     if not refine:
@@ -216,8 +276,36 @@ def grabcut_mask(photo, *, max_pixels=500_000, iterations=3, refine=True, blue_h
     return refine_edge(up, photo, radius=radius) > 0.5
 
 
+def _uncertainty(unsure, mask):
+    from ._lighting import uncertainty
+
+    if unsure.shape != mask.shape:
+        size = (mask.shape[1], mask.shape[0])
+        unsure = cv2.resize(unsure.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+    return uncertainty(unsure, mask)
+
+
+def _checked_key(photo, mask, *, max_pixels):
+    """A chroma key's mask checked against the two-light model (see :func:`grabcut_mask`).
+
+    On the working copy; where the model's second GrabCut pass takes regions
+    out (a warm object beside the object on a flat backdrop), the key's mask
+    loses them and keeps its own edge elsewhere.
+    """
+    from ._lighting import refine_with_lighting
+    from ._photo import srgb_to_linear
+
+    small, small8, scale = _working_copy(photo, max_pixels)
+    fg = mask if scale == 1.0 else cv2.resize(mask.astype(np.float32), small.shape[1::-1],
+                                              interpolation=cv2.INTER_AREA) > 0.5
+    refined, unsure = refine_with_lighting(small8, fg, srgb_to_linear(small))
+    if refined is not fg:
+        mask = mask & _full_size(refined, photo, scale)
+    return mask, _uncertainty(unsure, mask)
+
+
 def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pixels=500_000,
-                blue_hint=True):
+                blue_hint=True, return_uncertain=False):
     """Automatic object mask: a chroma key on a flat backdrop, else GrabCut.
 
     Parameters
@@ -228,18 +316,29 @@ def object_mask(photo, *, method="auto", key_color=None, threshold=None, max_pix
         'auto' keys when the border is one flat colour (:func:`border_is_flat`).
     key_color, threshold
         See :func:`chroma_key_mask`.
-    max_pixels, blue_hint
-        See :func:`grabcut_mask`.
+    max_pixels, blue_hint, return_uncertain
+        See :func:`grabcut_mask`. With `blue_hint` the chroma key's mask is
+        checked against the two-light model too: where GrabCut's second pass
+        (on the key's mask) takes out regions the lights cannot make, they
+        leave the key's mask.
 
     Returns
     -------
     mask : (H, W) bool
+    uncertain : MaskUncertainty
+        Only with `return_uncertain` (empty without `blue_hint`).
     """
     if method not in MASK_METHODS:
         raise ShapemapError(f"`method` must be one of {', '.join(MASK_METHODS)}; got {method!r}")
     if method == "chroma" or (method == "auto" and (key_color is not None or border_is_flat(photo))):
-        return chroma_key_mask(photo, key_color=key_color, threshold=threshold)
-    return grabcut_mask(photo, max_pixels=max_pixels, blue_hint=blue_hint)
+        mask = chroma_key_mask(photo, key_color=key_color, threshold=threshold)
+        if blue_hint and mask.any():
+            mask, unsure = _checked_key(photo, mask, max_pixels=max_pixels)
+        else:
+            unsure = _uncertainty(np.zeros(mask.shape, bool), mask)
+        return (mask, unsure) if return_uncertain else mask
+    return grabcut_mask(photo, max_pixels=max_pixels, blue_hint=blue_hint,
+                        return_uncertain=return_uncertain)
 
 
 def feather_coverage(mask, *, feather=1.0):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
+from ._lighting import warn_if_uncertain
 from ._mask import (
     clean_plate_mask,
     components,
@@ -370,13 +371,22 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     max_grabcut_pixels : int
         Size of GrabCut's working copy (default 0.5 MP).
     blue_hint : bool
-        GrabCut's colour hint, see :func:`grabcut_mask`.
+        GrabCut's colour hint and its check against the two-light model
+        (a second pass where a warm backdrop was taken in), see
+        :func:`grabcut_mask`.
     on_step : callable, optional
         Called with a short label after each stage (for progress bars).
 
     Returns
     -------
     ShapeMap
+
+    Warns
+    -----
+    MaskUncertainWarning
+        GrabCut's mask and the two-light model disagree over more than 1 %
+        of the mask (WARN_SHARE); the warning's ``pixels`` and ``share`` say
+        how much, :func:`grabcut_mask` with ``return_uncertain=True`` where.
 
     Notes
     -----
@@ -429,8 +439,10 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         plate = check_colour_photo(clean_plate, name="clean_plate")
         hard = clean_plate_mask(photo, plate, threshold=threshold)
     else:
-        hard = object_mask(photo, method=auto_mask, key_color=key_color, threshold=threshold,
-                           max_pixels=max_grabcut_pixels, blue_hint=blue_hint)
+        hard, unsure = object_mask(photo, method=auto_mask, key_color=key_color,
+                                   threshold=threshold, max_pixels=max_grabcut_pixels,
+                                   blue_hint=blue_hint, return_uncertain=True)
+        warn_if_uncertain(unsure)
     step("mask")
     if not hard.any():
         raise ShapemapError("no object found in the photo (the mask is empty); pass --mask, "
