@@ -462,6 +462,42 @@ def test_dragging_a_light_moves_the_light_on_the_glass(painted):
     assert_array_equal(canvas_rgb(page), quantize(want, 8))
 
 
+def test_dragging_a_directional_lights_square_turns_it(painted):
+    page, paintings = painted
+    page.click("#add-dir-light")  # direction (1, 1, 1): the square at the dome's (x, y) = (0.577, 0.577)
+    settle(page)
+    page.locator("#canvas").scroll_into_view_if_needed()
+    cv = page.locator("#canvas").bounding_box()  # CSS pixels are image pixels: the dome is centred on the
+    cx, cy, r = cv["x"] + 320, cv["y"] + 213.5, 213.5  # 640x427 layer at (0, 0), radius half its shorter side
+    x, y = page.evaluate("window.studio.lightHandle(0)")
+    assert (x, y) == (pytest.approx(cx + r / 3 ** 0.5, abs=1), pytest.approx(cy - r / 3 ** 0.5, abs=1))
+    before = canvas_rgb(page).astype(int)
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(cx - r / 4, cy - r / 4, steps=6)
+    assert page.is_visible("#light-dome")  # the horizon, while turning
+    page.mouse.move(cx - r / 2, cy, steps=6)  # half way to the left horizon: (-0.5, 0, 0.866)
+    page.mouse.up()
+    settle(page)
+    assert page.is_hidden("#light-dome")
+    light = page.evaluate("window.studio.params.lights")[0]
+    assert light["direction"] == [pytest.approx(-0.5, abs=0.01), pytest.approx(0, abs=0.01),
+                                  pytest.approx(0.866, abs=0.01)]
+    assert float(page.input_value("#n-light-0-dir-x")) == pytest.approx(-0.5, abs=0.01)  # the sliders follow
+    after = canvas_rgb(page).astype(int)
+    assert_array_equal(after, quantize(shaded_composite(page_params(page), paintings), 8))
+    sm = render.read_shapemap(BOTTLE / "shape.png")
+    left, right = (sm.c > 0.99) & (sm.x < -0.3), (sm.c > 0.99) & (sm.x > 0.3)
+    gain = after.mean(axis=2) - before.mean(axis=2)
+    # from the upper right to the left: measured +120 codes on the left-facing side, -18 on the right-facing one
+    assert gain[left].mean() > 60 and gain[right].mean() < -8, (gain[left].mean(), gain[right].mean())
+    # beyond the rim: on the horizon (z = 0)
+    x, y = page.evaluate("window.studio.lightHandle(0)")
+    drag(page, (x, y), (cx, cy + 2 * r), steps=6)
+    settle(page)
+    assert page.evaluate("window.studio.params.lights")[0]["direction"] == [0, -1, 0]
+
+
 def test_an_exported_scene_with_lights_reproduces_through_shapecomp(painted, tmp_path):
     page, _ = painted
     page.click("#add-light")

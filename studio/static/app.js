@@ -343,6 +343,8 @@
       el("button", { id: "add-light", onclick: addLight }, "add light"), " ",
       el("button", { id: "add-dir-light", onclick: () => addLight("directional") }, "add directional"))));
     box.append(el("p", { class: "hint" }, "Drag a light's ring on the picture; the wheel over it changes its height. " +
+      "A directional light's square turns it: over the layer's centre it shines from the viewer, on the dashed " +
+      "ring shown while dragging it comes from the side. " +
       "The \u201clights\u201d view shows the bright weight alone."));
     setters.lights = buildLightList;
   }
@@ -395,23 +397,70 @@
       list.append(item);
     });
   }
-  // One ring per point light over the picture, at its composite pixel.
+  // One ring per point light over the picture, at its composite pixel; one square per directional light on
+  // a dome over the layer: its centre is the direction (0, 0, 1) (from the viewer), the dome's rim, a circle
+  // of half the layer's shorter side, the horizon (z = 0); the square sits at (x, y) of the unit direction.
+  function dome() {
+    const sh = S.state.inputs.shape, at = S.params.at;
+    return { cx: at[0] + sh.width / 2, cy: at[1] + sh.height / 2, r: Math.min(sh.width, sh.height) / 2 };
+  }
+  function domePixel(direction) {
+    const n = Math.hypot(...direction) || 1, [x, y, z] = direction.map((v) => v / n), d = dome();
+    const k = z >= 0 ? 1 : 1 / (Math.hypot(x, y) || 1);   // from behind the layer: on the horizon
+    return [d.cx + d.r * x * k, d.cy - d.r * y * k];
+  }
+  function domeDirection([col, row]) {
+    const d = dome(), x = (col - d.cx) / d.r, y = (d.cy - row) / d.r, r = Math.hypot(x, y);
+    const v = r <= 1 ? [x, y, Math.sqrt(1 - r * r)] : [x / r, y / r, 0];
+    return v.map((c) => Math.round(c * 1e4) / 1e4 + 0);
+  }
+  S.domePixel = domePixel;
+  function place(h, col, row, bg) {
+    h.style.left = `${col / bg.width * 100}%`; h.style.top = `${row / bg.height * 100}%`;
+  }
   function drawLights() {
     const wrap = $("canvas-wrap"), bg = S.state && S.state.inputs.background;
     if (!wrap || !bg) return;
-    wrap.querySelectorAll(".light-handle").forEach((h) => h.remove());
+    wrap.querySelectorAll(".light-handle, #light-dome").forEach((h) => h.remove());
     (S.params.lights || []).forEach((light, i) => {
-      if (light.kind !== "point") return;
-      const h = el("div", { class: "light-handle", id: `light-handle-${i}`,
-        title: `light ${i}: drag to move, wheel for height (${(+light.height).toFixed(2)})` }, String(i));
-      h.style.left = `${(light.at[0] + 0.5) / bg.width * 100}%`;
-      h.style.top = `${(light.at[1] + 0.5) / bg.height * 100}%`;
+      const point = light.kind === "point";
+      const h = el("div", { class: point ? "light-handle" : "light-handle dir", id: `light-handle-${i}`,
+        title: point ? `light ${i}: drag to move, wheel for height (${(+light.height).toFixed(2)})`
+          : `light ${i}: drag over the layer to turn it (centre: from the viewer; the ring: the horizon)` }, String(i));
+      if (point) place(h, light.at[0] + 0.5, light.at[1] + 0.5, bg); else place(h, ...domePixel(light.direction), bg);
       h.style.background = hex((light.colour || [1, 1, 1]).map((c) => c * 0.8));
-      const d = 14 + 10 * Math.min(3, Math.max(0, light.height));
+      const d = point ? 14 + 10 * Math.min(3, Math.max(0, light.height)) : 18;
       h.style.width = h.style.height = `${d}px`; h.style.margin = `${-d / 2}px 0 0 ${-d / 2}px`;
-      lightDrag(h, i);
+      if (point) lightDrag(h, i); else dirDrag(h, i, bg);
       wrap.append(h);
     });
+  }
+  function dirDrag(h, i, bg) {
+    let ring = null;
+    h.addEventListener("pointerdown", (e) => {
+      if (e.button !== 0) return;
+      e.stopPropagation(); e.preventDefault();
+      h.setPointerCapture(e.pointerId); S.dragging = true; h.dataset.drag = "1";
+      const d = dome();                                     // the horizon, shown while turning the light
+      ring = el("div", { id: "light-dome" });
+      place(ring, d.cx, d.cy, bg);
+      ring.style.width = `${2 * d.r / bg.width * 100}%`; ring.style.height = `${2 * d.r / bg.height * 100}%`;
+      h.before(ring);
+    });
+    h.addEventListener("pointermove", (e) => {
+      if (h.dataset.drag !== "1") return;
+      const direction = domeDirection(canvasPixel(e)), old = S.params.lights[i].direction;
+      if (direction.every((v, k) => v === old[k])) return;
+      putLight(i, { direction });
+      place(h, ...domePixel(direction), bg);
+      update(true);
+    });
+    const end = () => {
+      if (h.dataset.drag !== "1") return;
+      h.dataset.drag = ""; if (ring) ring.remove();
+      buildLightList(); drawLights(); commit();
+    };
+    h.addEventListener("pointerup", end); h.addEventListener("pointercancel", end);
   }
   S.lightHandle = (i) => { const r = $(`light-handle-${i}`).getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2]; };
   let wheelTimer = null;
@@ -427,8 +476,7 @@
       const at = S.params.lights[i].at;
       if (at[0] === col && at[1] === row) return;
       putLight(i, { at: [col, row] });
-      h.style.left = `${(col + 0.5) / S.state.inputs.background.width * 100}%`;
-      h.style.top = `${(row + 0.5) / S.state.inputs.background.height * 100}%`;
+      place(h, col + 0.5, row + 0.5, S.state.inputs.background);
       update(true);
     });
     const end = () => { if (h.dataset.drag !== "1") return; h.dataset.drag = ""; drawLights(); commit(); };
@@ -551,7 +599,7 @@
     if (at[0] === S.params.at[0] && at[1] === S.params.at[1]) return;
     S.params.at = at; setters.at(); update(true);
   });
-  const endDrag = () => { if (!drag) return; drag = null; commit(); };
+  const endDrag = () => { if (!drag) return; drag = null; drawLights(); commit(); };  // directional squares follow the layer
   cv.addEventListener("pointerup", endDrag);
   cv.addEventListener("pointercancel", endDrag);
 
