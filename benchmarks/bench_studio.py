@@ -194,6 +194,14 @@ def process_tree_cpu(marker):
     return total
 
 
+def move_along(page, path):
+    """Move the (pressed) mouse through `path`, MOVE_HZ moves a second."""
+    t0 = time.perf_counter()
+    for k, (x, y) in enumerate(path):
+        page.mouse.move(x, y)
+        time.sleep(max(0.0, t0 + (k + 1) / MOVE_HZ - time.perf_counter()))
+
+
 def browser_drag(port, server_pid, seconds=3.0, mode="adaptive", slider="#p-a"):
     """Drag a slider (or light 0's ring, ``slider="light"``) in Chromium for `seconds`, MOVE_HZ moves a second.
 
@@ -219,19 +227,23 @@ def browser_drag(port, server_pid, seconds=3.0, mode="adaptive", slider="#p-a"):
         if slider == "light":  # the ring of light 0, dragged 600 CSS pixels to the left over the picture
             x0, y = page.evaluate("window.studio.lightHandle(0)")
             path = [(x0 - 600 * k / steps, y) for k in range(1, steps + 1)]
-            page.mouse.move(x0, y)
         else:
             box = page.locator(slider).bounding_box()
-            y = box["y"] + box["height"] / 2
-            path = [(box["x"] + (0.75 - 0.5 * k / steps) * box["width"], y) for k in range(1, steps + 1)]
-            page.mouse.move(box["x"] + 0.75 * box["width"], y)
+            x0, y = box["x"] + 0.75 * box["width"], box["y"] + box["height"] / 2
+            path = [(x0 - 0.5 * box["width"] * k / steps, y) for k in range(1, steps + 1)]
+        # a warm-up drag first, there and back (as an artist who has been working a while: the caches of
+        # every preview level built, the page's level learnt), then the measured drag
+        half = path[: steps // 4]
+        page.mouse.move(x0, y)
+        page.mouse.down()
+        move_along(page, half + half[::-1] + [(x0, y)])
+        page.mouse.up()
+        page.wait_for_function("window.studio.settled()", timeout=60_000)
+        page.mouse.move(x0, y)
         page.mouse.down()
         cpu0 = cpu_seconds(server_pid), process_tree_cpu(profile)
         start = page.evaluate("performance.now()")
-        t0 = time.perf_counter()
-        for k, (x, y) in enumerate(path):
-            page.mouse.move(x, y)
-            time.sleep(max(0.0, t0 + (k + 1) / MOVE_HZ - time.perf_counter()))
+        move_along(page, path)
         end = page.evaluate("performance.now()")
         cpu1 = cpu_seconds(server_pid), process_tree_cpu(profile)
         page.mouse.up()

@@ -14,7 +14,7 @@
   const LEVELS = 3;
   const PIN_LEVEL = query.has("level") ? Math.min(LEVELS - 1, Math.max(0, Math.round(+query.get("level")) || 0)) : null;
   const BUDGET = +query.get("budget") || 30;
-  const tune = { level: PIN_LEVEL ?? 0, n: 0, ms: 0, fixed: 0, blocked: [] };
+  const tune = { level: PIN_LEVEL ?? 0, n: 0, ms: 0, fixed: 0, blocked: [], learned: false };
   const client = Math.random().toString(36).slice(2);
   const S = {                       // the page's state, exposed as window.studio for tests
     params: {}, defaults: {}, state: null, view: "composite",
@@ -118,7 +118,7 @@
       decode: tDecoded - r.tBody, draw: t - tDecoded };
     S.history.push(h);
     if (S.history.length > 2000) S.history.splice(0, 1000);
-    if (r.size === "preview") learn(h);
+    if (r.size === "preview") learn(h); else guessLevel(h);
     clearError("render");
     legend(r.view, r.range);
     $("status").textContent = `${r.size} ${r.w}×${r.h} · ${Math.round(t - r.t0)} ms`;
@@ -130,7 +130,7 @@
   // ?level=N pins a level; ?budget=MS sets the budget (default 30 ms: 30 previews/s with one in flight).
   function learn(h) {
     if (PIN_LEVEL !== null || h.level !== tune.level) return;
-    tune.n += 1;
+    tune.n += 1; tune.learned = true;
     if (tune.n <= 2) return;                               // the first pictures at a level build its caches
     const k = tune.n === 3 ? 1 : 0.3;
     tune.ms += k * (h.ms - tune.ms); tune.fixed += k * (Math.max(0, h.wait) - tune.fixed);
@@ -140,7 +140,15 @@
     } else if (tune.level > 0 && h.t > (tune.blocked[tune.level - 1] || 0) &&
                tune.fixed + 2 * (tune.ms - tune.fixed) < 0.8 * BUDGET) setLevel(tune.level - 1);
   }
-  function setLevel(level) { tune.level = level; tune.n = 0; tune.ms = 0; tune.fixed = 0; }
+  function setLevel(level) { tune.level = level; tune.n = 0; tune.ms = 0; tune.fixed = 0; tune.learned = true; }
+  // Before any preview was timed: start at the level that a full-size picture's time per pixel predicts.
+  function guessLevel(h) {
+    if (PIN_LEVEL !== null || tune.learned || !S.state.preview_levels) return;
+    const perPixel = Math.max(0, h.ms - Math.max(0, h.wait)) / (h.w * h.h), bg = S.state.inputs.background;
+    const fits = (f) => Math.max(0, h.wait) + perPixel * bg.width * bg.height * f * f <= 0.8 * BUDGET;
+    const level = S.state.preview_levels.findIndex(fits);
+    tune.level = level < 0 ? LEVELS - 1 : level;
+  }
   // A parameter changed: preview while dragging, the full size otherwise (and on release).
   function update(live) {
     fitCanvas();
