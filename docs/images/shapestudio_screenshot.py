@@ -3,11 +3,11 @@
 Chromium is found as the tests find it: ``$SHAPEMAPS_CHROMIUM``, else the
 first ``chromium`` (or ``chromium-browser``, ``google-chrome``) on PATH.
 
-The bottle is shown with painted shading (docs/format.md §8) and one light whose ring
-sits on the picture: its dark and bright paintings are samples/bottle/dark.png
-and bright.png (samples/make_shading.py) with regions.png as the alpha control
-when they exist, else made here from the label painting (a dim and a
-brightened copy).
+The bottle is shown with painted shading (docs/format.md §8), a point light
+(its ring on the picture) and a dim cool directional light (its square): its
+dark and bright paintings are samples/bottle/dark.png and bright.png
+(samples/make_shading.py) with regions.png as the alpha control when they
+exist, else made here from the label painting (a dim and a brightened copy).
 
     python docs/images/shapestudio_screenshot.py
 """
@@ -44,7 +44,8 @@ def main():
         dark, bright = paintings(Path(tmp))
         regions = BOTTLE / "regions.png" if (BOTTLE / "regions.png").is_file() else None
         st = studio.studio_from_files(BOTTLE / "shape.png", dark=dark, bright=bright, alpha_control=regions,
-                                      lights=["point:170,120,0.6:colour=1,0.92,0.8"])
+                                      lights=["point:170,120,0.6:colour=1,0.92,0.8",
+                                              "dir:-0.6,0.3,0.75:colour=0.6,0.7,1:intensity=0.3"])
         if regions is not None:  # the shell see-through, the label and the liquid nearly opaque
             st.params = render.resolve_params({**st.params, "alpha_rgb": (0.35, 1.0, 0.85)})
         server = studio.serve_in_thread(st)

@@ -666,8 +666,12 @@
     }
     return pts[pts.length - 1][1];
   };
+  let fresnelDrawn = null;
   function drawFresnel() {
     if (!S.params.fresnel_lo) return;
+    const key = `${S.params.a}|${S.params.fresnel_lo}|${S.params.fresnel_hi}`;
+    if (key === fresnelDrawn) return;                      // a light drag, say: the curves did not change
+    fresnelDrawn = key;
     const g = fcv.getContext("2d"), W = fcv.width, H = fcv.height;
     g.clearRect(0, 0, W, H);
     g.strokeStyle = "#333"; g.lineWidth = 1; g.fillStyle = "#777"; g.font = "10px sans-serif";
