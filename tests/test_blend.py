@@ -309,3 +309,41 @@ def test_an_unknown_mode_warns_in_one_line_and_is_normal(tmp_path, capsys):
     assert err.count("\n") == 1 and err.startswith("shapecomp: warning: layer 'shape': blend mode 'svg:color-dodge'")
     assert shapecomp([str(painting), "-q", "-o", str(tmp_path / "plain.png")]) == 0
     assert_array_equal(render.read_image(tmp_path / "dodged.png"), render.read_image(tmp_path / "plain.png"))
+
+
+def modes_painting(path):
+    """An 8-bit .ora: a backdrop under one band per blend mode (written with its composite-op), each band's
+    source half opaque and half at α = ½. Returns the band height; tests/test_krita.py has Krita flatten it."""
+    band, width = 8, 64
+    u = (np.arange(width) + 0.5) / width
+    rows = band * len(BLEND_MODES)
+    backdrop = np.dstack([np.tile(u, (rows, 1)), np.tile(u[::-1], (rows, 1)), np.full((rows, width), 0.3)])
+    source = np.zeros((band, width, 4), np.float32)
+    source[..., 0] = u[None, :] ** 0.7
+    source[..., 1] = 0.25
+    source[..., 2] = np.linspace(1, 0, band)[:, None]
+    source[..., 3] = np.where(np.arange(band) < band // 2, 1.0, 0.5)[:, None]
+    layers = [Layer(mode, source, 0, i * band, blend=mode) for i, mode in enumerate(BLEND_MODES)]
+    write_ora(path, layers[::-1] + [Layer("backdrop", backdrop.astype(np.float32))], size=(width, rows), bits=8)
+    return band
+
+
+def modes_expected(path, band):
+    """What each band of :func:`modes_painting` is by render.blend, from the file's own 8-bit codes."""
+    painting = read_ora(path)
+    backdrop = render.as_float32(painting.role("backdrop").image)[..., :3]
+    out = backdrop.copy()
+    for layer in painting.layers:
+        if layer.name in BLEND_MODES:
+            src = render.as_float32(layer.image)
+            rows = slice(layer.y, layer.y + band)
+            out[rows] = blend(backdrop[rows], src[..., :3], src[..., 3], mode=layer.blend)
+    return out
+
+
+def test_modes_painting_reads_back(tmp_path):
+    band = modes_painting(tmp_path / "modes.ora")
+    painting = read_ora(tmp_path / "modes.ora")
+    assert [layer.blend for layer in painting.layers] == list(BLEND_MODES[::-1]) + ["normal"]
+    out = modes_expected(tmp_path / "modes.ora", band)
+    assert out.shape == (band * len(BLEND_MODES), 64, 3) and 0 <= out.min() and out.max() <= 1

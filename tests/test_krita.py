@@ -20,11 +20,13 @@ import pytest
 import shapemaps.render as render
 from shapemaps.tools import paintfiles
 from shapemaps.tools.shapecomp import main as shapecomp
+from test_blend import modes_expected, modes_painting
 from test_paintfiles import H, W, krita_painting, lens, separate_files
 
 pytestmark = pytest.mark.krita
 SCRIPTS = Path(__file__).parent / "krita"
 OURS = ("r8.ora", "r16.ora", "r8.psd", "r16.psd")
+MODES = "modes.ora"  # one band per blend mode (test_blend.modes_painting)
 KRITAS = ("k8.ora", "k8.psd", "k16.ora", "k16.psd")
 
 
@@ -42,6 +44,7 @@ def _our_files(d):
                 str(d / "fg.png"), "--at", "20,10", "--gloss", "1.5", "--alpha-g", "0.8", "-q"]
         for out in (f"c{bits}.png", f"r{bits}.ora", f"r{bits}.psd"):
             assert shapecomp([*args, "-o", str(d / out)]) == 0
+    modes_painting(d / MODES)
 
 
 def _spec(d, bits):
@@ -90,7 +93,7 @@ def _run_jobs(d):
     for bits in (8, 16):
         lines.append(f"job build{bits} {600 if bits == 8 else 240} kritarunner -s build_painting -f main "
                      f"{_spec(d, bits)}")
-    for name in OURS:
+    for name in (*OURS, MODES):
         lines.append(f"job {name} 240 krita --export --export-filename {name}.png {name}")
     lines.append("job convert16 240 kritarunner -s export16 -f main r16.ora r16.ora.u16.png")
     (d / "jobs.sh").write_text("\n".join(lines) + "\n")
@@ -127,6 +130,18 @@ def test_our_result_files_open_in_krita_and_export_the_composite(krita, name):
         assert render.image_bits(krita / f"{name}.png") == 8 and err <= 0.55 / 255 and np.abs(codes).max() <= 1
     else:  # measured: r8.ora, r8.psd 0; r16.psd 0.0 16-bit levels (a 16-bit export)
         assert err <= (0 if bits == 8 else 0.5 / 65535)
+
+
+def test_krita_blends_our_composite_ops_as_we_do(krita):
+    """Each blend mode's composite-op as we write it (svg:multiply, svg:plus, svg:soft-light, ...) flattens in
+    Krita to render.blend of the same 8-bit layers: the mapping of docs/blend.md and the W3C formulas agree."""
+    _rc(krita, MODES)
+    exported = render.read_image(krita / f"{MODES}.png")[..., :3]
+    want = modes_expected(krita / MODES, 8)
+    err = np.abs(exported - want).reshape(len(render.BLEND_MODES), -1).max(axis=1)
+    print("Krita's flattening against render.blend, 8-bit levels: "
+          + ", ".join(f"{m} {e * 255:.2f}" for m, e in zip(render.BLEND_MODES, err)))
+    assert err.max() <= 1 / 255  # measured 2026-12-15: 0.45 (add) to 0.87 (multiply): 8-bit rounding
 
 
 def test_our_16_bit_ora_keeps_16_bits_in_a_16_bit_krita_document(krita):
