@@ -126,9 +126,9 @@ def check_blend_params(p, name=lambda key: f"`{key}`"):
     """Check ``blend`` and ``reflection_blend`` in place (``resolve_params``)."""
     for key in BLEND_DEFAULTS:
         p[key] = V.choice(p[key], name(key), BLEND_MODES)
-    if p["blend"] != "normal" and p["profile"] == "mock3d":
-        raise ShapemapError(f"{name('blend')} {p['blend']} needs the native profile; the mock3d profile "
-                            "composites as its program does")
+        if p[key] != "normal" and p["profile"] == "mock3d":
+            raise ShapemapError(f"{name(key)} {p[key]} needs the native profile; the mock3d profile "
+                                "composites as its program does")
     return p
 
 

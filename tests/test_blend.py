@@ -347,3 +347,17 @@ def test_modes_painting_reads_back(tmp_path):
     assert [layer.blend for layer in painting.layers] == list(BLEND_MODES[::-1]) + ["normal"]
     out = modes_expected(tmp_path / "modes.ora", band)
     assert out.shape == (band * len(BLEND_MODES), 64, 3) and 0 <= out.min() and out.max() <= 1
+
+
+def test_a_sidecar_sets_the_blend_and_the_mock3d_profile_refuses_one(tmp_path):
+    layers, data, fg, bg = _painting_layers()
+    write_ora(tmp_path / "painting.ora", layers, size=(SMALL, SMALL), bits=16)
+    (tmp_path / "painting.toml").write_text('blend = "screen"\nreflection-blend = "multiply"\n')
+    assert shapecomp([str(tmp_path / "painting.ora"), "-q", "-o", str(tmp_path / "side.png")]) == 0
+    flags = _flags(tmp_path, data, fg, bg)
+    assert shapecomp([*flags, "--blend", "screen", "--reflection-blend", "multiply", "-q",
+                      "-o", str(tmp_path / "flags.png")]) == 0
+    assert_array_equal(render.read_image(tmp_path / "side.png"), render.read_image(tmp_path / "flags.png"))
+    for key in ("blend", "reflection_blend"):
+        with pytest.raises(render.ShapemapError, match=f"`{key}` multiply needs the native profile"):
+            render.resolve_params({"profile": "mock3d", key: "multiply"})
