@@ -16,7 +16,7 @@ import cv2
 
 from shapemaps.authoring.photo import (MaskUncertainWarning, auto_denoise, dome_thickness,
                                        estimate_noise, grabcut_mask, photo_to_shapemap,
-                                       srgb_to_linear)
+                                       smooth_along_outline, srgb_to_linear)
 
 pytestmark = pytest.mark.gl
 
@@ -378,33 +378,67 @@ def noise_free(objects):
     return scenes.render_scene(objects, shape=SHAPE, background="rocket", noise=0)
 
 
-def rim_roughness(sm, mask, normals):
-    """(rim band, interior) angular roughness in degrees against the smooth truth.
+def _local_plane(values, sel, sigma):
+    """Per pixel, the Gaussian-weighted (sigma px) least-squares plane a + b di + c dj
+    through `values` (H, W, C) over the pixels `sel`, evaluated at the pixel."""
+    h, w = sel.shape
+    ii, jj = np.mgrid[:h, :w].astype(np.float64)
+    wt = sel.astype(np.float64)
 
-    The angle to the true normal per pixel, minus its own Gaussian (sigma 2 px)
-    average over the measured area (the true silhouette shrunk by 2 px, as in
-    `mean_angle`): what is left is the speckle, not a smooth bias. RMS of it
-    over the 3-px band inside the rim (2 to 5 px in) and over the interior
-    (more than 5 px in).
+    def g(a):
+        return cv2.GaussianBlur(a, (0, 0), sigma)
+
+    s0, si, sj = g(wt), g(wt * ii), g(wt * jj)
+    sii, sjj, sij = g(wt * ii * ii), g(wt * jj * jj), g(wt * ii * jj)
+    mi, mj = si - ii * s0, sj - jj * s0  # moments about the pixel itself
+    mii = sii - 2 * ii * si + ii * ii * s0
+    mjj = sjj - 2 * jj * sj + jj * jj * s0
+    mij = sij - ii * sj - jj * si + ii * jj * s0
+    m = np.stack([np.stack([s0, mi, mj], -1), np.stack([mi, mii, mij], -1),
+                  np.stack([mj, mij, mjj], -1)], -2) + np.eye(3) * 1e-9
+    out = np.zeros(values.shape)
+    for k in range(values.shape[2]):
+        f = np.where(sel, values[:, :, k], 0)
+        b0 = g(wt * f)
+        rhs = np.stack([b0, g(wt * ii * f) - ii * b0, g(wt * jj * f) - jj * b0], -1)[..., None]
+        out[:, :, k] = np.linalg.solve(m, rhs)[..., 0, 0]
+    return out
+
+
+def rim_roughness(sm, mask, normals):
+    """(rim band, interior) angular roughness in degrees: the estimate's deviation from
+    its own local smooth fit, against the same for the truth.
+
+    With E = n_est - n_true (3D unit normals, n_est = (x, y, sqrt(1 - x² - y²))),
+    the roughness at a pixel is |E - P(E)| in degrees (small angles), P(E) the
+    Gaussian-weighted (sigma 1.5 px) least-squares plane through E over the measured
+    area (the true silhouette shrunk by 2 px, inside the recovered mask, as in
+    `mean_angle`), evaluated at the pixel. P is linear, so E - P(E) is the estimate's
+    deviation from its own local fit minus the truth's from its own: the truth's
+    curvature, which grows without bound at the outline, cancels, and so does any
+    error that is smooth on the scale of the window, even one that grows steeply
+    towards the outline as a constant error in x, y does once z = sqrt(1 - x² - y²)
+    magnifies it (the previous measure, the angle minus its Gaussian average,
+    counted that as roughness). What is left is speckle: isolated outliers and
+    noise. RMS over the 3-px band inside the rim (2 to 5 px in) and over the
+    interior (more than 5 px in).
     """
-    x, y = sm.x, sm.y
-    rec = np.dstack([x, y, np.sqrt(np.clip(1 - x * x - y * y, 0, 1))])
-    rec /= np.linalg.norm(rec, axis=2, keepdims=True)
-    err = np.degrees(np.arccos(np.clip((rec * normals).sum(axis=2), -1, 1)))
+    x, y = sm.x.astype(np.float64), sm.y.astype(np.float64)
+    est = np.dstack([x, y, np.sqrt(np.clip(1 - x * x - y * y, 0, 1))])
+    est /= np.linalg.norm(est, axis=2, keepdims=True)
     sel = ndimage.binary_erosion(mask, iterations=2) & (sm.c >= 0.5)
-    w = sel.astype(np.float32)
-    avg = (cv2.GaussianBlur(np.where(sel, err, 0).astype(np.float32), (0, 0), 2)
-           / np.maximum(cv2.GaussianBlur(w, (0, 0), 2), 1e-6))
-    res = np.where(sel, err - avg, 0)
+    e = est - normals
+    r = np.degrees(np.linalg.norm(e - _local_plane(e, sel, 1.5), axis=2))
     inner = ndimage.binary_erosion(mask, iterations=5)
     band = sel & ~inner
-    return float(np.sqrt((res[band] ** 2).mean())), float(np.sqrt((res[inner & sel] ** 2).mean()))
+    return float(np.sqrt((r[band] ** 2).mean())), float(np.sqrt((r[inner & sel] ** 2).mean()))
 
 
-# Measured (256x192, rocket, given mask, seed 0), mean angle none -> auto:
-# white balance only 2.99 -> 2.99 (auto leaves a clean photo alone), JPEG 85 only
-# 5.16 -> 4.07, noise level 1 / 2 / 3 (PNG) 3.39 / 5.47 / 10.13 -> 3.46 / 3.88 / 3.52,
-# everything at level 3: 8.05 -> 4.16.
+# Measured (256x192, rocket, given mask, seed 0), mean angle none -> auto (auto without
+# the smoothing along the outline, rim_sigma=0, in brackets): white balance only 2.99 ->
+# 2.99 (auto leaves a clean photo alone), JPEG 85 only 5.16 -> 3.71 (4.06), noise level
+# 1 / 2 / 3 (PNG) 3.39 / 5.47 / 10.13 -> 3.55 / 4.06 / 3.72 (3.46 / 3.88 / 3.52),
+# everything at level 3: 8.05 -> 4.54 (4.16).
 @pytest.mark.parametrize("effects, bound", [
     (dict(level=0, jpeg_quality=None), 3.5),
     (dict(level=0, jpeg_quality=85, white_balance=(1, 1, 1)), 4.5),
@@ -420,8 +454,9 @@ def test_camera_effects_have_bounds(noise_free, truth, effects, bound):
 
 def test_middle_noise_costs_under_half_a_degree(noise_free, truth):
     # The same camera (JPEG 85, white balance off by 4 % / 5 %) with and without
-    # sensor noise at level 2 (a phone at ISO 800): measured 3.83 (no sensor noise)
-    # and 3.96 degrees (level 2) with --denoise auto; 5.05 and 5.23 with none. The
+    # sensor noise at level 2 (a phone at ISO 800): measured 3.75 (no sensor noise)
+    # and 4.06 degrees (level 2) with --denoise auto (3.83 and 3.96 without the smoothing
+    # along the outline); 5.05 and 5.23 with none. The
     # noise-free PNG measures 2.99: JPEG, not the sensor, is what costs most.
     mask, normals = truth
     clean = mean_angle(photo_to_shapemap(scenes.camera_effects(noise_free, level=0), mask=mask),
@@ -431,17 +466,44 @@ def test_middle_noise_costs_under_half_a_degree(noise_free, truth):
     assert noisy <= clean + 0.5
 
 
+# Rim band / interior roughness (`rim_roughness`, degrees) and mean angle, rocket scene,
+# true mask; --denoise none | auto without the smoothing along the outline (rim_sigma=0)
+# | auto as it is (rim_sigma 3 px):
+#   noise-free PNG    2.01/0.64 (3.13x) 2.91 | same | 1.69/0.63 (2.71x) 2.92 (auto does nothing)
+#   level 1 PNG       4.65/2.48 (1.87x) 3.39 | 1.53/0.59 (2.58x) 3.46 | 1.58/0.60 (2.61x) 3.55
+#   level 2 PNG       7.12/4.40 (1.62x) 5.47 | 1.64/0.72 (2.27x) 3.88 | 1.67/0.73 (2.28x) 4.06
+#   level 3 PNG      10.64/7.82 (1.36x) 10.13 | 1.97/0.83 (2.38x) 3.52 | 1.83/0.83 (2.20x) 3.72
+#   JPEG 85 + wb      7.47/2.50 (2.99x) 5.05 | 6.10/2.09 (2.92x) 3.83 | 4.17/2.08 (2.01x) 3.75
+#   level 2 + JPEG    7.95/2.95 (2.70x) 5.23 | 6.13/2.22 (2.76x) 3.96 | 4.25/2.33 (1.82x) 4.06
+#   level 3 + JPEG   10.11/5.14 (1.97x) 8.05 | 4.15/1.64 (2.53x) 4.16 | 3.00/1.64 (1.83x) 4.54
+# The issue's 1.5x is not reached (1.82x at the middle level): even the noise-free PNG has
+# 3.13x, since 8-bit codes quantise x, y with an error that is white where the shading
+# changes by several codes per pixel (the rim) and a slow sawtooth where it does not (the
+# interior, which the local plane absorbs), and z = sqrt(1 - x² - y²) magnifies it ~1/z.
 def test_denoise_smooths_the_rim_band(noise_free, truth):
-    # Rim band / interior roughness (degrees) at level 2 with JPEG 85: none 5.72 / 2.18,
-    # auto 4.92 / 1.75 (ratio 2.81); at level 2 without JPEG none 4.60 / 2.64, auto
-    # 2.18 / 0.51 (4.24). The noise-free PNG has 2.49 / 0.58 (4.26) already: near the
-    # outline z = sqrt(1 - x² - y²) magnifies any error in x, y, so the 1.5x ratio the
-    # issue asks is not reached (docs/photo2shapemap.md); the band does get smoother.
     mask, normals = truth
     photo = scenes.camera_effects(noise_free, level=2)
     before = rim_roughness(photo_to_shapemap(photo, mask=mask, denoise="none"), mask, normals)
+    plain = rim_roughness(photo_to_shapemap(photo, mask=mask, rim_sigma=0), mask, normals)
     after = rim_roughness(photo_to_shapemap(photo, mask=mask), mask, normals)
-    assert after[0] < 0.9 * before[0] and after[1] < before[1]
+    assert after[0] < 0.6 * before[0] and after[0] < 0.75 * plain[0]
+    assert after[0] / after[1] < 2.0 and after[1] < before[1]
+
+
+def test_smoothing_along_the_outline_keeps_the_inside():
+    # A disk whose values are noise: within 6 px of the outline the noise is averaged
+    # along it (measured std 0.97 -> 0.34 in the outer 3 px), deeper inside nothing moves.
+    yy, xx = np.mgrid[:64, :64]
+    r = np.hypot(yy - 32, xx - 32)
+    disk = r < 25
+    v = np.random.default_rng(0).normal(0, 1, (64, 64, 1)).astype(np.float32)
+    out = smooth_along_outline(v, disk, disk, sigma=3, band=6)
+    assert out[disk & (r > 22)].std() < 0.45 * v[disk & (r > 22)].std()
+    np.testing.assert_array_equal(out[r < 18], v[r < 18])
+    # A radial ramp (how normals turn across the outline) stays: measured mean 0.08 px.
+    ramp = r[..., None].astype(np.float32)
+    moved = np.abs(smooth_along_outline(ramp, disk, disk, sigma=3, band=6) - ramp)[..., 0]
+    assert moved[disk & (r > 19)].mean() < 0.15
 
 
 def test_noise_estimate_follows_the_level(noise_free, truth):

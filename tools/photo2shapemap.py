@@ -107,6 +107,10 @@ def build_parser():
                         "bilateral use --denoise-radius and --denoise-eps (default: %(default)s)")
     g.add_argument("--denoise-radius", type=int, default=4, metavar="PX",
                    help="guided/bilateral: window radius / spatial sigma (default: %(default)s)")
+    g.add_argument("--rim-sigma", type=float, default=None, metavar="PX",
+                   help="after denoising, smooth the rim along the outline with a Gaussian of this "
+                        "sigma in pixels, fading out 6 px inside it (no sparkles at the rim); "
+                        "0 = off (default: 3 when --denoise auto smooths, else 0)")
     g.add_argument("--denoise-eps", type=float, default=1e-3, metavar="EPS",
                    help="guided/bilateral: regularisation in squared linear units (default: %(default)s)")
     g = p.add_argument_group("thickness and outside")
@@ -151,6 +155,8 @@ def _check_flags(args):
     """Every number flag in range, in the flag's own words, before any file is read."""
     V.number(args.grabcut_megapixels, "--grabcut-megapixels", lo=0.01, hi=1)
     V.number(args.feather, "--feather", lo=0, hi=1000)
+    if args.rim_sigma is not None:
+        V.number(args.rim_sigma, "--rim-sigma", lo=0, hi=100)
     V.integer(args.denoise_radius, "--denoise-radius", lo=1, hi=100)
     V.number(args.denoise_eps, "--denoise-eps", lo=0, hi=1, lo_open=True)
     if args.threshold is not None:
@@ -195,7 +201,7 @@ def _handle(args):
             green_from=args.green_from, linear=args.input_linear, levels=args.levels,
             denoise=args.denoise, denoise_radius=args.denoise_radius,
             denoise_eps=args.denoise_eps, thickness=thickness, feather=args.feather,
-            outside=args.outside, blue_hint=not args.no_blue_hint,
+            outside=args.outside, blue_hint=not args.no_blue_hint, rim_sigma=args.rim_sigma,
             max_grabcut_pixels=int(args.grabcut_megapixels * 1e6),
             on_step=lambda label: bar.update(1))
         shown = shape_preview(sm) if args.preview else None

@@ -24,6 +24,7 @@ from ._photo import (
     srgb_to_linear,
 )
 from ._io import read_codes
+from ._rim import smooth_along_outline
 
 __all__ = [
     "MaskUncertainWarning",
@@ -43,5 +44,6 @@ __all__ = [
     "object_mask",
     "photo_to_shapemap",
     "read_codes",
+    "smooth_along_outline",
     "srgb_to_linear",
 ]

@@ -15,6 +15,7 @@ import numpy as np
 from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 from ._lighting import warn_if_uncertain
+from ._rim import smooth_along_outline
 from ._mask import (
     clean_plate_mask,
     components,
@@ -34,6 +35,10 @@ NOISE_FLOOR = 1e-3
 NOISE_RADIUS_PER_SIGMA = 400.0
 NOISE_RANGE = 20.0
 NOISE_SAMPLE_PIXELS = 2_000_000
+# Smoothing along the outline (rim_sigma): σ in px at the outline under --denoise
+# auto, fading out over RIM_BAND px inside it (docs/photo2shapemap.md, "Rim").
+RIM_SIGMA = 3.0
+RIM_BAND = 6.0
 LEVELS_PERCENTILES = (0.1, 99.9)
 
 
@@ -323,7 +328,7 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
                       threshold=None, red_from="right", green_from="top", linear=False,
                       levels="auto", denoise="auto", denoise_radius=4, denoise_eps=1e-3,
                       thickness=0.5, feather=1.0, outside="yellow", max_grabcut_pixels=500_000,
-                      blue_hint=True, on_step=None):
+                      blue_hint=True, rim_sigma=None, on_step=None):
     """Make a shape map from one photo lit by a red and a green half-space light.
 
     Parameters
@@ -374,6 +379,16 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         GrabCut's colour hint and its check against the two-light model
         (a second pass where a warm backdrop was taken in), see
         :func:`grabcut_mask`.
+    rim_sigma : float, optional
+        After denoising, a Gaussian of this σ (px) along the outline's tangent,
+        fading out over RIM_BAND (6) px inside it
+        (:func:`smooth_along_outline`): the rim's isolated outliers go, its
+        normals keep turning across the outline. Default: RIM_SIGMA (3 px)
+        when `denoise` is 'auto' and it smooths, else 0 (off), so 'none' and
+        a clean photo are left as they are. On the test scenes through a
+        phone camera (JPEG 85) it takes 30 % off the rim band's roughness for
+        at most 0.1° of mean error (0.4° at noise level 3;
+        docs/photo2shapemap.md, "Rim").
     on_step : callable, optional
         Called with a short label after each stage (for progress bars).
 
@@ -428,6 +443,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         raise ShapemapError(f"`denoise` must be one of {', '.join(DENOISE)}; got {denoise!r}")
     if feather < 0:
         raise ShapemapError(f"`feather` must be >= 0; got {feather!r}")
+    if rim_sigma is not None and not rim_sigma >= 0:
+        raise ShapemapError(f"`rim_sigma` must be >= 0; got {rim_sigma!r}")
 
     soft = None
     if mask is not None:
@@ -475,6 +492,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
     if denoise == "auto":
         denoise, denoise_radius, denoise_eps = auto_denoise(
             estimate_noise(lin[:, :, :2], hard))
+        if rim_sigma is None:
+            rim_sigma = RIM_SIGMA if denoise != "none" else 0.0
     # Values reach out from the trusted pixels as far as coverage and denoising look.
     reach = 4 * feather + 3 + (2 * denoise_radius if denoise != "none" else 0)
     where, source = nearest_source(trusted, max_distance=reach)
@@ -490,6 +509,8 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         # trusted pixel's values (above), so the filter never mixes the backdrop in.
         rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
         step("denoise")
+    if rim_sigma:
+        rg = smooth_along_outline(rg, hard, trusted, sigma=rim_sigma, band=RIM_BAND)
     # Pixels with blue cannot be lit by the red and green lights alone: a mask
     # that took in some background leaves them out of the levels (unless most
     # of the object is bluish: blue ambient light, then all are used).
