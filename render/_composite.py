@@ -380,7 +380,7 @@ class Compositor:
         return self._cached("shading-inputs", (p["at"], p["tile"], p["w"], linear), build)
 
     def _light_multipliers(self, lay, p, inputs):
-        """Per-light multipliers shadowᵢ of docs/format.md §8 over the shading region, and their cache key.
+        """Per-light multipliers shadowᵢ of docs/format.md §8 over the shading region, and a cache key per light.
 
         Cast shadows and ambient occlusion (render/_shadows.py), cached per light.
         """
@@ -389,22 +389,23 @@ class Compositor:
     def _shading(self, lay, p):
         """T, S, α_FI and the specular highlight over the shading region (docs/format.md §8), cached per lights."""
         inputs = self._shading_inputs(lay, p)
-        shadows, shadow_key = self._light_multipliers(lay, p, inputs)
+        shadows, shadow_keys = self._light_multipliers(lay, p, inputs)  # a key per light: moving one
+        shadow_keys = shadow_keys or (None,) * len(p["lights"])           # light keeps the others' terms
         key = (p["at"], p["tile"], p["w"], p["linear"], p["lights"], p["style"], p["alpha_rgb"],
-               p["specular"], p["shininess"] if p["specular"] else None, shadow_key)
+               p["specular"], p["shininess"] if p["specular"] else None, shadow_keys)
 
-        geometry = (p["at"], p["tile"], p["w"], p["style"], p["specular"] and p["shininess"], shadow_key)
+        geometry = (p["at"], p["tile"], p["w"], p["style"], p["specular"] and p["shininess"])
 
-        def moves(light):
-            return (light.kind, light.at, light.height, light.direction, light.decay, light.specular)
+        def moves(i, light):
+            return (light.kind, light.at, light.height, light.direction, light.decay, light.specular, shadow_keys[i])
 
         def term(i, light, build):
             """One light's terms, cached by what moves it (not its colour or intensity)."""
-            return self._cached(f"light-{i}", geometry + moves(light), build)
+            return self._cached(f"light-{i}", geometry + moves(i, light), build)
 
         def others(k, build):
             """The sum over every light but light k (the one being dragged), cached."""
-            rest = tuple((j, moves(light), light.colour, light.intensity) for j, light in enumerate(p["lights"])
+            rest = tuple((j, moves(j, light), light.colour, light.intensity) for j, light in enumerate(p["lights"])
                          if j != k)
             return self._cached("lights-but-one", geometry + (k, rest), build)
 

@@ -480,35 +480,40 @@ def _light_radius(light, p):
     return light.radius if light.radius > 0 else p["light_radius"]
 
 
+def _ao_key(p):
+    return (p["ao"], p["ao_radius"]) if p["ao"] > 0 else None
+
+
+def _light_key(light, p):
+    """What light i's visibility depends on (its colour and intensity do not count), or None."""
+    if not p["shadows"]:
+        return None
+    return (light.kind, light.at, light.height, light.direction, _light_radius(light, p),
+            p["at"] if light.kind == "point" else None)
+
+
 def layer_multipliers(comp, lay, p):
     """Per light, shadowᵢ·AO over the whole layer (h, w), cached in the Compositor; or None."""
     lights = p["lights"]
     if not lights or not (p["shadows"] or p["ao"] > 0):
         return None
+    return [_layer_multiplier(comp, lay, p, i, light) for i, light in enumerate(lights)]
+
+
+def _layer_multiplier(comp, lay, p, i, light):
+    """Light i's shadowᵢ·AO over the whole layer (its visibility and AO from the cache), or None."""
     hkey = _height_key(p)
     height = comp._cached("shadow-height", hkey, lambda: layer_height(comp.shape, p))
-    m = lay.m
     ao = None
     if p["ao"] > 0:
-        ao = comp._cached("ao", (hkey, p["ao"], p["ao_radius"]),
-                          lambda: ambient_occlusion(height, radius=p["ao_radius"] * m, strength=p["ao"]))
-    out = []
-    for i, light in enumerate(lights):
-        vis = None
-        if p["shadows"]:
-            radius = _light_radius(light, p)
-            key = (hkey, light.kind, light.at, light.height, light.direction, radius,
-                   p["at"] if light.kind == "point" else None)
-            lit = _with_radius(light, radius)
-            vis = comp._cached(f"shadow-{i}", key,
-                               lambda lit=lit: light_visibility(height, lit, at=p["at"], layer_hw=lay.hw))
-        if vis is None:
-            out.append(ao)
-        elif ao is None:
-            out.append(vis)
-        else:
-            out.append(vis * ao)
-    return out
+        ao = comp._cached("ao", (hkey,) + _ao_key(p),
+                          lambda: ambient_occlusion(height, radius=p["ao_radius"] * lay.m, strength=p["ao"]))
+    if not p["shadows"]:
+        return ao
+    lit = _with_radius(light, _light_radius(light, p))
+    vis = comp._cached(f"shadow-{i}", (hkey,) + _light_key(light, p),
+                       lambda: light_visibility(height, lit, at=p["at"], layer_hw=lay.hw))
+    return vis if ao is None else vis * ao
 
 
 def _with_radius(light, radius):
@@ -519,24 +524,30 @@ def _with_radius(light, radius):
 
 
 def light_multipliers(comp, lay, p, inputs):
-    """The hook of docs/format.md §8: shadowᵢ·AO per light over the shading region, and a cache key.
+    """The hook of docs/format.md §8: shadowᵢ·AO per light over the shading region, and a key per light.
 
-    Returns (None, None) when neither shadows nor AO are on. Moving `a` (or
-    anything else that is not a light, the placement, the height's source or
-    these parameters) reuses every array.
+    Returns (None, None) when neither shadows nor AO are on. Each light's
+    multiplier is cached under its own key (the height's source, AO, the
+    region and what moves that light), so moving one light recomputes that
+    light's visibility and crop alone; moving `a` (or anything else that is
+    not a light, the placement, the height's source or these parameters)
+    reuses every array.
     """
-    if not p["lights"] or not (p["shadows"] or p["ao"] > 0):
+    lights = p["lights"]
+    if not lights or not (p["shadows"] or p["ao"] > 0):
         return None, None
-    key = (_height_key(p), p["lights"], p["shadows"], p["light_radius"] if p["shadows"] else None,
-           p["ao"], p["ao_radius"] if p["ao"] > 0 else None, p["at"], p["tile"],
-           tuple((sl.start, sl.stop) for sl in inputs.region))
+    common = (_height_key(p), _ao_key(p), p["at"], p["tile"], tuple((sl.start, sl.stop) for sl in inputs.region))
+    keys = tuple(common + (_light_key(light, p),) for light in lights)
 
-    def build():
-        per_layer = layer_multipliers(comp, lay, p)
+    def crop(i):
+        a = _layer_multiplier(comp, lay, p, i, lights[i])
+        if a is None:
+            return None
         rows, cols = lay._indices(inputs.region)
-        return [None if a is None else np.ascontiguousarray(a[rows[:, None], cols[None, :]]) for a in per_layer]
+        return np.ascontiguousarray(a[rows[:, None], cols[None, :]])
 
-    return comp._cached("light-multipliers", key, build), key
+    out = [comp._cached(f"light-multiplier-{i}", key, lambda i=i: crop(i)) for i, key in enumerate(keys)]
+    return out, keys
 
 
 def background_factor(comp, lay, p):

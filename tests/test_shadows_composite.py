@@ -4,7 +4,7 @@ import numpy as np
 
 import shapemaps.render as render
 from shapemaps.render import Compositor, Light
-from shapemaps.render import _shadows
+from shapemaps.render import _shading, _shadows
 
 N, R = 96, 24
 
@@ -62,6 +62,37 @@ def test_moving_a_reuses_shadows_and_ao(monkeypatch):
     assert calls == {"vis": 2, "ao": 1}
     comp.render(**{**params, "at": (22, 10)}, **extra)  # the point light moves relative to the layer
     assert calls == {"vis": 3, "ao": 1}
+
+
+def test_moving_one_of_three_lights_recomputes_that_lights_shadow_alone(monkeypatch):
+    comp, params = scene()
+    vis_calls, shaded = [], []
+    vis, band = _shadows.light_visibility, _shading._light_band
+
+    def count_vis(height, light, **k):
+        vis_calls.append(light)
+        return vis(height, light, **k)
+
+    def count_band(inp, rs, light, *a):
+        shaded.append(light)  # once per band of rows: the lights whose terms are computed
+        return band(inp, rs, light, *a)
+
+    monkeypatch.setattr(_shadows, "light_visibility", count_vis)
+    monkeypatch.setattr(_shading, "_light_band", count_band)
+    lights = [Light(kind="directional", direction=(1, 0, 1)), Light(at=(150, 20), height=1.0),
+              Light(at=(30, 120), height=0.6, colour=(1, 0.5, 0.2))]
+    extra = dict(shadows=True, ao=0.5, light_radius=0.05, specular=True)
+    comp.render(lights=lights, **params, **extra)
+    assert len(vis_calls) == 3 and set(shaded) == set(lights)
+    for x in (140, 130, 120):  # light 1 dragged
+        vis_calls.clear()
+        shaded.clear()
+        moved = [lights[0], Light(at=(x, 20), height=1.0), lights[2]]
+        out = comp.render(lights=moved, **params, **extra)
+        assert [light.at for light in vis_calls] == [(x, 20)] and set(shaded) == {moved[1]}
+    fresh, _ = scene()
+    # measured: max |diff| 0
+    assert np.abs(out - fresh.render(lights=moved, **params, **extra)).max() <= 1e-6
 
 
 def test_ao_is_one_on_a_flat_map_and_shadows_off_is_the_old_render():
