@@ -16,10 +16,15 @@ Discretisation: one equation per pair of 4-neighbours both covered (c > 0),
 h_q − h_p = (g_p + g_q)/2 with g the slope along that axis; the normal
 equations are the graph Laplacian of the covered pixels (natural Neumann
 condition at the outline) and each 4-connected island is its own block,
-with one pixel pinned so that the block is positive definite. It is solved
-by pyamg's Ruge–Stüben algebraic multigrid as a preconditioner of conjugate
-gradients (no dense matrix). Each island's lowest pixel is then set to
-height 0, so the height is ≥ 0 like the relief d·L·m/2.
+with one pixel pinned so that the block is positive definite. The work is
+done on the coverage's bounding box. Small systems are solved directly;
+larger ones by conjugate gradients (no dense matrix) that start from the
+same least squares over the whole box (the slopes 0 off the coverage, which
+a DCT solves at once) and are preconditioned by that box solve restricted to
+the coverage (a fictitious domain); should that not converge within
+:data:`BOX_CG_STEPS`, pyamg's Ruge–Stüben algebraic multigrid preconditions
+the rest. Each island's lowest pixel is then set to height 0, so the height
+is ≥ 0 like the relief d·L·m/2.
 """
 
 import cv2
@@ -30,8 +35,10 @@ from ._format import as_shapemap
 
 #: Slopes are clipped to this magnitude (|(w·x, w·y)| → 1 gives an infinite slope).
 SLOPE_MAX = 8.0
-#: Relative residual at which conjugate gradients stop.
-SOLVE_TOL = 1e-4
+#: Relative residual at which conjugate gradients stop (8 DCT-preconditioned steps at 1024²; on
+#: tests/test_heights.py's 128² sphere: edge residual 4e-6, height error 3.5e-4 px, against
+#: 1.1e-4 and 4.9e-4 px at 1e-4).
+SOLVE_TOL = 1e-5
 
 
 def field_slopes(shape, *, w=0.5):
@@ -134,9 +141,8 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
 
     Notes
     -----
-    See the module's docstring for the discretisation. Cost: 2.3 s of CPU
-    for a covered 1024² map on a shared machine (load ≈ 25 on 2 cores), most
-    of it the multigrid's set-up (``benchmarks/bench_shadows.py``).
+    See the module's docstring for the discretisation and the solver.
+    ``benchmarks/bench_shadows.py`` times it on a 1024² sphere.
 
     Examples
     --------
@@ -149,17 +155,20 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
     True
     """
     sm = as_shapemap(shape)
-    gc, gr = field_slopes(sm, w=w)
-    inside = sm.c > 0
-    hh, ww = sm.shape
-    height = np.zeros((hh, ww), np.float32)
-    residual = np.zeros((hh, ww, 2), np.float32)
-    n = int(inside.sum())
-    if n == 0:
+    gc_full, gr_full = field_slopes(sm, w=w)
+    inside_full = sm.c > 0
+    height = np.zeros(sm.shape, np.float32)
+    residual = np.zeros(sm.shape + (2,), np.float32)
+    rows, cols = np.flatnonzero(inside_full.any(axis=1)), np.flatnonzero(inside_full.any(axis=0))
+    if rows.size == 0:
         return height, residual
-    index = np.full((hh, ww), -1, np.int64)
-    index[inside] = np.arange(n)
-    gc64, gr64 = gc.astype(np.float64), gr.astype(np.float64)
+    box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))  # the coverage's box: all the work
+    inside = inside_full[box]
+    hh, ww = inside.shape
+    n = int(inside.sum())
+    index = np.full((hh, ww), -1, np.int32)
+    index[inside] = np.arange(n, dtype=np.int32)
+    gc64, gr64 = gc_full[box].astype(np.float64), gr_full[box].astype(np.float64)
     # edges to the right and downwards, both ends covered; target difference h_q − h_p
     horiz = inside[:, :-1] & inside[:, 1:]
     vert = inside[:-1, :] & inside[1:, :]
@@ -171,36 +180,52 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
     e_down, e_up = pad(vert)[1:, :], pad(vert)[:-1, :]
     t_right, t_left = pad(t_h)[:, 1:], pad(t_h)[:, :-1]
     t_down, t_up = pad(t_v)[1:, :], pad(t_v)[:-1, :]
-    rhs = (t_left - t_right + t_up - t_down)[inside]
+    rhs_box = t_left - t_right + t_up - t_down  # 0 off the coverage
+    rhs = rhs_box[inside]
     deg = (e_right.astype(np.int64) + e_left + e_down + e_up)[inside].astype(np.float64)
     # one pixel per island (its first in raster order) gets 1 on its diagonal: since
     # each island's rows of L sum to zero and so does its rhs, that pixel solves to 0
     count, labels = cv2.connectedComponents(inside.astype(np.uint8), connectivity=4)
     lab = labels[inside]
-    _, first = np.unique(lab, return_index=True)
+    first = np.zeros(1, np.int64) if count == 2 else np.unique(lab, return_index=True)[1]
     deg[first] += 1
     shifted = lambda a, dr, dc: np.pad(a, 1, constant_values=-1)[1 + dr:hh + 1 + dr, 1 + dc:ww + 1 + dc]  # noqa: E731
-    cols = np.stack([shifted(index, -1, 0)[inside], shifted(index, 0, -1)[inside], np.arange(n),
-                     shifted(index, 0, 1)[inside], shifted(index, 1, 0)[inside]], axis=1)
+    nbr = np.stack([shifted(index, -1, 0)[inside], shifted(index, 0, -1)[inside], np.arange(n, dtype=np.int32),
+                    shifted(index, 0, 1)[inside], shifted(index, 1, 0)[inside]], axis=1)
     valid = np.stack([e_up[inside], e_left[inside], np.ones(n, bool), e_right[inside], e_down[inside]], axis=1)
     data = np.full((n, 5), -1.0)
     data[:, 2] = deg
-    indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))])
+    indptr = np.zeros(n + 1, np.int32)
+    np.cumsum(valid.sum(axis=1), out=indptr[1:])
     import scipy.sparse as sp  # here, not at the top: a plain composite never needs it (import time)
 
-    A = sp.csr_matrix((data[valid], cols[valid], indptr), shape=(n, n))
+    A = sp.csr_matrix((data[valid], nbr[valid], indptr), shape=(n, n))
     A.has_sorted_indices = True
-    u = _solve(A, rhs, tol)
+    if n < DIRECT_LIMIT:
+        from scipy.sparse.linalg import spsolve
+
+        u = spsolve(A.tocsc(), rhs)
+    else:
+        # the first guess: the same least squares over the whole box (the slopes 0 off the
+        # coverage), which the DCT solves at once; each island shifted to its pinned pixel's 0
+        box_solve = _BoxPoisson(inside)
+        guess = box_solve(rhs_box)[inside]
+        guess -= guess[first][lab - 1]
+        u = _solve(A, rhs, tol, guess, box_solve)
     # each island's lowest pixel at 0
     from scipy import ndimage
 
-    low = np.zeros(count)
-    low[1:] = ndimage.minimum(u, lab, np.arange(1, count))
-    u -= low[lab]
-    height[inside] = u.astype(np.float32)
+    if count == 2:
+        u -= u.min()
+    else:
+        low = np.zeros(count)
+        low[1:] = ndimage.minimum(u, lab, np.arange(1, count))
+        u -= low[lab]
+    height[box][inside] = u.astype(np.float32)
     # residual per pixel: the mean of the edge residuals (target − difference) along each axis
     h64 = np.zeros((hh, ww))
     h64[inside] = u
+    res_box = residual[box]
     for axis, (diff, target, ok) in enumerate((
             (h64[:, 1:] - h64[:, :-1], t_h, horiz), (h64[1:, :] - h64[:-1, :], t_v, vert))):
         e = np.where(ok, target - diff, 0)
@@ -209,22 +234,77 @@ def height_from_field(shape, *, w=0.5, tol=SOLVE_TOL):
             tot, cnt = pe[:, 1:] + pe[:, :-1], po[:, 1:] + po[:, :-1]
         else:
             tot, cnt = pe[1:, :] + pe[:-1, :], po[1:, :] + po[:-1, :]
-        residual[:, :, axis] = np.where(cnt > 0, tot / np.maximum(cnt, 1), 0)
+        res_box[:, :, axis] = np.where(cnt > 0, tot / np.maximum(cnt, 1), 0)
     return height, residual
 
 
-def _solve(A, b, tol):
-    """A x = b for the SPD Laplacian blocks: a direct solve when small, else AMG-preconditioned CG."""
-    if A.shape[0] < 4000:
-        from scipy.sparse.linalg import spsolve
+#: Below this many unknowns the system is solved directly (a sparse LU).
+DIRECT_LIMIT = 4000
+#: Conjugate-gradient steps preconditioned by the box's DCT before AMG takes over.
+BOX_CG_STEPS = 40
 
-        return spsolve(A.tocsc(), b)
+
+class _BoxPoisson:
+    """Solves L h = rhs for L the Neumann graph Laplacian of the whole box, by the DCT-II.
+
+    The 4-neighbour Laplacian with Neumann ends is diagonalised by the
+    DCT-II, eigenvalues (2 − 2 cos(π j/H)) + (2 − 2 cos(π k/W)): two
+    transforms, 0.04 s at 1024². The constant mode (eigenvalue 0) gets a
+    small positive one, so that restricted to the coverage
+    (:meth:`precondition`) it is a positive definite preconditioner of the
+    coverage's own Laplacian, which it approximates (a fictitious domain: the
+    slopes are 0 off the coverage).
+    """
+
+    def __init__(self, inside):
+        hh, ww = inside.shape
+        self.inside = inside
+        self.lam = (2 - 2 * np.cos(np.pi * np.arange(hh) / hh))[:, None] + \
+            (2 - 2 * np.cos(np.pi * np.arange(ww) / ww))[None, :]
+        self.lam[0, 0] = 1 / (hh * ww)
+        self._lam32 = self.lam.astype(np.float32)
+        self._buf = np.zeros((hh, ww), np.float32)
+
+    def __call__(self, rhs):
+        from scipy import fft
+
+        spec = fft.dctn(rhs, type=2, norm="ortho")
+        spec /= self.lam
+        spec[0, 0] = 0
+        return fft.idctn(spec, type=2, norm="ortho")
+
+    def precondition(self, r):
+        """The box solve of r (on the coverage, 0 off it), back on the coverage: in float32
+        (a third of float64's time; a preconditioner needs no more)."""
+        from scipy import fft
+
+        self._buf[self.inside] = r
+        spec = fft.dctn(self._buf, type=2, norm="ortho")
+        spec /= self._lam32
+        return fft.idctn(spec, type=2, norm="ortho")[self.inside].astype(np.float64)
+
+
+def _solve(A, b, tol, x0, box):
+    """A x = b for the SPD Laplacian blocks: CG from x0 preconditioned by the box's DCT, then AMG.
+
+    Measured at 1024² (a sphere covering the box's disk): 7 steps and 0.6 s
+    of CPU to a relative residual of 1e-4 (8 to 1e-5), against 1.2 s of
+    Ruge–Stüben set-up and 4 of its steps (2 from x0); the shipped samples
+    take 6 to 9 steps, 64 disks in a grid 6, a thin ring 19. Where the
+    coverage is far from its box and :data:`BOX_CG_STEPS` do not reach
+    `tol`, Ruge–Stüben AMG (measured against smoothed aggregation: 2.5x slower)
+    goes on from where they stopped.
+    """
+    from scipy.sparse.linalg import LinearOperator, cg
+
+    M = LinearOperator(A.shape, box.precondition, dtype=np.float64)
+    x, info = cg(A, b, x0=x0, rtol=tol, M=M, maxiter=BOX_CG_STEPS)
+    if info == 0:
+        return x
     import pyamg
 
-    # Ruge–Stüben: measured at 1024² against smoothed aggregation (2.5x slower) and
-    # PMIS splittings (no convergence in 200 steps); 6-7 CG steps to 1e-5, 4-5 to 1e-4.
     ml = pyamg.ruge_stuben_solver(A)
-    return ml.solve(b, tol=tol, accel="cg", maxiter=200)
+    return ml.solve(b, x0=x, tol=tol, accel="cg", maxiter=200)
 
 
 def unexplained_share(shape, residual, *, w=0.5, ratio=0.5, floor=0.02):

@@ -40,11 +40,22 @@ def test_sphere_integrates_to_the_analytic_dome():
     dome = 2 * R * np.sqrt(1 - 0.25 * r2)
     dome -= dome[inside].min()  # the lowest pixel is 0, as height_from_field sets it
     err = np.abs(h - dome)[inside]
-    assert err.max() < 2e-3  # measured 3.9e-4 px on a dome 17.1 px high
-    assert np.abs(residual).max() < 1e-4  # measured 8e-6
+    assert err.max() < 2e-3  # measured 3.5e-4 px on a dome 17.1 px high (3.9e-4 by AMG alone)
+    assert np.abs(residual).max() < 1e-4  # measured 4.1e-6 (8e-6 by AMG alone)
     assert (h[~inside] == 0).all()
     curl = field_curl(sm, w=0.5)
     assert np.sqrt((curl[inside] ** 2).mean()) < 1e-4  # measured 1.5e-6
+
+
+def test_multigrid_takes_over_where_the_box_preconditioner_stops(monkeypatch):
+    # one DCT-preconditioned step only: Ruge–Stüben AMG finishes the solve from there
+    monkeypatch.setattr(render._heights, "BOX_CG_STEPS", 1)
+    sm, r2, inside, R = disk_field(128)
+    h, residual = height_from_field(sm, w=0.5)
+    dome = 2 * R * np.sqrt(1 - 0.25 * r2)
+    dome -= dome[inside].min()
+    assert np.abs(h - dome)[inside].max() < 2e-3  # measured 3.5e-4 px
+    assert np.abs(residual).max() < 1e-4  # measured 2.1e-6
 
 
 def test_shipped_sphere_has_no_curl_and_the_impossible_object_has_much():
