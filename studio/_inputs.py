@@ -16,9 +16,10 @@ import numpy as np
 from .. import render
 
 #: Upload slots and what they hold.
-SLOTS = ("shape", "background", "environment", "foreground", "gloss_map", "dark", "bright", "alpha_control")
+SLOTS = ("shape", "background", "environment", "foreground", "gloss_map", "dark", "bright", "alpha_control",
+         "back_map")
 #: Optional inputs with one value per layer pixel: they must match the shape map's size.
-LAYER_SLOTS = ("foreground", "gloss_map", "dark", "bright", "alpha_control")
+LAYER_SLOTS = ("foreground", "gloss_map", "dark", "bright", "alpha_control", "back_map")
 #: The painted shading's paintings (docs/format.md §8): they replace the foreground.
 PAINTING_SLOTS = ("dark", "bright")
 #: Default cap on the pixels of one input: None is the toolkit's one cap (render.max_pixels(),
@@ -125,9 +126,11 @@ def load_input(data, slot, *, name="upload", max_pixels=MAX_PIXELS):
     """
     if slot not in SLOTS:
         raise render.ShapemapError(f"unknown input slot {slot!r}; expected one of {', '.join(SLOTS)}")
-    raw = decode_raw(data, name=name, max_pixels=max_pixels, srgb=slot != "shape")
+    raw = decode_raw(data, name=name, max_pixels=max_pixels, srgb=slot not in ("shape", "back_map"))
     try:
-        if slot == "shape":
+        if slot == "back_map":  # the Snell mode's back (docs/format.md, "The back map")
+            value = render.BackMap.from_stored(raw) if raw.dtype.kind == "f" else render.decode_back_map(raw)
+        elif slot == "shape":
             if raw.dtype.kind == "f":
                 value = render.ShapeMap(raw)
             else:

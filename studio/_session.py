@@ -85,10 +85,12 @@ class _Prepared:
             lw, lh = max(1, round(w * factor)), max(1, round(h * factor))
             shape = render.ShapeMap(_resize(shape.data, lw, lh))
             bg = _resize(bg, max(1, round(W * factor)), max(1, round(H * factor)))
-            layer = {slot: None if v is None else _resize(v, lw, lh) for slot, v in layer.items()}
+            layer = {slot: None if v is None or slot == "back_map" else _resize(v, lw, lh) for slot, v in layer.items()}
+            if inputs.get("back_map") is not None:  # depths are in shorter sides: a smaller copy keeps them
+                layer["back_map"] = render.BackMap(_resize(inputs["back_map"].value.data, lw, lh))
         self.gloss_map = layer["gloss_map"]
         self.comp = render.Compositor(shape, bg, env, layer["foreground"], dark=layer["dark"], bright=layer["bright"],
-                                      alpha_control=layer["alpha_control"])
+                                      alpha_control=layer["alpha_control"], back_map=layer["back_map"])
         self.shape = self.comp.shape
 
     def scaled(self, params):
@@ -261,7 +263,10 @@ class Studio:
         key = (slot, generation)
         if key not in self._thumbs:
             image = item.value
-            image = render.encode_shapemap(image, bits=8)[:, :, :3] if slot == "shape" else quantize(image, 8)
+            if slot == "back_map":  # its normal and front depth as RGB
+                image = (render.encode_back_map(np.clip(image.data, -2, 2))[:, :, :3] >> 8).astype(np.uint8)
+            else:
+                image = render.encode_shapemap(image, bits=8)[:, :, :3] if slot == "shape" else quantize(image, 8)
             if image.ndim == 3 and image.shape[2] == 2:  # grey + alpha: the grey
                 image = image[:, :, 0]
             w, h = item.size
@@ -405,7 +410,7 @@ class Studio:
 
 
 def studio_from_files(shape, background=None, environment=None, foreground=None, *, gloss_map=None, scene=None,
-                      dark=None, bright=None, alpha_control=None, lights=None, **kwargs):
+                      dark=None, bright=None, alpha_control=None, back_map=None, lights=None, **kwargs):
     """A :class:`Studio` from files the user named (paths), or the shipped samples.
 
     With `scene` (a TOML path) the scene's top layer (with its foreground,
@@ -424,7 +429,7 @@ def studio_from_files(shape, background=None, environment=None, foreground=None,
 
     params = None
     layer_files = {"foreground": foreground, "gloss_map": gloss_map, "dark": dark, "bright": bright,
-                   "alpha_control": alpha_control}
+                   "alpha_control": alpha_control, "back_map": back_map}
     if scene is not None:
         if shape is not None:
             raise render.ShapemapError("give either SHAPE or --scene, not both")

@@ -274,3 +274,33 @@ def test_shapecomp_bad_back_map_is_one_line_exit_2(egg, capsys, extra, needle):
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_studio_takes_a_back_map(egg, tmp_path):
+    import io
+    import zipfile
+
+    from shapemaps import studio
+    from shapemaps.studio._inputs import load_input
+    from shapemaps.tools.shapecomp import main
+
+    st = studio.studio_from_files(egg / "egg.png", egg / "bg.png", egg / "bg.png", back_map=egg / "egg_back.png",
+                                  preview_pixels=800)
+    params = {"optics": "snell", "ior": 1.5, "w": 1.0, "adaptive_blur": 0.0, "at": (10, 12)}
+    got, _ = st.render(params)
+    want = render.composite(egg / "egg.png", egg / "bg.png", egg / "bg.png", back_map=egg / "egg_back.png", **params)
+    np.testing.assert_array_equal(got, want)
+    assert st.render(params, size="preview") is not None  # a smaller copy of the back map
+    assert st.thumbnail("back_map")[:4] == b"\x89PNG"
+    with zipfile.ZipFile(io.BytesIO(st.export_bundle(params, 16))) as zf:
+        assert "back_map.png" in zf.namelist()
+        zf.extractall(tmp_path / "bundle")
+    out = tmp_path / "bundle" / "out.png"
+    assert main(["--scene", str(tmp_path / "bundle" / "scene.toml"), "-o", str(out)]) == 0
+    (tmp_path / "studio.png").write_bytes(st.export_png(params, 16))
+    np.testing.assert_array_equal(render.read_image(out), render.read_image(tmp_path / "studio.png"))
+    with pytest.raises(render.ShapemapError, match="the back map is 20x20 but the shape map is 40x40"):
+        st.put_input("back_map", load_input(render.encode_image(np.zeros((20, 20, 4), np.uint16)), "back_map",
+                                            name="small.png"))
+    st.clear("back_map")
+    assert st.state()["inputs"]["back_map"] is None

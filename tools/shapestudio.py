@@ -33,6 +33,8 @@ def build_parser():
     p.add_argument("--bright", metavar="FILE", help="bright painting: the object fully lit, shape-map size")
     p.add_argument("--alpha-control", metavar="FILE", help="region image whose red, green, blue take the "
                    "opacities set on the page (alpha R, G, B)")
+    p.add_argument("--back-map", metavar="FILE", help="the object's back for the snell optics (docs/format.md, "
+                   "\"The back map\"; mesh2shapemap --two-sided writes one), shape-map size")
     p.add_argument("--light", action="append", metavar="SPEC", help="a starting light, as in shapecomp "
                    "(repeatable; more can be added on the page), e.g. point:320,100,0.8:colour=#ffd0a0")
     p.add_argument("--scene", metavar="TOML", help="open a scene file: its top layer is edited, the layers "
@@ -67,7 +69,7 @@ def _run(args):
         raise ShapemapError(f"--port {args.port}: a port is 0 to 65535 (--port 0 picks a free one)")
     studio = studio_from_files(args.shape, args.background, args.environment, args.foreground,
                                gloss_map=args.gloss_map, scene=args.scene, dark=args.dark, bright=args.bright,
-                               alpha_control=args.alpha_control, lights=args.light,
+                               alpha_control=args.alpha_control, back_map=args.back_map, lights=args.light,
                                preview_pixels=args.preview_pixels, workers=args.workers,
                                max_upload=int(args.max_upload_mb * 2**20))
     server = StudioServer(studio, args.host, args.port, verbose=args.verbose)

@@ -513,13 +513,14 @@
   // ---------- inputs: pickers, drag and drop ----------
   const SLOT_TITLES = { shape: "shape map", background: "background", environment: "environment",
     foreground: "foreground", gloss_map: "gloss map", dark: "dark painting", bright: "bright painting",
-    alpha_control: "alpha control" };
-  const OPTIONAL = new Set(["foreground", "gloss_map", "dark", "bright", "alpha_control"]);
+    alpha_control: "alpha control", back_map: "back map (snell)" };
+  const OPTIONAL = new Set(["foreground", "gloss_map", "dark", "bright", "alpha_control", "back_map"]);
   function buildInputs() {
     const box = $("inputs");
     box.textContent = "";
     for (const slot of Object.keys(SLOT_TITLES)) {
       const info = S.state.inputs[slot];
+      if (slot === "back_map" && !info) continue;  // shown once given (drop a file: "use as back map", or --back-map)
       const file = el("input", { type: "file", id: `file-${slot}`, accept: "image/*,.npy,.tif,.tiff" });
       file.addEventListener("change", () => { if (file.files[0]) upload(slot, file.files[0]); file.value = ""; });
       const thumb = el("div", { class: "thumb" + (slot === "environment" ? " env" : "") });
