@@ -170,3 +170,47 @@ def wedge(*, length=2.0, depth=0.8, height=1.2, turn=(-25.0, 30.0, 15.0)):
         mesh.invert()
     mesh.fix_normals()
     return _turned(mesh, turn)
+
+
+#: The glass rabbit's parts: (centre, radii) of ellipsoids, world units (+y up, facing −x).
+RABBIT = (
+    ((0.0, 0.0, 0.0), (0.56, 0.5, 0.46)),        # body
+    ((-0.5, 0.42, 0.04), (0.31, 0.28, 0.27)),    # head
+    ((-0.56, 0.92, 0.12), (0.085, 0.32, 0.06)),  # ears
+    ((-0.42, 0.9, -0.08), (0.085, 0.3, 0.06)),
+    ((0.56, -0.08, 0.0), (0.16, 0.16, 0.16)),    # tail
+    ((-0.3, -0.44, 0.22), (0.22, 0.08, 0.14)),   # front feet
+    ((-0.3, -0.44, -0.22), (0.22, 0.08, 0.14)),
+)
+
+
+def rabbit(*, resolution=128, turn=(10.0, -35.0, 0.0), blend=5.0):
+    """A glass rabbit: the ellipsoids of :data:`RABBIT` blended into one smooth solid.
+
+    The surface is the level 1 of the sum of exp(−blend·(q − 1)) over the
+    parts (q: a point's ellipsoidal radius squared), by marching cubes on a
+    grid of `resolution` steps along its longest side, turned by `turn`
+    degrees about x, y, z. About 49k faces at the default resolution;
+    watertight. An asymmetric object for the two-sided Snell mode
+    (docs/snell.md): its ears cross in front of its head.
+
+    Examples
+    --------
+    >>> m = rabbit(resolution=32)
+    >>> m.is_watertight, bool(0.6 < m.volume < 0.75)
+    (True, True)
+    """
+    import trimesh
+    from skimage.measure import marching_cubes
+
+    lo, hi = np.array([-1.0, -0.75, -0.75]), np.array([1.0, 1.4, 0.75])
+    step = float((hi - lo).max()) / resolution
+    X, Y, Z = np.meshgrid(*(np.arange(a, b + step, step) for a, b in zip(lo, hi)), indexing="ij")
+    field = np.zeros(X.shape)
+    for (cx, cy, cz), (rx, ry, rz) in RABBIT:
+        field += np.exp(-blend * (((X - cx) / rx) ** 2 + ((Y - cy) / ry) ** 2 + ((Z - cz) / rz) ** 2 - 1))
+    verts, faces, _, _ = marching_cubes(field, level=1.0, spacing=(step,) * 3)
+    mesh = trimesh.Trimesh(verts + lo, faces[:, ::-1])
+    if mesh.volume < 0:
+        mesh.invert()
+    return _turned(mesh, turn)
