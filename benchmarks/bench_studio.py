@@ -163,6 +163,7 @@ MODES = {
     "adaptive": "",                 # the page's default: parts, and the largest level within 30 ms
     "level2": "level=2",            # parts at a quarter of the pixels (612x408), drawn scaled up
     "raw": "preview=raw&parts=0&level=0",  # exact RGBA previews, whole
+    "inflight2": "inflight=2",      # the default with two previews in flight
 }
 #: Pointer moves per second during a drag (a display's rate; Chromium delivers pointer events per frame).
 MOVE_HZ = 60

@@ -55,7 +55,7 @@
   // A preview (size "preview", while dragging) comes as a JPEG, decoded off the main thread by
   // createImageBitmap; the release (size "full") as the exact RGBA8 codes. A request stops counting as
   // in flight once its body has arrived, so the server renders the next one while this one decodes.
-  // A preview is only the rectangle that changed since the last preview received ("base"; the server
+  // A preview is only the rectangle that changed since the last preview asked for ("base"; the server
   // keeps what it sent, studio/_delta.py): pictures are drawn in the order they arrive, and a part only
   // onto the very picture it was cut against, else it is dropped and the next preview comes whole.
   // Every stage is timed into S.history (render and encode from the server's headers).
@@ -72,10 +72,14 @@
       if (S.pending && S.inflight < MAX_INFLIGHT) { S.pending = false; request(S.dragging ? "preview" : "full"); }
     };
     const body = { id, client, params: S.params, view, size, format, level };
+    // the base is the last preview asked for: received, or in flight (if the server has not sent that one
+    // yet, it sends this one whole)
     if (size === "preview" && PARTS) body.base = S.base;
+    S.base = size === "preview" && PARTS ? id : null;
+    const unbase = () => { if (S.base === id) S.base = null; };   // this one will not be drawn
     postJSON("/api/render", body).then(async (resp) => {
-      if (resp.status === 409) return;                     // superseded on the server: a newer one runs
-      if (!resp.ok) { showError(await errorOf(resp)); return; }
+      if (resp.status === 409) { unbase(); return; }       // superseded on the server: a newer one runs
+      if (!resp.ok) { unbase(); showError(await errorOf(resp)); return; }
       const tHead = performance.now();
       const rect = resp.headers.get("X-Rect"), base = resp.headers.get("X-Base");
       const r = { id, size, format, view, level, w: +resp.headers.get("X-Width"), h: +resp.headers.get("X-Height"),
@@ -84,16 +88,14 @@
         range: resp.headers.get("X-Range"), t0, tHead };
       let picture = format === "jpeg" ? await resp.blob() : await resp.arrayBuffer();
       r.tBody = performance.now();
-      // the next preview may be only what changed since this one (if this one is going to be drawn)
-      S.base = size === "preview" && PARTS && id > S.shownId ? id : null;
       done();
-      if (id <= S.shownId) return;                         // stale: a newer picture is already shown
+      if (id <= S.shownId) { unbase(); return; }           // stale: a newer picture is already shown
       if (format === "jpeg") {
         picture = picture.size ? createImageBitmap(picture, { colorSpaceConversion: "none", premultiplyAlpha: "none" })
           : null;                                          // an empty part: nothing changed
       }
       drawing = drawing.then(async () => draw(r, await picture)).catch((e) => showError(`a picture failed (${e.message})`));
-    }).catch((e) => showError(`the server did not answer (${e.message})`)).finally(done);
+    }).catch((e) => { unbase(); showError(`the server did not answer (${e.message})`); }).finally(done);
   }
   function draw(r, picture) {
     const tDecoded = performance.now(), cv = $("canvas"), g = cv.getContext("2d");
