@@ -258,7 +258,8 @@ def browser_drag(port, server_pid, seconds=3.0, mode="adaptive", slider="#p-a"):
               "levels": {lv: sum(h["level"] == lv for h in drawn) for lv in sorted({h["level"] for h in drawn})},
               "part": float(np.mean([h["part"] for h in drawn])) if drawn else float("nan"),
               "split": {k: float(np.median([h[k] for h in drawn])) for k in STAGES} if drawn else {},
-              "cpu": [(b - a) / max(1, len(drawn)) for a, b in zip(cpu0, cpu1)], "load": os.getloadavg()[0]}
+              "cpu": [(b - a) / max(1, len(drawn)) for a, b in zip(cpu0, cpu1)],
+              "busy": [(b - a) / ((end - start) / 1000) for a, b in zip(cpu0, cpu1)], "load": os.getloadavg()[0]}
     return result
 
 
@@ -268,7 +269,8 @@ def print_browser(label, r):
     print(f"{label}: {r['rate']:.1f} previews drawn/s (target >= 30; {r['moves']:.0f} moves/s), median "
           f"{r['ms']:.0f} ms request->picture (target <= 30) at {'/'.join(r['sizes'])} [{levels}], mean part "
           f"{r['part']:.2f} [median ms: {stages}] CPU/preview: server {r['cpu'][0] * 1e3:.0f} ms, Chromium "
-          f"{r['cpu'][1] * 1e3:.0f} ms (load {r['load']:.1f})", flush=True)
+          f"{r['cpu'][1] * 1e3:.0f} ms; cores busy: server {r['busy'][0]:.2f}, Chromium {r['busy'][1]:.2f} "
+          f"(load {r['load']:.1f})", flush=True)
 
 
 def print_summary(results):
@@ -278,11 +280,12 @@ def print_summary(results):
         med = {k: float(np.median([r[k] for r in runs])) for k in ("rate", "ms", "part")}
         split = {k: float(np.median([r["split"].get(k, np.nan) for r in runs])) for k in STAGES}
         cpu = [float(np.median([r["cpu"][i] for r in runs])) * 1e3 for i in (0, 1)]
+        busy = [float(np.median([r["busy"][i] for r in runs])) for i in (0, 1)]
         loads = [r["load"] for r in runs]
         print(f"  {mode:9s} {med['rate']:5.1f} previews/s, {med['ms']:4.0f} ms, part {med['part']:.2f}, "
               + ", ".join(f"{k} {v:.1f}" for k, v in split.items())
-              + f"; CPU/preview server {cpu[0]:.0f} ms, Chromium {cpu[1]:.0f} ms "
-              f"(load {min(loads):.1f}-{max(loads):.1f})")
+              + f"; CPU/preview server {cpu[0]:.0f} ms, Chromium {cpu[1]:.0f} ms; cores busy {busy[0]:.2f} + "
+              f"{busy[1]:.2f} (load {min(loads):.1f}-{max(loads):.1f})")
 
 
 def drag_modes(port, server_pid, modes, repeat, slider, label):
