@@ -208,11 +208,19 @@ def _sweep(g, inside, bias, *, lift=None, track=False):
     cv2.max(lit, cv2.bitwise_not(inside), dst=lit)
     if not track:
         return lit, None
-    # where the running maximum was last taken: the occluder of each pixel
-    k = np.arange(g.shape[0], dtype=np.int32)[:, None]
-    where = _running_max(np.where(g >= run, k, np.int32(0)))
-    kk, ss = np.nonzero(lit == 0)
+    # where the running maximum was last taken: the occluder of each pixel, tracked only in
+    # the columns that hold shadow and down to its last row (the occluders lie before it)
+    c0, r0, bw, bh = cv2.boundingRect(cv2.compare(lit, 0, cv2.CMP_EQ))
+    if bw == 0:
+        empty = np.zeros(0, np.intp)
+        return lit, (empty, empty, np.zeros(0, np.float32), np.ones(0, np.float32))
+    part = (slice(0, r0 + bh), slice(c0, c0 + bw))
+    k = np.arange(r0 + bh, dtype=np.int32)[:, None]
+    where = _running_max(np.where(g[part] >= run[part], k, np.int32(0)))
+    kk, ss = np.nonzero(lit[r0:r0 + bh, c0:c0 + bw] == 0)
+    kk += r0
     dist = (kk - where[kk - 1, ss]).astype(np.float32)
+    ss += c0
     return lit, (kk, ss, excess[kk, ss], np.maximum(dist, 1))
 
 
