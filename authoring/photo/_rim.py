@@ -15,14 +15,24 @@ import numpy as np
 RIM_SAMPLES = 4  # taps on each side of the pixel along the tangent
 
 
-def outline_tangent(mask):
-    """Unit tangent of `mask`'s outline (H, W, 2) in (col, row) pixel steps, and the
-    distance (px) of each pixel inside `mask` to its outline."""
-    dist = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    soft = cv2.GaussianBlur(dist, (0, 0), 1.5)
-    gy, gx = np.gradient(soft)
+def _sample(image, x, y, border=cv2.BORDER_REPLICATE):
+    """Bilinear samples of a 2D (H, W) or (H, W, C) float32 image at points (x, y) = (col, row)."""
+    n = x.size
+    cols = 1024 if n > 1024 else max(n, 1)
+    pad = -n % cols  # remap's maps are images under 32767 rows: points in rows of 1024
+    mx = np.pad(x.astype(np.float32), (0, pad)).reshape(-1, cols)
+    my = np.pad(y.astype(np.float32), (0, pad)).reshape(-1, cols)
+    out = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=border)
+    return out.reshape((-1,) + image.shape[2:])[:n]
+
+
+def _tangent_at(soft, x, y):
+    """Unit tangent (tx, ty) of the level lines of `soft` at points (x, y), from central
+    differences of bilinear samples (the inward normal is (ty, -tx))."""
+    gx = _sample(soft, x + 1, y) - _sample(soft, x - 1, y)
+    gy = _sample(soft, x, y + 1) - _sample(soft, x, y - 1)
     norm = np.maximum(np.hypot(gx, gy), 1e-9)
-    return np.dstack([-gy / norm, gx / norm]).astype(np.float32), dist
+    return -gy / norm, gx / norm
 
 
 def smooth_along_outline(values, mask, trusted, *, sigma, band):
@@ -57,40 +67,35 @@ def smooth_along_outline(values, mask, trusted, *, sigma, band):
     >>> bool((out[np.hypot(yy - 32, xx - 32) < 18] == v[np.hypot(yy - 32, xx - 32) < 18]).all())
     True
     """
-    tangent, dist = outline_tangent(mask)
-    local = sigma * np.clip(1 - (dist - 0.5) / band, 0, 1) * mask
-    rows, cols = np.nonzero(local > 0.05)
+    dist = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    rows, cols = np.nonzero(mask & (dist < band + 0.5))
+    local = (sigma * np.clip(1 - (dist[rows, cols] - 0.5) / band, 0, 1)).astype(np.float32)
+    keep = local > 0.05
+    rows, cols, local = rows[keep], cols[keep], local[keep]
     if rows.size == 0:
         return values
-    r0, r1 = max(0, rows.min() - 1), rows.max() + 2
-    c0, c1 = max(0, cols.min() - 1), cols.max() + 2
-    crop = (slice(r0, r1), slice(c0, c1))
-    v = values[crop]
-    w = trusted[crop].astype(np.float32)
-    t, s = tangent[crop], local[crop]
-    hh, ww = s.shape
-    jj, ii = np.meshgrid(np.arange(ww, dtype=np.float32), np.arange(hh, dtype=np.float32))
-    step = s / 2  # taps at k * sigma / 2, k = -4..4, Gaussian weights of σ = 2 taps
-    num = np.zeros(v.shape, np.float32)
-    den = np.zeros(s.shape, np.float32)
-    vw = v * w[:, :, None]
-    d = np.ascontiguousarray(dist[crop])
-    tx, ty = np.ascontiguousarray(t[:, :, 0]), np.ascontiguousarray(t[:, :, 1])
+    # Only the band's pixels are computed (a few per cent of a large photo's).
+    soft = cv2.GaussianBlur(dist, (0, 0), 1.5)
+    x, y = cols.astype(np.float32), rows.astype(np.float32)
+    tx, ty = _tangent_at(soft, x, y)
+    d = dist[rows, cols]
+    w = trusted.astype(np.float32)
+    vw = np.ascontiguousarray(values * w[:, :, None], dtype=np.float32)
+    step = local / 2  # taps at k * sigma / 2, k = -4..4, Gaussian weights of σ = 2 taps
+    num = np.zeros((rows.size, values.shape[2]), np.float32)
+    den = np.zeros(rows.size, np.float32)
     for k in range(-RIM_SAMPLES, RIM_SAMPLES + 1):
         g = np.float32(np.exp(-k * k / 8.0))
-        mx, my = jj + k * step * tx, ii + k * step * ty
-        # Back onto the pixel's own distance from the outline (the tangent is a chord
-        # of a curved outline): one step along the inward normal, (ty, -tx).
-        dq = cv2.remap(d, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        qx = cv2.remap(tx, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        qy = cv2.remap(ty, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        mx, my = mx + (d - dq) * qy, my - (d - dq) * qx
-        sw = cv2.remap(w, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        sv = cv2.remap(vw, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        num += g * sv.reshape(v.shape)
-        den += g * sw
-    smoothed = num / np.maximum(den, 1e-6)[:, :, None]
+        qx, qy = x + k * step * tx, y + k * step * ty
+        if k:
+            # Back onto the pixel's own distance from the outline (the tangent is a
+            # chord of a curved outline): one step along the inward normal there.
+            dq = _sample(dist, qx, qy)
+            nx, ny = _tangent_at(soft, qx, qy)
+            qx, qy = qx + (d - dq) * ny, qy - (d - dq) * nx
+        num += g * _sample(vw, qx, qy, cv2.BORDER_CONSTANT).reshape(num.shape)
+        den += g * _sample(w, qx, qy, cv2.BORDER_CONSTANT)
     out = values.copy()
-    inside = (s > 0.05) & (den > 1e-3)
-    out[crop][inside] = smoothed[inside]
+    ok = den > 1e-3
+    out[rows[ok], cols[ok]] = num[ok] / den[ok, None]
     return out
