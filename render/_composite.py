@@ -264,17 +264,19 @@ class Compositor:
     #: Cache kinds that depend on the background and environment only, never on the layer.
     PLATE_CACHES = ("linear-background", "linear-environment", "pyramid-background", "pyramid-environment")
 
-    def share_plate(self, other):
+    def share_plate(self, other, *, environment_only=False):
         """Use `other`'s caches of the background and environment (:data:`PLATE_CACHES`).
 
         For a sequence of layers over one plate (a batch): build the blur
         pyramids once. Both must hold the very same background and
-        environment arrays. Returns self.
+        environment arrays; with ``environment_only`` only the environment
+        (a sequence of plates reflecting one environment) and its caches. Returns self.
         """
-        if other.background is not self.background or other.environment is not self.environment:
+        if other.environment is not self.environment or (
+                not environment_only and other.background is not self.background):
             raise ValueError("share_plate needs the same background and environment arrays")
         for kind in self.PLATE_CACHES:
-            if kind in other._cache:
+            if kind in other._cache and (kind.endswith("-environment") or not environment_only):
                 self._cache[kind] = other._cache[kind]
         return self
 

@@ -25,6 +25,7 @@ from concurrent.futures import ThreadPoolExecutor
 import cv2
 import numpy as np
 
+from ._dtype import to_codes
 from ._sample import edge_mode, sample
 
 
@@ -34,14 +35,15 @@ _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
 def _to_codes(image, out):
     """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535)
     (`out` may have a fourth channel, unused, where `image` has three)."""
-    flat = image.reshape(image.shape[0], -1)
     if out.shape[2] != image.shape[2]:  # RGB into RGBA storage
-        codes = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(image.shape)
-        cv2.cvtColor(codes, cv2.COLOR_RGB2RGBA, dst=out)
-    elif out.flags.c_contiguous:
-        cv2.multiply(flat, 65535.0, dst=out.reshape(flat.shape), dtype=cv2.CV_16U)  # saturates and rounds
+        cv2.cvtColor(to_codes(image, 16), cv2.COLOR_RGB2RGBA, dst=out)
+    elif image.size > 4 and out.strides[1:] == (2 * out.shape[2], 2):
+        # each row of `out` (a window of an atlas) is contiguous: OpenCV writes it in place,
+        # saturating and rounding half to even (to_codes), with no temporary
+        flat = image.reshape(image.shape[0], -1)
+        cv2.multiply(flat, 65535.0, dst=out.reshape(flat.shape), dtype=cv2.CV_16U)
     else:
-        out[...] = cv2.multiply(flat, 65535.0, dtype=cv2.CV_16U).reshape(out.shape)
+        out[...] = to_codes(image, 16)
 
 
 def sigma_of_level(k):

@@ -163,6 +163,37 @@ def test_numbered_sequences_of_shape_maps_and_backgrounds(scene):
     assert code == 2 and not (scene / "f3").exists()
 
 
+def test_a_sequence_of_plates_blurs_its_one_environment_once(scene, monkeypatch):
+    """A new plate each frame, one environment (-e): the environment is read and its
+    gloss pyramid built once per thread, and every frame is what composite gives."""
+    import shapemaps.render._composite as composite_module
+
+    built = []
+
+    class Counted(composite_module.BlurPyramid):
+        def __init__(self, image, **kw):
+            built.append(image.shape)
+            super().__init__(image, **kw)
+
+    monkeypatch.setattr(composite_module, "BlurPyramid", Counted)
+    monkeypatch.setattr(batch, "IO_THREADS", 1)
+    rng = np.random.default_rng(6)
+    seq = scene / "plates"
+    seq.mkdir()
+    for k in (1, 2, 3):
+        render.write_image(seq / f"plate_{k:04d}.png", rng.random((H, W, 3)).astype(np.float32))
+    out = scene / "frames"
+    assert main([str(scene / "shots" / "bottle1.png"), "-b", str(seq / "plate_%04d.png"), "-e", str(scene / "env.png"),
+                 "--gloss", "1.5", "-o", str(out), "-q"]) == 0
+    assert built.count((32, 32, 3)) == 1 and built.count((H, W, 3)) == 3  # the environment's, the plates'
+    env = render.read_image(scene / "env.png")
+    for k in (1, 2, 3):
+        want = render.composite(render.read_shapemap(scene / "shots" / "bottle1.png"),
+                                render.read_image(seq / f"plate_{k:04d}.png"), env, gloss=1.5)
+        got = render.read_image(out / f"plate_{k:04d}_comp.png")
+        assert np.abs(got - want).max() <= 0.5 / 255 + 1e-6  # 8-bit rounding of the written frame
+
+
 def test_passes_in_a_batch_go_to_one_folder_per_input(scene):
     shots = [scene / "shots" / f"bottle{k}.png" for k in (0, 1)]
     assert main(comp_args(scene, *shots, out=scene / "o", extra=["--passes", str(scene / "passes")])) == 0

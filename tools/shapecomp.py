@@ -348,14 +348,18 @@ def over_plate(background, environment, make):
 
     A batch of shape maps over one plate (or a sequence whose plate does not
     change) then reads the background and the environment and builds their
-    blur pyramids once per thread, not once per frame (issue 14). Each thread
-    keeps its own last plate; a file that changed on disk is read again.
+    blur pyramids once per thread, not once per frame (issue 14); a sequence of
+    plates with one environment reads and blurs the environment once. Each
+    thread keeps its own last plate; a file that changed on disk is read again.
     """
     key = (_file_key(background), _file_key(environment))
     last = getattr(_PLATE, "last", None)
     if last is not None and last[0] == key:
         return make(last[1].background, last[1].environment).share_plate(last[1])
-    comp = make(background, environment)
+    if last is not None and last[0][1] == key[1] and key[0] != key[1]:  # a new plate, the same environment
+        comp = make(background, last[1].environment).share_plate(last[1], environment_only=True)
+    else:
+        comp = make(background, environment)
     _PLATE.last = (key, comp)
     return comp
 
