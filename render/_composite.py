@@ -325,14 +325,17 @@ class Compositor:
         if p["lights_only"]:
             return self._lights_only(p)
         linear = p["linear"]
-        out = self.background.copy()
         lay = self._layout(p["at"], p["tile"])
         fg_box = lay.fg_box if self.foreground_alpha is not None and p["alpha_g"] > 0 else None
         region = lay.region(fg_box)
         if region is None:
-            return out
+            return self.background.copy()
         bg = self._colors("background", linear)
         darken = _shadows.background_factor(self, lay, p)  # the layer's shadow on the background plane
+        direct = darken is None and not linear and region == lay.box
+        # the output starts as the background, but for the coverage box when the layer's
+        # result is written straight into it below (one copy of the box fewer)
+        out = _copy_outside(self.background, region) if direct else self.background.copy()
         if darken is not None:
             bg = _shadows.shadowed_background(self, p, bg, darken)
             if linear:  # darkened in linear light, like the layer's region
@@ -340,7 +343,9 @@ class Compositor:
             else:
                 cv2.multiply(out, darken, dst=out)
         work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
-        if lay.box is not None:
+        if direct:
+            self._refract_reflect(lay, p, bg, out=work)
+        elif lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
         if fg_box is not None:
             fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
@@ -472,8 +477,8 @@ class Compositor:
                                 lambda: lay.transmittance(p["tint"], p["density"]))
         return refraction * transmit
 
-    def _refract_reflect(self, lay, p, bg):
-        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box."""
+    def _refract_reflect(self, lay, p, bg, out=None):
+        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box (into `out`, if given)."""
         g = lay.fields
         refraction, reflection, f = self._lookups(lay, p)
         if reflection is None:
@@ -485,9 +490,11 @@ class Compositor:
         else:
             inside = _blend(reflection, refraction, f)
         if g.fully_covered:
+            if out is not None:
+                np.copyto(out, inside)
             return inside
         base = bg[lay.box]
-        out = _blend(inside, base, g.c)
+        out = _blend(inside, base, g.c, out=out)
         cv2.copyTo(base, g.uncovered, out)  # exactly the background where c = 0
         return out
 
@@ -633,14 +640,30 @@ def _paintings(dark, bright):
     return d, b
 
 
-def _blend(top, bottom, weight):
+def _blend(top, bottom, weight, out=None):
     """weight·top + (1 − weight)·bottom for (h, w, 3) images and an (h, w) weight.
 
     OpenCV's blendLinear divides by (w₁ + w₂ + 1e-5); scaling both weights by
-    1e5 makes that a relative error of 1e-10 instead of 1e-5.
+    1e5 makes that a relative error of 1e-10 instead of 1e-5. `out` (float32,
+    each row contiguous: a box of a frame) receives the result in place.
     """
     w1 = weight * np.float32(1e5)
-    return cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1)
+    if out is not None and out.strides[1:] == (12, 4):  # OpenCV writes such rows in place
+        return cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1, dst=out)
+    result = cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1)
+    if out is None:
+        return result
+    out[...] = result
+    return out
+
+
+def _copy_outside(image, box):
+    """A new array like `image` holding its values outside `box` (slices); inside, nothing yet."""
+    out = np.empty_like(image)
+    (r0, r1), (c0, c1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
+    out[:r0], out[r1:] = image[:r0], image[r1:]
+    out[r0:r1, :c0], out[r0:r1, c1:] = image[r0:r1, :c0], image[r0:r1, c1:]
+    return out
 
 
 class _Fields:

@@ -411,13 +411,16 @@ class BlurPyramid:
         h, w = self._image.shape[:2]
         if self._border == cv2.BORDER_REPLICATE:
             return np.clip(cols, 0, w - 1), np.clip(rows, 0, h - 1)
-        if self._border == cv2.BORDER_WRAP:
-            return (np.mod(cols + 0.5, w, dtype=np.float32) - np.float32(0.5),
-                    np.mod(rows + 0.5, h, dtype=np.float32) - np.float32(0.5))
         out = []
-        for x, n in ((cols, w), (rows, h)):  # half-sample symmetric, period 2n
-            t = np.mod(x + 0.5, 2 * n, dtype=np.float32)
-            out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
+        for x, n in ((cols, w), (rows, h)):
+            lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
+            if -0.5 <= lo and hi < n - 0.5:
+                out.append(x)  # inside already (a sphere reflection's lookups): np.mod is slow
+            elif self._border == cv2.BORDER_WRAP:
+                out.append(np.mod(x + 0.5, n, dtype=np.float32) - np.float32(0.5))
+            else:  # half-sample symmetric, period 2n
+                t = np.mod(x + 0.5, 2 * n, dtype=np.float32)
+                out.append(np.minimum(t, 2 * n - t) - np.float32(0.5))
         return out
 
 
