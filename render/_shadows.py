@@ -215,8 +215,10 @@ def _sweep(g, inside, bias, *, lift=None, track=False):
         empty = np.zeros(0, np.intp)
         return lit, (empty, empty, np.zeros(0, np.float32), np.ones(0, np.float32))
     part = (slice(0, r0 + bh), slice(c0, c0 + bw))
-    k = np.arange(r0 + bh, dtype=np.int32)[:, None]
-    where = _running_max(np.where(g[part] >= run[part], k, np.int32(0)))
+    # row numbers in 16 bits where they fit: half the bytes for the running maximum to move
+    index = np.int16 if r0 + bh <= np.iinfo(np.int16).max else np.int32
+    k = np.arange(r0 + bh, dtype=index)[:, None]
+    where = _running_max(np.where(g[part] >= run[part], k, index(0)))
     kk, ss = np.nonzero(lit[r0:r0 + bh, c0:c0 + bw] == 0)
     kk += r0
     dist = (kk - where[kk - 1, ss]).astype(np.float32)
