@@ -49,6 +49,7 @@ import numpy as np
 from scipy import ndimage as ndi
 
 import shapemaps.render as render
+from _timing import interleaved
 from shapemaps.render._fresnel import blend_curves
 from shapemaps.render._pyramid import level_of_sigma, sigma_of_level
 
@@ -189,18 +190,6 @@ def load_checkout(root):
     return importlib.import_module("shapemaps_ref.render")
 
 
-def interleaved(fns, repeat):
-    """Median (wall, CPU) seconds of each of `fns` (each called with i), called in turn A, B, A, B, ..."""
-    walls, cpus = [[] for _ in fns], [[] for _ in fns]
-    for i in range(repeat):
-        for j, fn in enumerate(fns):
-            t0, c0 = time.perf_counter(), time.process_time()
-            fn(i)
-            walls[j].append(time.perf_counter() - t0)
-            cpus[j].append(time.process_time() - c0)
-    return [(statistics.median(w), statistics.median(c)) for w, c in zip(walls, cpus)]
-
-
 def against(ref, args):
     """This renderer and `ref`'s, cold and warm, interleaved; outputs compared."""
     print(f"this renderer against {args.against} (interleaved, same inputs; ms wall (CPU), medians)")
@@ -214,15 +203,16 @@ def against(ref, args):
             l0 = os.getloadavg()[0]
             ours, theirs = render.composite(sm, bg, env, fg, **params), ref.composite(sm, bg, env, fg, **params)
             diff = float(np.abs(ours - theirs).max())
-            cold = interleaved([lambda i: render.composite(sm, bg, env, fg, **params),
-                                lambda i: ref.composite(sm, bg, env, fg, **params)], max(3, args.repeat))
+            cold = interleaved([lambda: render.composite(sm, bg, env, fg, **params),
+                                lambda: ref.composite(sm, bg, env, fg, **params)], max(3, args.repeat))
             drag = list(params["a"] + np.linspace(-0.05, 0.05, 7))
             comps = [render.Compositor(sm, bg, env, fg), ref.Compositor(sm, bg, env, fg)]
             for comp in comps:
                 for a in drag:
                     comp.render(**{**params, "a": float(a)})
-            warm = interleaved([lambda i, c=c: c.render(**{**params, "a": float(drag[i % len(drag)])}) for c in comps],
-                               args.repeat)
+            # each renderer steps through the same drag values, one per round
+            warm = interleaved([lambda c=c, a=itertools.cycle(drag): c.render(**{**params, "a": float(next(a))})
+                                for c in comps], args.repeat)
             tc, tw = (t if name == "1080p" else None for t in TARGETS[case])
             print(f"{name:>6} {case:<25} {ms(cold[0])} {ms(cold[1]):>17} {str(tc or '-'):>6}  "
                   f"{ms(warm[0])} {ms(warm[1]):>17} {str(tw or '-'):>6} {diff:9.2g} {l0:5.1f}-{os.getloadavg()[0]:<5.1f}",

@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _timing import interleaved
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
@@ -40,19 +42,6 @@ def timed(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times), min(times)
-
-
-def timed_pair(fns, repeat):
-    """Interleaved runs of each fn in `fns` (A, B, A, B ...): per fn, median wall, median CPU."""
-    wall = [[] for _ in fns]
-    cpu = [[] for _ in fns]
-    for _ in range(repeat):
-        for k, fn in enumerate(fns):
-            t0, c0 = time.perf_counter(), time.process_time()
-            fn()
-            wall[k].append(time.perf_counter() - t0)
-            cpu[k].append(time.process_time() - c0)
-    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu)]
 
 
 def load():
@@ -113,7 +102,7 @@ def main():
         def run(lighting):
             out[lighting] = grabcut_mask(image, lighting=lighting)
 
-        (w0, c0), (w1, c1) = timed_pair([lambda: run(False), lambda: run(True)], args.repeat)
+        (w0, c0), (w1, c1) = interleaved([lambda: run(False), lambda: run(True)], args.repeat)
         ious = {k: (m & true_mask).sum() / (m | true_mask).sum() for k, m in out.items()}
         print(f"12 MP photo, {name}: mask step without the two-light check wall {w0:.2f} s, "
               f"CPU {c0:.2f} s, IoU {ious[False]:.4f}; with it wall {w1:.2f} s, CPU {c1:.2f} s, "

@@ -21,12 +21,11 @@ shared: the load average is printed beside the figures.
 
 import argparse
 import os
-import statistics
-import time
 
 import numpy as np
 
 import shapemaps.render as render
+from _timing import interleaved
 
 
 def ball(h, w, frac=0.9):
@@ -40,18 +39,6 @@ def ball(h, w, frac=0.9):
     sm[inside, 0], sm[inside, 1] = u[inside], v[inside]
     sm[..., 2] = np.sqrt(np.maximum(0, 1 - r2))
     return sm
-
-
-def timed(fns, repeat):
-    wall = {k: [] for k in fns}
-    cpu = {k: [] for k in fns}
-    for _ in range(repeat):
-        for k, fn in fns.items():
-            t0, c0 = time.perf_counter(), time.process_time()
-            fn()
-            wall[k].append(time.perf_counter() - t0)
-            cpu[k].append(time.process_time() - c0)
-    return {k: (statistics.median(wall[k]) * 1e3, statistics.median(cpu[k]) * 1e3) for k in fns}
 
 
 def cases_for(module, h, w, repeat):
@@ -126,7 +113,7 @@ def main():
             fns[name + label] = fn
     print(f"load average {os.getloadavg()}, {os.cpu_count()} cores; 1080p layer; median of {args.repeat}"
           + (", each case on both revisions in turn" if args.compare else ""))
-    results = timed(fns, args.repeat)
+    results = interleaved(fns, args.repeat, scale=1e3)
     hard = {label: results["directional, hard" + label] for label in labels}
     for name, (wall, cpu) in results.items():
         label = next(lb for lb in reversed(labels) if name.endswith(lb))
@@ -139,7 +126,7 @@ def main():
         sphere = sphere_1024()
         runs = {f"height_from_field, 1024² sphere{label}": (lambda m=module: m.height_from_field(sphere))
                 for module, label in zip(modules, labels)}
-        results = timed(runs, max(1, args.repeat // 2))
+        results = interleaved(runs, max(1, args.repeat // 2), scale=1e3)
         outs = [module.height_from_field(sphere)[0] for module in modules]
         n = int(sphere[..., 3].sum())
         for (name, (wall, cpu)), out in zip(results.items(), outs):

@@ -28,10 +28,9 @@ import os
 
 import argparse
 import itertools
-import statistics
-import time
 
 import numpy as np
+from _timing import interleaved
 from bench_composite import make_inputs  # the same inputs (benchmarks/ is on sys.path when run)
 
 import shapemaps.render as render
@@ -42,19 +41,6 @@ CASES = {
     "every effect": dict(gloss=3.0, translucency=2.0, adaptive_blur=0.1, alpha_g=0.8),
 }
 SNELL = dict(optics="snell", object_depth=1.0, bg_distance=2.0)
-
-
-def timed(fns, repeat):
-    """Median wall and CPU ms of each function, run in turn (so load changes hit all alike)."""
-    wall = {k: [] for k in fns}
-    cpu = {k: [] for k in fns}
-    for _ in range(repeat):
-        for k, fn in fns.items():
-            t0, c0 = time.perf_counter(), time.process_time()
-            fn()
-            wall[k].append(time.perf_counter() - t0)
-            cpu[k].append(time.process_time() - c0)
-    return {k: (statistics.median(wall[k]) * 1e3, statistics.median(cpu[k]) * 1e3) for k in fns}
 
 
 def main(argv=None):
@@ -88,7 +74,7 @@ def main(argv=None):
                 runs["Snell, two-sided"] = lambda: two.render(**base, **SNELL, ior=float(next(eta_two)))
             for fn in runs.values():
                 fn()  # warm the pyramids, layout and caches
-            times = timed(runs, args.repeat)
+            times = interleaved(runs, args.repeat, scale=1e3)
             ref = times["artistic"]
             for mode, (wall, cpu) in times.items():
                 print(f"{name:>6} {case:<22} {mode:<20} {wall:8.1f} {cpu:8.1f} "
@@ -102,8 +88,8 @@ def main(argv=None):
 
             x, y, d, c = (np.ascontiguousarray(sm[..., i]) for i in range(4))
             kw = dict(ior=1.5, object_depth=1.0, bg_distance=2.0, w=1.0)
-            times = timed({m: (lambda m=m: snell_lookup(x, y, d, c, method=m, **kw)) for m in ("fixed-point", "march")},
-                          args.repeat)
+            times = interleaved({m: (lambda m=m: snell_lookup(x, y, d, c, method=m, **kw))
+                                 for m in ("fixed-point", "march")}, args.repeat, scale=1e3)
             for method, (wall, cpu) in times.items():
                 print(f"{name:>6} {'snell_lookup alone':<22} {method:<20} {wall:8.1f} {cpu:8.1f}")
 
