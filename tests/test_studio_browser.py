@@ -156,9 +156,13 @@ def test_a_preview_is_a_jpeg_within_its_stated_error(browser_page, server, level
     page.wait_for_function("window.studio.shownSize === 'preview' && window.studio.shownId === window.studio.seq "
                            "&& window.studio.inflight === 0")
     shown = canvas_rgb(page).astype(int)
+    shown_box = page.locator("#canvas").bounding_box()
     history = page.evaluate("window.studio.history")
     params = page_params(page)
     page.mouse.up()
+    # a smaller preview fills the background's box (640x427 CSS px): before, the canvas took the
+    # preview's aspect (150x100 at level 2: 426.7 px high), so a drag read positions at another scale
+    assert shown_box["width"] == pytest.approx(640, abs=0.01) and shown_box["height"] == pytest.approx(427, abs=0.01)
     settle(page)
     last = history[-1]
     assert last["format"] == "jpeg" and last["size"] == "preview" and last["level"] == (level or last["level"])

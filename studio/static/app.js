@@ -168,9 +168,11 @@
   window.addEventListener("pointerup", () => { if (S.dragging) commit(); });
   S.settled = () => S.inflight === 0 && !S.pending && commitTimer === null && S.shownId === S.seq &&
     S.shownSize === "full";
+  // The canvas keeps the background's box whatever size of picture it holds: a reduced preview
+  // (213 rows for 427) must not change its height, or pointer positions would be read at another scale.
   function fitCanvas() {
     const bg = S.state && S.state.inputs.background;
-    if (bg) $("canvas").style.width = `${bg.width}px`;
+    if (bg) Object.assign($("canvas").style, { width: `${bg.width}px`, aspectRatio: `${bg.width} / ${bg.height}` });
   }
 
   function legend(view, range) {
