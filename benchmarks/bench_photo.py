@@ -11,7 +11,8 @@
    (off, on, off, on ...), wall and CPU time, on that photo (the check finds
    nothing to do) and on the same objects over the red cloth through a phone
    camera (tests/_photo_scenes.camera_effects, level 2, JPEG 85), where it runs
-   GrabCut a second time.
+   GrabCut a second time. That camera's photo end to end (--denoise auto smooths it,
+   and the rim's first-order fit runs), and the fit alone on a 12 MP disk.
 2. A 4096x4096 16-bit normal map of a sphere, --thickness normal-z: the library
    call, then the CLI end to end. Target <= 2 s.
 
@@ -113,6 +114,24 @@ def main():
                                          "--quiet"]), args.repeat)
     print(f"12 MP photo, photo2shapemap CLI end to end (PNG in, 16-bit PNG out): "
           f"median {med:.2f} s, best {best:.2f} s  (target <= 10 s; {load()})")
+
+    # The camera's photo (level 2 noise, JPEG 85), where --denoise auto smooths and the
+    # rim's first-order fit runs: end to end, and the fit alone (wall and CPU).
+    render.write_image(tmp / "cloth.png", cloth)
+    med, best = timed(lambda: photo_cli([str(tmp / "cloth.png"), "-o", str(tmp / "cshape.png"),
+                                         "--quiet"]), args.repeat)
+    print(f"12 MP photo through a phone camera (red cloth, level 2, JPEG 85), photo2shapemap CLI "
+          f"end to end (--denoise auto: bilateral + the rim's fit): median {med:.2f} s, "
+          f"best {best:.2f} s  (target <= 10 s; {load()})")
+    from shapemaps.authoring.photo import smooth_rim
+
+    rows, cols = np.mgrid[:3000, :4000]
+    disk = np.hypot(rows - 1500, cols - 2000) < 1100
+    values = np.random.default_rng(0).random((3000, 4000, 2), dtype=np.float32)
+    (wall, cpu), = interleaved([lambda: smooth_rim(values, disk, disk, sigma=2.5, band=6)],
+                               args.repeat)
+    print(f"12 MP frame, the rim's fit alone (smooth_rim, a disk of radius 1100 px, sigma 2.5, "
+          f"band 6 + 3 px): wall {wall:.2f} s, CPU {cpu:.2f} s  ({load()})")
 
     codes = sphere_codes(4096)
     render.write_image(tmp / "normal.png", codes / np.float32(65535), bits=16)

@@ -16,7 +16,7 @@ import cv2
 
 from shapemaps.authoring.photo import (MaskUncertainWarning, auto_denoise, dome_thickness,
                                        estimate_noise, grabcut_mask, photo_to_shapemap,
-                                       smooth_along_outline, srgb_to_linear)
+                                       smooth_rim, srgb_to_linear)
 
 pytestmark = pytest.mark.gl
 
@@ -435,17 +435,18 @@ def rim_roughness(sm, mask, normals):
 
 
 # Measured (256x192, rocket, given mask, seed 0), mean angle none -> auto (auto without
-# the smoothing along the outline, rim_sigma=0, in brackets): white balance only 2.99 ->
-# 2.99 (auto leaves a clean photo alone), JPEG 85 only 5.16 -> 3.71 (4.06), noise level
-# 1 / 2 / 3 (PNG) 3.39 / 5.47 / 10.13 -> 3.55 / 4.06 / 3.72 (3.46 / 3.88 / 3.52),
-# everything at level 3: 8.05 -> 4.54 (4.16).
+# the rim's fit, rim_sigma=0, in brackets): white balance only 2.99 -> 2.99 (auto leaves
+# a clean photo alone), JPEG 85 only 5.16 -> 3.56 (4.06), noise level 1 / 2 / 3 (PNG)
+# 3.39 / 5.47 / 10.13 -> 3.38 / 3.79 / 3.43 (3.46 / 3.88 / 3.52), everything at level 3:
+# 8.05 -> 3.70 (4.16). (With the tangential smoother before the fit: 3.71, 3.55 / 4.06 /
+# 3.72 and 4.54; the JPEG-only and level-3 bounds were 4.5 and 5.0.)
 @pytest.mark.parametrize("effects, bound", [
     (dict(level=0, jpeg_quality=None), 3.5),
-    (dict(level=0, jpeg_quality=85, white_balance=(1, 1, 1)), 4.5),
+    (dict(level=0, jpeg_quality=85, white_balance=(1, 1, 1)), 4.0),
     (dict(level=1, jpeg_quality=None, white_balance=(1, 1, 1)), 4.0),
     (dict(level=2, jpeg_quality=None, white_balance=(1, 1, 1)), 4.5),
     (dict(level=3, jpeg_quality=None, white_balance=(1, 1, 1)), 4.5),
-    (dict(level=3), 5.0)])
+    (dict(level=3), 4.5)])
 def test_camera_effects_have_bounds(noise_free, truth, effects, bound):
     mask, normals = truth
     photo = scenes.camera_effects(noise_free, **effects)
@@ -454,10 +455,10 @@ def test_camera_effects_have_bounds(noise_free, truth, effects, bound):
 
 def test_middle_noise_costs_under_half_a_degree(noise_free, truth):
     # The same camera (JPEG 85, white balance off by 4 % / 5 %) with and without
-    # sensor noise at level 2 (a phone at ISO 800): measured 3.75 (no sensor noise)
-    # and 4.06 degrees (level 2) with --denoise auto (3.83 and 3.96 without the smoothing
-    # along the outline); 5.05 and 5.23 with none. The
-    # noise-free PNG measures 2.99: JPEG, not the sensor, is what costs most.
+    # sensor noise at level 2 (a phone at ISO 800): measured 3.28 (no sensor noise)
+    # and 3.38 degrees (level 2) with --denoise auto (3.83 and 3.96 without the rim's
+    # fit); 5.05 and 5.23 with none. The noise-free PNG measures 2.99: JPEG, not the
+    # sensor, is what costs most.
     mask, normals = truth
     clean = mean_angle(photo_to_shapemap(scenes.camera_effects(noise_free, level=0), mask=mask),
                        mask, normals)
@@ -467,43 +468,111 @@ def test_middle_noise_costs_under_half_a_degree(noise_free, truth):
 
 
 # Rim band / interior roughness (`rim_roughness`, degrees) and mean angle, rocket scene,
-# true mask; --denoise none | auto without the smoothing along the outline (rim_sigma=0)
-# | auto as it is (rim_sigma 3 px):
-#   noise-free PNG    2.01/0.64 (3.13x) 2.91 | same | 1.69/0.63 (2.71x) 2.92 (auto does nothing)
-#   level 1 PNG       4.65/2.48 (1.87x) 3.39 | 1.53/0.59 (2.58x) 3.46 | 1.58/0.60 (2.61x) 3.55
-#   level 2 PNG       7.12/4.40 (1.62x) 5.47 | 1.64/0.72 (2.27x) 3.88 | 1.67/0.73 (2.28x) 4.06
-#   level 3 PNG      10.64/7.82 (1.36x) 10.13 | 1.97/0.83 (2.38x) 3.52 | 1.83/0.83 (2.20x) 3.72
-#   JPEG 85 + wb      7.47/2.50 (2.99x) 5.05 | 6.10/2.09 (2.92x) 3.83 | 4.17/2.08 (2.01x) 3.75
-#   level 2 + JPEG    7.95/2.95 (2.70x) 5.23 | 6.13/2.22 (2.76x) 3.96 | 4.25/2.33 (1.82x) 4.06
-#   level 3 + JPEG   10.11/5.14 (1.97x) 8.05 | 4.15/1.64 (2.53x) 4.16 | 3.00/1.64 (1.83x) 4.54
-# The issue's 1.5x is not reached (1.82x at the middle level): even the noise-free PNG has
-# 3.13x, since 8-bit codes quantise x, y with an error that is white where the shading
-# changes by several codes per pixel (the rim) and a slow sawtooth where it does not (the
-# interior, which the local plane absorbs), and z = sqrt(1 - x² - y²) magnifies it ~1/z.
+# true mask; --denoise none | auto without the rim's fit (rim_sigma=0) | auto as it is
+# (rim_sigma 2.5 px: `smooth_rim`, levels taken before it):
+#   noise-free PNG    2.01/0.64 (3.13x) 2.91 | same | same (auto does nothing)
+#   level 1 PNG       4.65/2.48 (1.87x) 3.39 | 1.53/0.59 (2.58x) 3.46 | 1.51/0.64 (2.34x) 3.38
+#   level 2 PNG       7.12/4.40 (1.62x) 5.47 | 1.64/0.72 (2.27x) 3.88 | 1.55/0.72 (2.14x) 3.79
+#   level 3 PNG      10.64/7.82 (1.36x) 10.13 | 1.97/0.83 (2.38x) 3.52 | 1.59/0.79 (2.03x) 3.43
+#   JPEG 85 + wb      7.47/2.50 (2.99x) 5.05 | 6.10/2.09 (2.92x) 3.83 | 1.56/1.35 (1.16x) 3.28
+#   level 2 + JPEG    7.95/2.95 (2.70x) 5.23 | 6.13/2.22 (2.76x) 3.96 | 1.52/1.56 (0.97x) 3.38
+#   level 3 + JPEG   10.11/5.14 (1.97x) 8.05 | 4.15/1.64 (2.53x) 4.16 | 1.60/1.20 (1.34x) 3.70
+# (The tangential smoother before it: 1.82x at level 2 + JPEG.) The PNG rows stay near
+# 2x: their interior is very smooth (0.24 deg on the sphere after the bilateral filter),
+# and what is left in their band is mostly the blob's, where the scene departs from
+# Lambert's half-space shading (its concave rim, 2.0 deg alone), as in the noise-free PNG
+# (3.13x: 8-bit rounding is white noise where the shading changes fast; forcing the fit
+# on it, denoise none + rim_sigma 2.5, gives 1.55/0.64 (2.42x), 2.86 deg).
 def test_denoise_smooths_the_rim_band(noise_free, truth):
     mask, normals = truth
     photo = scenes.camera_effects(noise_free, level=2)
     before = rim_roughness(photo_to_shapemap(photo, mask=mask, denoise="none"), mask, normals)
     plain = rim_roughness(photo_to_shapemap(photo, mask=mask, rim_sigma=0), mask, normals)
     after = rim_roughness(photo_to_shapemap(photo, mask=mask), mask, normals)
-    assert after[0] < 0.6 * before[0] and after[0] < 0.75 * plain[0]
-    assert after[0] / after[1] < 2.0 and after[1] < before[1]
+    assert after[0] < 0.3 * before[0] and after[0] < 0.4 * plain[0]
+    assert after[0] / after[1] <= 1.5 and after[1] < before[1]
 
 
-def test_smoothing_along_the_outline_keeps_the_inside():
-    # A disk whose values are noise: within 6 px of the outline the noise is averaged
-    # along it (measured std 0.97 -> 0.34 in the outer 3 px), deeper inside nothing moves.
+def test_the_rim_fit_keeps_a_linear_field_and_the_inside():
+    # A disk whose values are noise: within 6 px of the outline the local plane
+    # averages it (measured std 0.97 -> 0.19 in the outer 3 px), more than 9 px in
+    # nothing moves; a linear ramp comes back exactly (measured 8e-7), the one-sided
+    # windows at the outline included.
     yy, xx = np.mgrid[:64, :64]
     r = np.hypot(yy - 32, xx - 32)
     disk = r < 25
     v = np.random.default_rng(0).normal(0, 1, (64, 64, 1)).astype(np.float32)
-    out = smooth_along_outline(v, disk, disk, sigma=3, band=6)
-    assert out[disk & (r > 22)].std() < 0.45 * v[disk & (r > 22)].std()
-    np.testing.assert_array_equal(out[r < 18], v[r < 18])
-    # A radial ramp (how normals turn across the outline) stays: measured mean 0.08 px.
-    ramp = r[..., None].astype(np.float32)
-    moved = np.abs(smooth_along_outline(ramp, disk, disk, sigma=3, band=6) - ramp)[..., 0]
-    assert moved[disk & (r > 19)].mean() < 0.15
+    out = smooth_rim(v, disk, disk, sigma=2.5, band=6)
+    assert out[disk & (r > 22)].std() < 0.25 * v[disk & (r > 22)].std()
+    np.testing.assert_array_equal(out[r < 15], v[r < 15])
+    np.testing.assert_array_equal(out[~disk], v[~disk])
+    ramp = np.dstack([0.01 * xx - 0.02 * yy, 0.03 * yy]).astype(np.float32)
+    np.testing.assert_allclose(smooth_rim(ramp, disk, disk, sigma=2.5, band=6), ramp, atol=1e-5)
+    # Each part's plane is its own: a second disk's values (another albedo) never come in.
+    other = np.hypot(yy - 32, xx - 62) < 4
+    parts = disk.astype(np.int32) + 2 * other
+    both = np.where(other[..., None], 10 + ramp, ramp)
+    out = smooth_rim(both, disk | other, disk | other, sigma=2.5, band=6, parts=parts)
+    np.testing.assert_allclose(out[disk], ramp[disk], atol=1e-5)
+    # A part one pixel wide: the slope across it is undetermined, a line along it is fitted.
+    line = np.zeros((20, 40), bool)
+    line[8, 5:35] = True
+    along = np.tile(np.float32(0.1) * np.arange(40, dtype=np.float32), (20, 1))[..., None]
+    np.testing.assert_allclose(smooth_rim(along, line, line, sigma=2.5, band=6), along, atol=1e-5)
+
+
+def _red_green_ball(*, noise=0.0, bits=8, size=128, radius=50.0, albedo=0.8):
+    """A Lambertian ball under the two half-space lights, drawn analytically: linear
+    red = albedo (1 + x) / 2, green = albedo (1 + y) / 2, x = (col - c) / R, y = (c - row) / R
+    at pixel centres; optional Gaussian noise in linear light, then sRGB codes of
+    `bits` bits (None: the linear float image). Returns (photo, mask, x, y)."""
+    rows, cols = np.mgrid[:size, :size] + 0.5 - size / 2
+    x, y = cols / radius, -rows / radius
+    ball = x * x + y * y < 1
+    lin = np.where(ball[..., None], np.dstack([albedo * (1 + x) / 2, albedo * (1 + y) / 2,
+                                               0 * x]), 0.2)
+    lin = np.clip(lin + np.random.default_rng(0).normal(0, noise, lin.shape), 0, 1)
+    if bits is None:
+        return lin.astype(np.float32), ball, x, y
+    enc = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * lin ** (1 / 2.4) - 0.055)
+    return np.rint(enc * 255).astype(np.uint8), ball, x, y
+
+
+@pytest.mark.parametrize("noise, bits, xy_bound, angle_bound", [
+    (0.0, None, 1e-5, 0.01), (0.0, 8, 0.005, 0.4), (0.005, 8, 0.005, 0.5)])
+def test_the_rim_fit_on_an_analytic_sphere(noise, bits, xy_bound, angle_bound):
+    # The truth is known exactly, so the rim's fit (rim_sigma 2.5, the default under
+    # --denoise auto; here alone, after no denoising) is measured against it, 2-5 px
+    # inside the outline: RMS |(x, y) - truth| and the mean 3D angle.
+    # Measured without -> with the fit: linear float photo 0 -> 0 and 0.002 -> 0.002 deg
+    # (a sphere's x, y are linear in the image: the fit leaves them to float rounding,
+    # max 3e-6 over the whole band and its fade); 8-bit codes 0.0062 -> 0.0028 and
+    # 0.67 -> 0.29 deg (the rounding's noise, which 1/z magnifies); noise 0.005 in
+    # linear light 0.0187 -> 0.0030 and 1.98 -> 0.30 deg.
+    photo, ball, x, y = _red_green_ball(noise=noise, bits=bits)
+    dist = cv2.distanceTransform(ball.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    band = ball & (dist > 2) & (dist <= 5)
+    z = np.sqrt(np.clip(1 - x * x - y * y, 0, 1))
+
+    def errors(sm):
+        rms = float(np.sqrt(((sm.x - x) ** 2 + (sm.y - y) ** 2)[band].mean()))
+        n = np.dstack([sm.x, sm.y, np.sqrt(np.clip(1 - sm.x ** 2 - sm.y ** 2, 0, 1))])
+        cos = (n * np.dstack([x, y, z])).sum(axis=2) / np.linalg.norm(n, axis=2)
+        return rms, float(np.degrees(np.arccos(np.clip(cos, -1, 1)))[band].mean())
+
+    kw = dict(mask=ball, linear=bits is None, levels=(0, 0.8), denoise="none")
+    plain = photo_to_shapemap(photo, rim_sigma=0, **kw)
+    fitted = photo_to_shapemap(photo, rim_sigma=2.5, **kw)
+    (rms0, angle0), (rms1, angle1) = errors(plain), errors(fitted)
+    assert rms1 <= xy_bound and angle1 <= angle_bound
+    if bits is None:
+        on = ball & (dist <= 9)
+        np.testing.assert_allclose(fitted.x[on], x[on], atol=1e-5)
+        np.testing.assert_allclose(fitted.y[on], y[on], atol=1e-5)
+    else:
+        assert rms1 < 0.5 * rms0 and angle1 < 0.6 * angle0
+    deep = ball & (dist > 9.5)  # beyond the band and its fade nothing moves
+    np.testing.assert_array_equal(fitted.data[deep], plain.data[deep])
 
 
 def test_noise_estimate_follows_the_level(noise_free, truth):

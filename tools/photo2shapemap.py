@@ -108,9 +108,10 @@ def build_parser():
     g.add_argument("--denoise-radius", type=int, default=4, metavar="PX",
                    help="guided/bilateral: window radius / spatial sigma (default: %(default)s)")
     g.add_argument("--rim-sigma", type=float, default=None, metavar="PX",
-                   help="after denoising, smooth the rim along the outline with a Gaussian of this "
-                        "sigma in pixels, fading out 6 px inside it (no sparkles at the rim); "
-                        "0 = off (default: 3 when --denoise auto smooths, else 0)")
+                   help="after denoising, fit a local plane (Gaussian window of this sigma in "
+                        "pixels) to red and green in a band 6 px inside the outline, fading out "
+                        "over 3 px more (no sparkles at the rim; a sphere's values are kept "
+                        "exactly); 0 = off (default: 2.5 when --denoise auto smooths, else 0)")
     g.add_argument("--denoise-eps", type=float, default=1e-3, metavar="EPS",
                    help="guided/bilateral: regularisation in squared linear units (default: %(default)s)")
     g = p.add_argument_group("thickness and outside")

@@ -24,7 +24,7 @@ from ._photo import (
     srgb_to_linear,
 )
 from ._io import read_codes
-from ._rim import smooth_along_outline
+from ._rim import smooth_rim
 
 __all__ = [
     "MaskUncertainWarning",
@@ -44,6 +44,6 @@ __all__ = [
     "object_mask",
     "photo_to_shapemap",
     "read_codes",
-    "smooth_along_outline",
+    "smooth_rim",
     "srgb_to_linear",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 from ...render import ShapeMap, ShapemapError, as_float32, as_level, as_plane
 
 from ._lighting import warn_if_uncertain
-from ._rim import smooth_along_outline
+from ._rim import smooth_rim
 from ._mask import (
     clean_plate_mask,
     components,
@@ -35,10 +35,12 @@ NOISE_FLOOR = 1e-3
 NOISE_RADIUS_PER_SIGMA = 400.0
 NOISE_RANGE = 20.0
 NOISE_SAMPLE_PIXELS = 2_000_000
-# Smoothing along the outline (rim_sigma): σ in px at the outline under --denoise
-# auto, fading out over RIM_BAND px inside it (docs/photo2shapemap.md, "Rim").
-RIM_SIGMA = 3.0
+# The rim's first-order fit (rim_sigma, smooth_rim): the window's σ in px under
+# --denoise auto; full up to RIM_BAND px inside the outline, fading out over RIM_FADE
+# more (docs/photo2shapemap.md, "Rim").
+RIM_SIGMA = 2.5
 RIM_BAND = 6.0
+RIM_FADE = 3.0
 LEVELS_PERCENTILES = (0.1, 99.9)
 
 
@@ -160,6 +162,19 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
     -------
     out : (H, W, 2) float32 in [0, 1]
     """
+    lo_map, hi_map = level_maps(rg, mask, levels=levels, percentiles=percentiles,
+                                min_part=min_part, parts=parts)
+    return map_levels(rg, lo_map, hi_map)
+
+
+def map_levels(rg, lo_map, hi_map):
+    """(rg - lo) / (hi - lo), clipped to [0, 1], float32 (`lo_map`, `hi_map` from
+    :func:`level_maps`)."""
+    return np.clip((rg - lo_map) / (hi_map - lo_map), 0, 1).astype(np.float32)
+
+
+def level_maps(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, parts=None):
+    """The levels :func:`apply_levels` uses: (lo, hi), each (H, W, 2) or (2,) float32."""
     if percentiles is None:
         percentiles = LEVELS_PERCENTILES
     if isinstance(levels, str):
@@ -203,8 +218,7 @@ def apply_levels(rg, mask, *, levels="auto", percentiles=None, min_part=0.02, pa
                                 f"with each HI > LO; got {levels!r}")
         lo_map = np.array([vals[0], vals[2]], np.float32)
         hi_map = np.array([vals[1], vals[3]], np.float32)
-    out = (rg - lo_map) / (hi_map - lo_map)
-    return np.clip(out, 0, 1).astype(np.float32)
+    return lo_map, hi_map
 
 
 def estimate_noise(values, where=None):
@@ -380,15 +394,18 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         (a second pass where a warm backdrop was taken in), see
         :func:`grabcut_mask`.
     rim_sigma : float, optional
-        After denoising, a Gaussian of this σ (px) along the outline's tangent,
-        fading out over RIM_BAND (6) px inside it
-        (:func:`smooth_along_outline`): the rim's isolated outliers go, its
-        normals keep turning across the outline. Default: RIM_SIGMA (3 px)
-        when `denoise` is 'auto' and it smooths, else 0 (off), so 'none' and
-        a clean photo are left as they are. On the test scenes through a
-        phone camera (JPEG 85) it takes 30 % off the rim band's roughness for
-        at most 0.1° of mean error (0.4° at noise level 3;
-        docs/photo2shapemap.md, "Rim").
+        After denoising, the rim's first-order fit (:func:`smooth_rim`): each
+        pixel up to RIM_BAND (6) px inside the outline takes the value of the
+        least-squares plane through its part's trusted red and green, in a
+        Gaussian window of this σ (px), fading out over RIM_FADE (3) px more.
+        Noise across and along the outline goes (z = sqrt(1 - x² - y²)
+        magnifies it there), a field linear in the image, as a sphere's x and
+        y are, stays exactly. Default: RIM_SIGMA (2.5 px) when `denoise` is
+        'auto' and it smooths, else 0 (off), so 'none' and a clean photo are
+        left as they are. The levels are taken before it. On the test scenes
+        through a phone camera (JPEG 85, level 2 noise) it takes the rim band's
+        roughness from 2.8 to 1.0 times the interior's and the mean error from
+        3.96° to 3.38° (docs/photo2shapemap.md, "Rim").
     on_step : callable, optional
         Called with a short label after each stage (for progress bars).
 
@@ -509,15 +526,26 @@ def photo_to_shapemap(photo, *, mask=None, clean_plate=None, auto_mask="auto", k
         # trusted pixel's values (above), so the filter never mixes the backdrop in.
         rg = denoise_channels(rg, guide, method=denoise, radius=denoise_radius, eps=denoise_eps)
         step("denoise")
-    if rim_sigma:
-        rg = smooth_along_outline(rg, hard, trusted, sigma=rim_sigma, band=RIM_BAND)
     # Pixels with blue cannot be lit by the red and green lights alone: a mask
     # that took in some background leaves them out of the levels (unless most
     # of the object is bluish: blue ambient light, then all are used).
     stats = trusted & ~(lin[:, :, 2] > 0.05 * lin[:, :, :2].max(axis=2) + 0.004)
     if stats.sum() < 0.5 * trusted.sum():
         stats = trusted
-    rg = apply_levels(rg, stats, levels=levels, parts=parts)
+    # The levels come before the rim's fit, which then changes the rim alone. They are
+    # percentiles, whose extremes lie at the rim: measured on the JPEG test scenes,
+    # taken after the fit the red's top fell 5 % short of a fit against the true
+    # normals (JPEG's chroma darkens the outermost pixels; the spread the fit takes
+    # away made up for it) and the mean error grew by 1.7 degrees; before it, 0.3 %.
+    lo_map, hi_map = level_maps(rg, stats, levels=levels, parts=parts)
+    if rim_sigma:
+        rg = smooth_rim(rg, hard, trusted, sigma=rim_sigma, band=RIM_BAND, fade=RIM_FADE,
+                        parts=parts)
+        # Beyond the mask (the feathered edge), the nearest trusted pixel's new value.
+        beyond = ~hard[where]
+        flat = rg.reshape(-1, 2)
+        flat[np.flatnonzero(where)[beyond]] = flat[source[beyond]]
+    rg = map_levels(rg, lo_map, hi_map)
     xy = rg * 2 - 1
     if red_from == "left":
         xy[:, :, 0] *= -1
