@@ -136,6 +136,8 @@ def warm_photos(objects):
 # 0.6284 / 25.41 -> 0.9807 / 4.11 (camera: GrabCut took the whole cloth); coffee
 # (camera) 0.7891 / 28.94 -> 0.9607 / 4.45 (the saucer); (the cat through the camera:
 # 0.9350 / 24.89 -> 0.9891 / 4.37, not tested). None warns (uncertain: 0-0.4 % of the mask).
+# With the rim's first-order fit since (same masks), mean angle render / camera: wood
+# 3.38 / 4.25, terracotta 3.36 / 3.66, red cloth 3.49 / 3.70, coffee (camera) 3.95.
 @pytest.mark.parametrize("background, kind", [
     ("wood", "render"), ("wood", "camera"), ("terracotta", "render"), ("terracotta", "camera"),
     ("red cloth", "render"), ("red cloth", "camera"), ("coffee", "camera")])
