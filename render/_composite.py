@@ -554,10 +554,17 @@ class Compositor:
         return passes
 
     def _fresnel(self, lay, p):
-        t_code = self._cached("fresnel-t", (p["at"], p["tile"], p["fresnel_t"], p["w"]),
-                              lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
-        lut = fresnel_lut(p["a"], p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE)
-        return np.take(lut, t_code)
+        key = (p["at"], p["tile"], p["fresnel_t"], p["w"])
+        t_code = self._cached("fresnel-t", key, lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
+        a = p["a"]
+        if abs(a) > 1:  # beyond the two curves the blend is clipped: through the blended curve
+            return np.take(fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code)
+        # f = ((1 − a)/2)·f₋(t) + ((1 + a)/2)·f₊(t) (render/_fresnel.py): f₋ and f₊ looked up once
+        # per layout, so that a drag on a costs one pass, not a gather from a 64K table
+        curves = tuple(np.asarray(p[k], np.float64).tobytes() for k in ("fresnel_lo", "fresnel_hi"))
+        ends = self._cached("fresnel-ends", key + curves, lambda: [
+            np.take(fresnel_lut(end, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code) for end in (-1.0, 1.0)])
+        return cv2.addWeighted(ends[0], (1 - a) / 2, ends[1], (1 + a) / 2, 0.0)
 
     def _reflection(self, lay, p):
         """EI(R) over the coverage box; it does not depend on a, so a slider on a reuses it."""

@@ -429,7 +429,7 @@ class BlurPyramid:
         s2 = cv2.multiply(sigma, sigma)
         if top == _TOP:
             np.minimum(s2, np.float32(sigma_of_level(_TOP) ** 2), out=s2)
-        lo, frac = _levels_of_variance(s2)
+        lo, frac = _levels_of_variance(s2, small=kmin == 0)
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
         return win.trilinear(lo, frac, fc, fr)
@@ -477,17 +477,27 @@ def _bounds(fc, fr):
     return rmin, rmax, cmin, cmax
 
 
-def _levels_of_variance(s2):
+def _levels_of_variance(s2, *, small=True):
     """Lower level (uint8) and the upper one's weight for blur variances `s2`
-    (float32, overwritten): :func:`level_of_sigma` by the binary exponent.
+    (float32 ≥ 0, overwritten): :func:`level_of_sigma` read off the float's bits.
 
-    For σ² = m·2^e (m in [0.5, 1)) ≥ 1 the lower level is e and the weight
-    2m − 1; below 1 they are 0 and σ²; λ = max(e + 2m − 1, min(σ², 1)) is both.
+    For σ² = m·2^E (m in [1, 2)) ≥ 1 the lower level is E and the weight m − 1,
+    and E + m is the float's bit pattern as an integer, times 2⁻²³, minus 126 (the
+    exponent's bias, 127, less one); below 1 they are 0 and σ², which the bit
+    pattern's value never exceeds there: λ = max(bits·2⁻²³ − 126, min(σ², 1)).
+    `small=False` says no σ² is below 1.
+
+    Examples
+    --------
+    >>> lo, frac = _levels_of_variance(np.array([[0.25, 1.0, 3.0, 64.0]], np.float32))
+    >>> lo, frac
+    (array([[0, 1, 2, 7]], dtype=uint8), array([[0.25, 0.  , 0.5 , 0.  ]], dtype=float32))
     """
-    mant, expo = np.frexp(s2)
-    lam = cv2.scaleAdd(mant, 2.0, expo.astype(np.float32))
-    lam -= np.float32(1)
-    np.maximum(lam, np.minimum(s2, np.float32(1), out=s2), out=lam)
+    bits = s2.view(np.int32)
+    # in double, rounded once to float32: λ to 1e-6 (2⁻²⁰ at λ = 16)
+    lam = cv2.addWeighted(bits, 2.0**-23, bits, 0.0, -126.0, dtype=cv2.CV_32F)
+    if small:
+        cv2.max(lam, cv2.min(s2, 1.0, dst=s2), dst=lam)
     lo = lam.astype(np.uint8)
     np.subtract(lam, lo, out=lam)
     return lo, lam
