@@ -601,7 +601,23 @@ class _Window:
         return _to_float(codes, self.pyr._image.shape[2])
 
     def trilinear(self, lo, frac, fc, fr):
-        """Every pixel's lower and upper level, each fetched by one remap of the atlas."""
+        """Every pixel's lower and upper level, each fetched by one remap of the atlas.
+
+        In bands of rows on the worker threads: most of it is OpenCV's per-pixel
+        arithmetic (the levels' coordinates, their blend), which runs on one core.
+        """
+        channels = self.pyr._image.shape[2]
+        out = np.empty(fc.shape + (channels,), np.float32)
+        h, n = fc.shape[0], _threads()
+        if n == 1 or fc.size < 1 << 17:
+            self._trilinear_rows(lo, frac, fc, fr, out)
+            return out
+        cuts = [h * i // n for i in range(n + 1)]
+        list(_pool().map(lambda r: self._trilinear_rows(*(x[r[0]:r[1]] for x in (lo, frac, fc, fr, out))),
+                         zip(cuts[:-1], cuts[1:])))
+        return out
+
+    def _trilinear_rows(self, lo, frac, fc, fr, out):
         scale, bx, by = self._tables()
         atlas = self.pyr._atlas
         channels = self.pyr._image.shape[2]
@@ -609,15 +625,15 @@ class _Window:
         samples = []
         for k in (lo, lo + np.uint8(1)):
             s = cv2.LUT(k, scale)
-            ac = cv2.multiply(fc, s)
-            ac += cv2.LUT(k, bx)
-            ar = cv2.multiply(fr, s)
-            ar += cv2.LUT(k, by)
+            ac = cv2.LUT(k, bx)
+            cv2.accumulateProduct(fc, s, ac)  # ac += fc·s in one pass
+            ar = cv2.LUT(k, by)
+            cv2.accumulateProduct(fr, s, ar)
             got = cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             samples.append(got if got.dtype == np.float32 else _to_float(got, channels))
         w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
-        out = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
-        return _to_float(out, channels).reshape(fc.shape + (-1,))  # float RGBA: blended, then RGB
+        blended = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
+        out[...] = _to_float(blended, channels).reshape(out.shape)  # float RGBA: blended, then RGB
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
         """Without an atlas: each level over the box of pixels using it."""
