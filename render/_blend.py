@@ -56,7 +56,7 @@ import numpy as np
 
 from . import _validate as V
 from ._errors import ShapemapError
-from ._shading import _pool  # the renderer's worker threads
+from ._workers import pool as _pool  # the renderer's worker threads
 
 #: Rows per band of the banded evaluation (as render/_shading.py).
 _BAND = 64

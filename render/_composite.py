@@ -24,6 +24,7 @@ from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, pa
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from . import _blend as _modes  # blend modes (the name _blend is the linear mix below)
+from . import _workers
 from . import _shading
 from . import _shadows
 from . import _snell
@@ -458,11 +459,12 @@ class Compositor:
         """BI(T) over the coverage box (artistic mode); cached, so a light drag does not redo it."""
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
-        cols = cv2.scaleAdd(g.dx, -k, g.cols)
-        rows = cv2.scaleAdd(g.dy, k, g.rows)
+        cols = cv2.scaleAdd(g.dx, -k, g.cols, dst=_workers.empty(g.cols.shape))
+        rows = cv2.scaleAdd(g.dy, k, g.rows, dst=_workers.empty(g.rows.shape))
         sigma = p["translucency"]
         if p["adaptive_blur"] > 0 and k != 0:
-            sigma = g.dlen * np.float32(p["adaptive_blur"] * abs(k)) + np.float32(p["translucency"])
+            sigma = cv2.addWeighted(g.dlen, p["adaptive_blur"] * abs(k), g.dlen, 0.0, p["translucency"],
+                                    dst=_workers.empty(g.dlen.shape))
         refraction = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
         return self._tinted(lay, p, refraction)
 
@@ -654,10 +656,11 @@ def _blend(top, bottom, weight, out=None):
     1e5 makes that a relative error of 1e-10 instead of 1e-5. `out` (float32,
     each row contiguous: a box of a frame) receives the result in place.
     """
-    w1 = weight * np.float32(1e5)
+    w1 = np.multiply(weight, np.float32(1e5), out=_workers.empty(weight.shape))
+    w0 = np.subtract(np.float32(1e5), w1, out=_workers.empty(weight.shape))
     if out is not None and out.strides[1:] == (12, 4):  # OpenCV writes such rows in place
-        return cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1, dst=out)
-    result = cv2.blendLinear(top, bottom, w1, np.float32(1e5) - w1)
+        return cv2.blendLinear(top, bottom, w1, w0, dst=out)
+    result = cv2.blendLinear(top, bottom, w1, w0, dst=_workers.empty(top.shape) if out is None else None)
     if out is None:
         return result
     out[...] = result
@@ -666,7 +669,7 @@ def _blend(top, bottom, weight, out=None):
 
 def _copy_outside(image, box):
     """A new array like `image` holding its values outside `box` (slices); inside, nothing yet."""
-    out = np.empty(image.shape, image.dtype)  # C order, as image.copy() gives
+    out = _workers.empty(image.shape, image.dtype)  # C order, as image.copy() gives; recycled if nothing holds one
     (r0, r1), (c0, c1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
     out[:r0], out[r1:] = image[:r0], image[r1:]
     out[r0:r1, :c0], out[r0:r1, c1:] = image[r0:r1, :c0], image[r0:r1, c1:]

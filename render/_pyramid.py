@@ -21,13 +21,12 @@ the whole image gives, so a render never depends on what was built before it.
 """
 
 import math
-import os
 import weakref
-from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
 
+from . import _workers
 from ._dtype import to_codes
 from ._sample import edge_mode, sample
 
@@ -106,9 +105,6 @@ def _to_float(codes, channels):
 
 
 
-_POOL = None
-
-
 class _Spare:
     """Atlases of pyramids that are gone, for the next pyramid of the same size
     (a batch's frames, a sweep): a fresh one costs a page fault per 4 KB touched,
@@ -140,17 +136,6 @@ _SPARE = _Spare()
 _FLOAT_ATLAS_BYTES = 1 << 30
 
 
-def _threads():
-    return max(1, min(cv2.getNumThreads(), os.cpu_count() or 1, 4))
-
-
-def _pool():
-    global _POOL
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=_threads(), thread_name_prefix="shapemaps-blur")
-    return _POOL
-
-
 def _gaussian(image, sigma, border):
     """cv2.GaussianBlur in row bands on the worker threads (OpenCV runs it on one core).
 
@@ -159,7 +144,7 @@ def _gaussian(image, sigma, border):
     about 512 rows, so that the bands' own copies stay small beside the image.
     """
     h = image.shape[0]
-    n = _threads()
+    n = _workers.threads()
     if n == 1 or image.size < 1 << 19:
         return cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
     halo = int(math.ceil(4 * sigma)) + 2
@@ -173,7 +158,7 @@ def _gaussian(image, sigma, border):
         res = cv2.GaussianBlur(image[a0:a1], (0, 0), sigma, borderType=border)
         out[r0:r1] = res[r0 - a0 : r1 - a0]
 
-    list(_pool().map(band, range(n)))
+    list(_workers.pool().map(band, range(n)))
     return out
 
 
@@ -386,29 +371,47 @@ class BlurPyramid:
             With σ = 0 everywhere this is exactly the unblurred bilinear lookup.
         """
         self._rgba()
-        band = max(1, _BAND_PIXELS // max(1, cols.shape[1]))
-        if cols.shape[0] <= band:
+        h, w = cols.shape
+        # bands of rows: on the worker threads (most of a lookup is per-pixel OpenCV
+        # arithmetic on one core), and at most _BAND_PIXELS each, so that an 8K
+        # frame's temporaries are a few bands', not the whole box's
+        n = _workers.threads() if cols.size >= _PARALLEL_PIXELS else 1
+        step = max(1, min(_BAND_PIXELS // max(1, w), -(-h // n)))
+        if h <= step:
             return self._sample(cols, rows, sigma)
-        # Many lookups (8K): build once for all, then look up a band of rows at a
-        # time, so that the temporaries are a band's, not the whole box's.
         need = _levels_needed(sigma)
-        if need is not None:
-            bounds = None
-            for r in range(0, cols.shape[0], band):
-                b = _bounds(*self._fold(cols[r : r + band], rows[r : r + band]))
-                bounds = b if bounds is None else (min(bounds[0], b[0]), max(bounds[1], b[1]),
-                                                   min(bounds[2], b[2]), max(bounds[3], b[3]))
-            self._ensure(bounds, need[1], need[0])
-        out = None
-        for r in range(0, cols.shape[0], band):
-            part = self._sample(cols[r : r + band], rows[r : r + band],
-                                sigma if np.ndim(sigma) == 0 else sigma[r : r + band])
-            if out is None:
-                out = np.empty(cols.shape + part.shape[2:], np.float32)
-            out[r : r + band] = part
+        if need is not None:  # build once for all bands: each band's own build is then a no-op
+            self._ensure(self._reach(cols, rows), need[1], need[0])._tables()
+        out = _workers.empty((h, w, self._image.shape[2]))
+
+        def band(r):
+            part = slice(r, r + step)
+            self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
+
+        list(_workers.pool().map(band, range(0, h, step)))
         return out
 
-    def _sample(self, cols, rows, sigma):
+    def _reach(self, cols, rows):
+        """(rmin, rmax, cmin, cmax) holding every folded position of (cols, rows)."""
+        out = []
+        for x, n in ((rows, self._image.shape[0]), (cols, self._image.shape[1])):
+            lo, hi = cv2.minMaxLoc(x)[:2]
+            if self._border == cv2.BORDER_REPLICATE:
+                lo, hi = min(max(lo, 0), n - 1), min(max(hi, 0), n - 1)
+            elif not (-0.5 <= lo and hi < n - 0.5):  # folded, they may fall anywhere
+                lo, hi = -0.5, n - 0.5
+            out += [lo, hi]
+        return tuple(out)
+
+    def _sample(self, cols, rows, sigma, out=None):
+        """Lookups of one band (into `out`, if given)."""
+        result = self._lookup(cols, rows, sigma, out)
+        if out is None or result is out:
+            return result
+        out[...] = result
+        return out
+
+    def _lookup(self, cols, rows, sigma, out=None):
         need = _levels_needed(sigma)
         if need is None:  # σ = 0: the image itself
             return sample(self._image, cols, rows, edge=self.edge)
@@ -420,25 +423,26 @@ class BlurPyramid:
             k = min(int(math.floor(lam)), _TOP - 1)
             frac = lam - k
             if k == 0:
-                out = sample(self._image, cols, rows, edge=self.edge)
+                got = sample(self._image, cols, rows, edge=self.edge)
             else:
-                out = win.sample_level(k, fc, fr)
+                got = win.sample_level(k, fc, fr)
             if frac > 0:
-                out = cv2.addWeighted(out, 1 - frac, win.sample_level(k + 1, fc, fr), frac, 0)
-            return out.reshape(cols.shape + (-1,))
-        s2 = cv2.multiply(sigma, sigma)
+                got = cv2.addWeighted(got, 1 - frac, win.sample_level(k + 1, fc, fr), frac, 0)
+            return got.reshape(cols.shape + (-1,))
+        s2 = cv2.multiply(sigma, sigma, dst=_workers.empty(sigma.shape))
         if top == _TOP:
             np.minimum(s2, np.float32(sigma_of_level(_TOP) ** 2), out=s2)
         lo, frac = _levels_of_variance(s2, small=kmin == 0)
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
-        return win.trilinear(lo, frac, fc, fr)
+        return win.trilinear(lo, frac, fc, fr, out)
 
     def _fold(self, cols, rows):
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
         h, w = self._image.shape[:2]
         if self._border == cv2.BORDER_REPLICATE:
-            return np.clip(cols, 0, w - 1), np.clip(rows, 0, h - 1)
+            return (np.clip(cols, 0, w - 1, out=_workers.empty(cols.shape)),
+                    np.clip(rows, 0, h - 1, out=_workers.empty(rows.shape)))
         out = []
         for x, n in ((cols, w), (rows, h)):
             lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
@@ -454,6 +458,8 @@ class BlurPyramid:
 
 #: Lookups of more pixels than this are made a band of rows at a time.
 _BAND_PIXELS = 1 << 21
+#: Lookups of this many pixels or more are made in bands on the worker threads.
+_PARALLEL_PIXELS = 1 << 17
 
 
 def _levels_needed(sigma):
@@ -495,10 +501,11 @@ def _levels_of_variance(s2, *, small=True):
     """
     bits = s2.view(np.int32)
     # in double, rounded once to float32: λ to 1e-6 (2⁻²⁰ at λ = 16)
-    lam = cv2.addWeighted(bits, 2.0**-23, bits, 0.0, -126.0, dtype=cv2.CV_32F)
+    lam = cv2.addWeighted(bits, 2.0**-23, bits, 0.0, -126.0, dtype=cv2.CV_32F, dst=_workers.empty(s2.shape))
     if small:
         cv2.max(lam, cv2.min(s2, 1.0, dst=s2), dst=lam)
-    lo = lam.astype(np.uint8)
+    lo = _workers.empty(lam.shape, np.uint8)
+    np.copyto(lo, lam, casting="unsafe")  # truncated, as astype does
     np.subtract(lam, lo, out=lam)
     return lo, lam
 
@@ -600,21 +607,15 @@ class _Window:
         codes = cv2.remap(src, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         return _to_float(codes, self.pyr._image.shape[2])
 
-    def trilinear(self, lo, frac, fc, fr):
-        """Every pixel's lower and upper level, each fetched by one remap of the atlas.
+    def trilinear(self, lo, frac, fc, fr, out=None):
+        """Every pixel's lower and upper level, each fetched by one remap of the atlas
+        (into `out`, rows contiguous, if given).
 
-        In bands of rows on the worker threads: most of it is OpenCV's per-pixel
-        arithmetic (the levels' coordinates, their blend), which runs on one core.
+        Temporaries are recycled (render/_workers.py): fresh pages would cost more.
         """
-        channels = self.pyr._image.shape[2]
-        out = np.empty(fc.shape + (channels,), np.float32)
-        h, n = fc.shape[0], _threads()
-        if n == 1 or fc.size < 1 << 17:
-            self._trilinear_rows(lo, frac, fc, fr, out)
-            return out
-        cuts = [h * i // n for i in range(n + 1)]
-        list(_pool().map(lambda r: self._trilinear_rows(*(x[r[0]:r[1]] for x in (lo, frac, fc, fr, out))),
-                         zip(cuts[:-1], cuts[1:])))
+        if out is None:
+            out = _workers.empty(fc.shape + (self.pyr._image.shape[2],))
+        self._trilinear_rows(lo, frac, fc, fr, out)
         return out
 
     def _trilinear_rows(self, lo, frac, fc, fr, out):
@@ -622,18 +623,30 @@ class _Window:
         atlas = self.pyr._atlas
         channels = self.pyr._image.shape[2]
         atlas = atlas[:, :, 0] if channels == 1 else atlas
+        h, w = fc.shape
+        stored = atlas.shape[2] if atlas.ndim == 3 else 1
         samples = []
-        for k in (lo, lo + np.uint8(1)):
-            s = cv2.LUT(k, scale)
-            ac = cv2.LUT(k, bx)
+        upper = cv2.add(lo, 1, dst=_workers.empty((h, w), np.uint8))
+        s, ac, ar = (_workers.empty((h, w)) for _ in range(3))
+        for k in (lo, upper):
+            cv2.LUT(k, scale, dst=s)
+            cv2.LUT(k, bx, dst=ac)
             cv2.accumulateProduct(fc, s, ac)  # ac += fc·s in one pass
-            ar = cv2.LUT(k, by)
+            cv2.LUT(k, by, dst=ar)
             cv2.accumulateProduct(fr, s, ar)
-            got = cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            got = _workers.empty((h, w, stored), atlas.dtype)
+            cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, dst=got.reshape(h, w, -1) if stored > 1 else got[:, :, 0],
+                      borderMode=cv2.BORDER_REPLICATE)
             samples.append(got if got.dtype == np.float32 else _to_float(got, channels))
-        w1 = frac * np.float32(1e5)  # blendLinear divides by (w1 + w2 + 1e-5): keep that negligible
-        blended = cv2.blendLinear(samples[1], samples[0], w1, np.float32(1e5) - w1)
-        out[...] = _to_float(blended, channels).reshape(out.shape)  # float RGBA: blended, then RGB
+        # blendLinear divides by (w1 + w2 + 1e-5): weights of 1e5 keep that negligible
+        w1 = np.multiply(frac, np.float32(1e5), out=s)
+        w0 = np.subtract(np.float32(1e5), w1, out=ac)
+        blended = _workers.empty(samples[0].shape)
+        cv2.blendLinear(samples[1], samples[0], w1, w0, dst=blended)
+        if blended.shape[2] != channels:  # float RGBA: blended, then RGB
+            cv2.cvtColor(blended, cv2.COLOR_RGBA2RGB, dst=out)
+        else:
+            out[...] = blended
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
         """Without an atlas: each level over the box of pixels using it."""

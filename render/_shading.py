@@ -24,71 +24,17 @@ and the result per lights, so that dragging `a` reuses the shading and
 dragging a light recomputes only this.
 """
 
-import os
-import sys
-import threading
-from concurrent.futures import ThreadPoolExecutor
-
 import cv2
 import numpy as np
 
 from . import _validate as V
+from . import _workers
 from ._errors import ShapemapError
 from ._lights import Light, as_lights
 
 #: Rows per band of the banded evaluation.
 _BAND = 64
-_POOL = None
-
-
-def _pool():
-    global _POOL
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)),
-                                   thread_name_prefix="shapemaps-shading")
-    return _POOL
-
-
-class _Recycler:
-    """Hands out float32 arrays, reusing those that nothing references any more.
-
-    A light drag makes six new frame-sized arrays per render (T, the highlight,
-    S, α_FI and the moved light's two terms) while the Compositor's cache lets
-    go of as many: fresh memory is zeroed by the kernel page by page on its
-    first write, which costs more than the arithmetic written into it. An
-    array is reused when the recycler holds its only reference
-    (``sys.getrefcount``; a view keeps its base referenced), so no array that
-    a cache, a caller or a view still holds is ever handed out again. At most
-    :data:`IDLE` unreferenced arrays are kept.
-    """
-
-    IDLE = 8
-
-    def __init__(self):
-        self._arrays = []
-        self._lock = threading.Lock()
-
-    def empty(self, shape):
-        shape = tuple(int(n) for n in shape)
-        with self._lock:
-            idle = 0
-            for a in self._arrays:  # not enumerate: its reused tuple would hold a reference
-                if sys.getrefcount(a) == 3:  # the list, `a` and getrefcount's argument
-                    if a.shape == shape:
-                        return a
-                    idle += 1
-            out = np.empty(shape, np.float32)
-            if idle >= self.IDLE:  # drop the oldest unreferenced array
-                for i in range(len(self._arrays)):
-                    if sys.getrefcount(self._arrays[i]) == 2:  # the list and the argument
-                        del self._arrays[i]
-                        break
-            self._arrays.append(out)
-            return out
-
-
-_RECYCLER = _Recycler()
-_empty = _RECYCLER.empty
+_empty = _workers.empty  # frame-sized arrays recycled from earlier renders
 
 
 def alpha_control(rgb, alpha_rgb):
@@ -205,7 +151,7 @@ def _banded(h, run):
     """run(rows) for every band of rows, on the pool when there are more than two."""
     bands = _bands(h)
     if len(bands) > 2:
-        list(_pool().map(run, bands))
+        list(_workers.pool().map(run, bands))
     else:
         for rs in bands:
             run(rs)

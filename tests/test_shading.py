@@ -312,7 +312,9 @@ def test_a_dragged_light_that_gains_its_highlight_gives_the_fresh_result():
 
 
 def test_recycled_arrays_are_only_those_nothing_holds():
-    recycler = _shading._Recycler()
+    from shapemaps.render._workers import Recycler
+
+    recycler = Recycler()
     held = recycler.empty((4, 5))
     view = recycler.empty((4, 5))[1:]  # a view holds its base
     first = recycler.empty((4, 5))
@@ -325,3 +327,4 @@ def test_recycled_arrays_are_only_those_nothing_holds():
         recycler.empty((3, 3 + n))
     assert len(recycler._arrays) <= 3 + recycler.IDLE + 1
     assert any(a is held for a in recycler._arrays) and any(a is again for a in recycler._arrays)
+    assert recycler.empty((4, 5), np.uint8).dtype == np.uint8  # a dtype of its own, never a float one

@@ -1,0 +1,91 @@
+"""The renderer's worker threads and its recycled arrays, shared by its modules.
+
+OpenCV runs most per-pixel arithmetic on one core and releases the GIL, so
+bands of rows on a few Python threads use the others. Fresh memory is zeroed
+by the kernel page by page on its first write, which at a frame's size costs
+more than the arithmetic written into it; so frame-sized temporaries come from
+:func:`empty`, which hands back arrays nothing references any more.
+"""
+
+import os
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import cv2
+import numpy as np
+
+_POOL = None
+_POOL_LOCK = threading.Lock()
+
+
+def threads():
+    """How many bands to cut work into: OpenCV's threads, at most the cores, at most 4."""
+    return max(1, min(cv2.getNumThreads(), os.cpu_count() or 1, 4))
+
+
+def pool():
+    """The renderer's thread pool (made on first use; at most 4 workers)."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)),
+                                       thread_name_prefix="shapemaps")
+    return _POOL
+
+
+def bands(height, n=None):
+    """Row cuts [(r0, r1), ...] of `height` rows into `n` (default :func:`threads`) bands."""
+    n = threads() if n is None else n
+    cuts = [height * i // n for i in range(n + 1)]
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+class Recycler:
+    """Hands out arrays, reusing those that nothing references any more.
+
+    An array is reused when the recycler holds its only reference
+    (``sys.getrefcount``; a view keeps its base referenced), so no array that
+    a cache, a caller or a view still holds is ever handed out again. At most
+    :data:`IDLE` unreferenced arrays are kept.
+
+    Examples
+    --------
+    >>> r = Recycler()
+    >>> a = r.empty((4, 5)); address = a.ctypes.data
+    >>> del a                      # nothing holds it: the next one of its shape is it
+    >>> r.empty((4, 5)).ctypes.data == address
+    True
+    >>> b = r.empty((4, 5)); r.empty((4, 5)) is b   # b is held: a new one
+    False
+    """
+
+    IDLE = 12
+
+    def __init__(self):
+        self._arrays = []
+        self._lock = threading.Lock()
+
+    def empty(self, shape, dtype=np.float32):
+        shape = tuple(int(n) for n in shape)
+        dtype = np.dtype(dtype)
+        with self._lock:
+            idle = 0
+            for a in self._arrays:  # not enumerate: its reused tuple would hold a reference
+                if sys.getrefcount(a) == 3:  # the list, `a` and getrefcount's argument
+                    if a.shape == shape and a.dtype == dtype:
+                        return a
+                    idle += 1
+            out = np.empty(shape, dtype)
+            if idle >= self.IDLE:  # drop the oldest unreferenced array
+                for i in range(len(self._arrays)):
+                    if sys.getrefcount(self._arrays[i]) == 2:  # the list and the argument
+                        del self._arrays[i]
+                        break
+            self._arrays.append(out)
+            return out
+
+
+_RECYCLER = Recycler()
+#: A float32 (or `dtype`) array of `shape` with undefined contents, recycled if one is free.
+empty = _RECYCLER.empty
