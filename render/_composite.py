@@ -559,10 +559,11 @@ class Compositor:
         key = (p["at"], p["tile"], p["fresnel_t"], p["w"])
         t_code = self._cached("fresnel-t", key, lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
         a = p["a"]
-        if abs(a) > 1:  # beyond the two curves the blend is clipped: through the blended curve
+        first = self._cached("fresnel-a", key, lambda: a) == a  # no drag on a yet
+        if abs(a) > 1 or first:  # beyond the two curves the blend is clipped: through the blended curve
             return np.take(fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code)
-        # f = ((1 − a)/2)·f₋(t) + ((1 + a)/2)·f₊(t) (render/_fresnel.py): f₋ and f₊ looked up once
-        # per layout, so that a drag on a costs one pass, not a gather from a 64K table
+        # f = ((1 − a)/2)·f₋(t) + ((1 + a)/2)·f₊(t) (render/_fresnel.py): during a drag on a, f₋ and
+        # f₊ looked up once, so that each render costs one pass, not a gather from a 64K table
         curves = tuple(np.asarray(p[k], np.float64).tobytes() for k in ("fresnel_lo", "fresnel_hi"))
         ends = self._cached("fresnel-ends", key + curves, lambda: [
             np.take(fresnel_lut(end, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code) for end in (-1.0, 1.0)])

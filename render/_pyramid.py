@@ -375,7 +375,7 @@ class BlurPyramid:
         # bands of rows: on the worker threads (most of a lookup is per-pixel OpenCV
         # arithmetic on one core), and at most _BAND_PIXELS each, so that an 8K
         # frame's temporaries are a few bands', not the whole box's
-        n = _workers.threads() if cols.size >= _PARALLEL_PIXELS else 1
+        n = _workers.threads() if _PARALLEL_PIXELS <= cols.size <= _BAND_PIXELS * 4 else 1
         step = max(1, min(_BAND_PIXELS // max(1, w), -(-h // n)))
         if h <= step:
             return self._sample(cols, rows, sigma)
@@ -388,7 +388,8 @@ class BlurPyramid:
             part = slice(r, r + step)
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
 
-        list(_workers.pool().map(band, range(0, h, step)))
+        starts = range(0, h, step)
+        list(_workers.pool().map(band, starts) if n > 1 else map(band, starts))
         return out
 
     def _reach(self, cols, rows):
@@ -458,7 +459,9 @@ class BlurPyramid:
 
 #: Lookups of more pixels than this are made a band of rows at a time.
 _BAND_PIXELS = 1 << 21
-#: Lookups of this many pixels or more are made in bands on the worker threads.
+#: Lookups of this many pixels or more are made in bands on the worker threads;
+#: beyond four bands (8 MP) one at a time, as the temporaries of several would
+#: take an 8K frame past 4 GB.
 _PARALLEL_PIXELS = 1 << 17
 
 

@@ -47,7 +47,10 @@ class Recycler:
     An array is reused when the recycler holds its only reference
     (``sys.getrefcount``; a view keeps its base referenced), so no array that
     a cache, a caller or a view still holds is ever handed out again. At most
-    :data:`IDLE` unreferenced arrays are kept.
+    :data:`IDLE` unreferenced arrays are kept, of at most :data:`IDLE_BYTES` in
+    all; arrays beyond :data:`LARGEST` bytes (an 8K frame's) are not kept at all,
+    and asking for one lets every idle array go: there memory counts more than
+    the page faults.
 
     Examples
     --------
@@ -61,6 +64,8 @@ class Recycler:
     """
 
     IDLE = 12
+    IDLE_BYTES = 96 << 20
+    LARGEST = 32 << 20
 
     def __init__(self):
         self._arrays = []
@@ -69,20 +74,26 @@ class Recycler:
     def empty(self, shape, dtype=np.float32):
         shape = tuple(int(n) for n in shape)
         dtype = np.dtype(dtype)
+        large = np.prod(shape) * dtype.itemsize > self.LARGEST
         with self._lock:
-            idle = 0
-            for a in self._arrays:  # not enumerate: its reused tuple would hold a reference
-                if sys.getrefcount(a) == 3:  # the list, `a` and getrefcount's argument
-                    if a.shape == shape and a.dtype == dtype:
-                        return a
-                    idle += 1
+            if large:  # an 8K frame's arrays: give the idle ones back first, keep none
+                self._arrays = [a for a in self._arrays if sys.getrefcount(a) > 3]  # list, a, argument
+                return np.empty(shape, dtype)
+            idle = []  # indices of unreferenced arrays, oldest first
+            for i in range(len(self._arrays)):  # no loop variable: it would hold a reference
+                if sys.getrefcount(self._arrays[i]) == 2:  # the list and getrefcount's argument
+                    if self._arrays[i].shape == shape and self._arrays[i].dtype == dtype:
+                        return self._arrays[i]
+                    idle.append(i)
             out = np.empty(shape, dtype)
-            if idle >= self.IDLE:  # drop the oldest unreferenced array
-                for i in range(len(self._arrays)):
-                    if sys.getrefcount(self._arrays[i]) == 2:  # the list and the argument
-                        del self._arrays[i]
-                        break
-            self._arrays.append(out)
+            idle_bytes = sum(self._arrays[i].nbytes for i in idle)
+            drop = set()
+            for i in idle:  # let the oldest unreferenced arrays go, down to the limits
+                if len(idle) - len(drop) < self.IDLE and idle_bytes + out.nbytes <= self.IDLE_BYTES:
+                    break
+                drop.add(i)
+                idle_bytes -= self._arrays[i].nbytes
+            self._arrays = [a for i, a in enumerate(self._arrays) if i not in drop] + [out]
             return out
 
 
