@@ -681,7 +681,7 @@ class _Fields:
     """Per-pixel inputs over the coverage box, computed once per layout."""
 
     def __init__(self, data, cols, rows):
-        x, y, d, c = (np.ascontiguousarray(data[:, :, i]) for i in range(4))
+        x, y, d, c = cv2.split(np.ascontiguousarray(data) if data.strides[1:] != (16, 4) else data)
         self.x, self.y, self.d, self.c = x, y, d, c
         self.cols, self.rows = cols, rows
         self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign

@@ -589,15 +589,12 @@ class _Window:
         return self._table
 
     def _make_tables(self):
-        scale = np.zeros((1, 256), np.float32)
-        bx, by = np.zeros_like(scale), np.zeros_like(scale)
-        for k in range(256):
-            lev = min(max(k, self.kmin), self.top)
-            f = factor_of_level(lev)
-            y, x = self.pyr._offsets[lev]
-            scale[0, k] = 1 / f
-            bx[0, k] = (_PAD + 0.5) / f - 0.5 + x
-            by[0, k] = (_PAD + 0.5) / f - 0.5 + y
+        lev = np.clip(np.arange(256), self.kmin, self.top)
+        f = np.array([factor_of_level(k) for k in range(_TOP + 1)], np.float64)[lev]
+        y, x = np.array(self.pyr._offsets, np.float64)[lev].T
+        scale = (1 / f).astype(np.float32)[None]
+        bx = ((_PAD + 0.5) / f - 0.5 + x).astype(np.float32)[None]
+        by = ((_PAD + 0.5) / f - 0.5 + y).astype(np.float32)[None]
         return scale, bx, by
 
     def sample_level(self, k, fc, fr):
