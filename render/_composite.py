@@ -670,7 +670,7 @@ def _blend(top, bottom, weight, out=None):
 
 def _copy_outside(image, box):
     """A new array like `image` holding its values outside `box` (slices); inside, nothing yet."""
-    out = _workers.empty(image.shape, image.dtype)  # C order, as image.copy() gives; recycled if nothing holds one
+    out = np.empty(image.shape, image.dtype)  # C order, as image.copy() gives (the caller keeps it: not recycled)
     (r0, r1), (c0, c1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
     out[:r0], out[r1:] = image[:r0], image[r1:]
     out[r0:r1, :c0], out[r0:r1, c1:] = image[r0:r1, :c0], image[r0:r1, c1:]

@@ -4,12 +4,11 @@ Level 0 is the image itself (σ = 0); level k ≥ 1 is a Gaussian of
 σ_k = 2^((k − 1)/2) pixels (two levels per octave: 1, 1.41, 2, 2.83, 4, …),
 stored at 1/f_k of the size with f_k the largest power of two that keeps
 σ_k ≥ 2 stored pixels: stored pixel j of level k covers level-0 pixels
-[j·f_k, (j + 1)·f_k) of the image extended by a margin. Levels of an RGB
-image are stored as float32 RGBA: OpenCV's remap of four float channels takes
-a third of the time of three 16-bit ones and needs no conversion after. Where
-that atlas would pass 1 GiB (8K) they are 16-bit integers (steps of 1/65535: at
-most 7.6e-6 off, 1/257 of half an 8-bit code), a quarter of the memory, RGB
-until a second lookup (a live session) re-stores them as RGBA. A lookup with blur σ blends the two levels
+[j·f_k, (j + 1)·f_k) of the image extended by a margin. Levels are stored as
+16-bit integers (steps of 1/65535: at most 7.6e-6 off, 1/257 of half an 8-bit
+code), which halves their memory; float32 RGBA would make remap faster, but a
+one-shot render would pay for touching 2.7 times the fresh pages (measured: a
+batch's frames 30 % more CPU). A lookup with blur σ blends the two levels
 around it with the weight that makes the blend's variance σ², so a constant σ
 that falls on a level is that level's Gaussian and one between levels is close to it.
 
@@ -35,15 +34,9 @@ _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
 
 
 def _to_codes(image, out):
-    """Write float32 `image` into the storage `out`: as it is if float32, else (uint16)
-    as rint(clip(image, 0, 1)·65535) (`out` may have a fourth channel, unused,
-    where `image` has three)."""
-    if out.dtype == np.float32:
-        if out.shape[2] != image.shape[2]:
-            cv2.cvtColor(image, cv2.COLOR_RGB2RGBA, dst=out)
-        else:
-            np.copyto(out, image)
-    elif out.shape[2] != image.shape[2]:  # RGB into RGBA storage
+    """Write float32 `image` into uint16 `out` as rint(clip(image, 0, 1)·65535)
+    (`out` may have a fourth channel, unused, where `image` has three)."""
+    if out.shape[2] != image.shape[2]:  # RGB into RGBA storage
         cv2.cvtColor(to_codes(image, 16), cv2.COLOR_RGB2RGBA, dst=out)
     elif image.size > 4 and out.strides[1:] == (2 * out.shape[2], 2):
         # each row of `out` (a window of an atlas) is contiguous: OpenCV writes it in place,
@@ -94,14 +87,13 @@ def _stored_variance(k):
 
 
 def _to_float(codes, channels):
-    """Stored values (as remap returns them: float32, or uint16 codes) -> float32
-    (h, w, channels) values."""
+    """uint16 codes (as remap returns them) -> float32 (h, w, channels) values (recycled arrays)."""
+    h, w = codes.shape[:2]
     if codes.ndim == 3 and codes.shape[2] != channels:  # RGBA storage of RGB
-        codes = cv2.cvtColor(codes, cv2.COLOR_RGBA2RGB)
-    h = codes.shape[0]
-    if codes.dtype == np.float32:
-        return codes.reshape(h, -1, channels)
-    return cv2.multiply(codes.reshape(h, -1), float(_UNIT), dtype=cv2.CV_32F).reshape(h, -1, channels)
+        codes = cv2.cvtColor(codes, cv2.COLOR_RGBA2RGB, dst=_workers.empty((h, w, channels), np.uint16))
+    out = _workers.empty((h, w, channels))
+    cv2.multiply(codes.reshape(h, -1), float(_UNIT), dst=out.reshape(h, -1), dtype=cv2.CV_32F)
+    return out
 
 
 
@@ -131,9 +123,6 @@ class _Spare:
 
 _SPARE = _Spare()
 
-#: Float32 RGBA storage up to this size of atlas (4K: 0.9 GB, of which only the
-#: windows are touched); 16-bit codes beyond (8K: 3.5 GB as float).
-_FLOAT_ATLAS_BYTES = 1 << 30
 
 
 def _gaussian(image, sigma, border):
@@ -243,7 +232,7 @@ class BlurPyramid:
     >>> img = np.zeros((64, 64, 1), np.float32); img[32, 32] = 1
     >>> pyr = BlurPyramid(img)
     >>> f = factor_of_level(7)   # σ = 8, stored at a quarter of the size
-    >>> f, round(float(pyr.level(7).sum() * f * f), 2)   # mass is kept
+    >>> f, round(float(pyr.level(7).sum() / 65535 * f * f), 2)   # mass is kept (16-bit codes)
     (4, 1.0)
     """
 
@@ -275,11 +264,7 @@ class BlurPyramid:
             height, width = self._atlas_hw
             self._atlas = None
             if height < 32000 and width < 32000:  # remap's fixed-point coordinates stop at 32767
-                if c == 3 and height * width * 16 <= _FLOAT_ATLAS_BYTES:
-                    c, dtype = 4, np.float32
-                else:
-                    dtype = np.uint16
-                self._atlas = _SPARE.take((height, width, c), dtype)
+                self._atlas = _SPARE.take((height, width, c))
                 self._give_back = weakref.finalize(self, _SPARE.give, self._atlas)
                 self._levels = [self._atlas[y : y + hk, x : x + wk]
                                 for (y, x), (hk, wk) in zip(self._offsets, self._sizes)]
@@ -293,7 +278,7 @@ class BlurPyramid:
         with the same values; the first (cold) lookup does not pay for the copy."""
         self._lookups += 1
         win = self._built
-        if self._lookups != 2 or win is None or self._image.shape[2] != 3 or self._levels[0].shape[2] == 4:
+        if self._lookups != 2 or win is None or self._image.shape[2] != 3:
             return
         rgb, self._levels = self._levels, None
         if self._atlas is not None:  # the RGB atlas is free once copied
@@ -345,14 +330,14 @@ class BlurPyramid:
         return self._built
 
     def level(self, k):
-        """The image at level k (float32), built over the whole image (kept); k ≥ 1 includes the margin."""
+        """The image at level k (uint16 codes), built over the whole image (kept); k ≥ 1 includes the margin."""
         if k == 0:
             return self._image
         if k > _TOP:
             raise ValueError(f"blur beyond level {_TOP} (sigma 128) is not supported")
         h, w = self._image.shape[:2]
         self._ensure((-_PAD, h + _PAD, -_PAD, w + _PAD), k, k)
-        return _to_float(np.array(self._levels[k]), self._image.shape[2])  # a copy
+        return np.array(self._levels[k][:, :, : self._image.shape[2]])  # uint16 codes, a copy
 
     # -- lookups ---------------------------------------------------------------
     def sample(self, cols, rows, sigma=0.0):
@@ -516,7 +501,7 @@ def _levels_of_variance(s2, *, small=True):
 class _Window:
     """The cascade of one pyramid over one window of the padded image.
 
-    Levels kmin..top are stored into the pyramid's whole-image levels
+    Levels kmin..top are stored (uint16) into the pyramid's whole-image levels
     over the window; `newest` is the float32 top level, to continue from.
     """
 
@@ -626,7 +611,7 @@ class _Window:
         h, w = fc.shape
         stored = atlas.shape[2] if atlas.ndim == 3 else 1
         samples = []
-        upper = cv2.add(lo, 1, dst=_workers.empty((h, w), np.uint8))
+        upper = np.add(lo, np.uint8(1), out=_workers.empty((h, w), np.uint8))
         s, ac, ar = (_workers.empty((h, w)) for _ in range(3))
         for k in (lo, upper):
             cv2.LUT(k, scale, dst=s)
@@ -634,19 +619,17 @@ class _Window:
             cv2.accumulateProduct(fc, s, ac)  # ac += fc·s in one pass
             cv2.LUT(k, by, dst=ar)
             cv2.accumulateProduct(fr, s, ar)
-            got = _workers.empty((h, w, stored), atlas.dtype)
+            got = _workers.empty((h, w, stored), np.uint16)
             cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, dst=got.reshape(h, w, -1) if stored > 1 else got[:, :, 0],
                       borderMode=cv2.BORDER_REPLICATE)
-            samples.append(got if got.dtype == np.float32 else _to_float(got, channels))
+            samples.append(_to_float(got, channels))
         # blendLinear divides by (w1 + w2 + 1e-5): weights of 1e5 keep that negligible
         w1 = np.multiply(frac, np.float32(1e5), out=s)
         w0 = np.subtract(np.float32(1e5), w1, out=ac)
-        blended = _workers.empty(samples[0].shape)
-        cv2.blendLinear(samples[1], samples[0], w1, w0, dst=blended)
-        if blended.shape[2] != channels:  # float RGBA: blended, then RGB
-            cv2.cvtColor(blended, cv2.COLOR_RGBA2RGB, dst=out)
+        if out.strides[1:] == (4 * channels, 4):  # rows contiguous: OpenCV writes into them
+            cv2.blendLinear(samples[1], samples[0], w1, w0, dst=out)
         else:
-            out[...] = blended
+            out[...] = cv2.blendLinear(samples[1], samples[0], w1, w0)
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
         """Without an atlas: each level over the box of pixels using it."""

@@ -151,27 +151,9 @@ def test_a_reused_atlas_is_read_only_where_stored(edge, at, monkeypatch):
     clean = render.composite(SHAPE, BIG, ENV, FG, **params)
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
     warm = [comp.render(**{**params, "a": a}) for a in (0.7, -0.9, 0.7)]
-    monkeypatch.setattr(pyramid._Spare, "take", lambda self, shape, dtype=np.uint16:
-                        np.full(shape, 54321 if dtype == np.uint16 else 0.54321, dtype))
+    monkeypatch.setattr(pyramid._Spare, "take", lambda self, shape, dtype=np.uint16: np.full(shape, 54321, dtype))
     assert np.array_equal(render.composite(SHAPE, BIG, ENV, FG, **params), clean)
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
     for a, expected in zip((0.7, -0.9, 0.7), warm):  # the second render re-stores as RGBA
         assert np.array_equal(comp.render(**{**params, "a": a}), expected)
 
-
-@pytest.mark.parametrize("edge", EDGES)
-def test_16bit_levels_are_within_half_a_step_of_float(edge, monkeypatch):
-    """Beyond 1 GiB of atlas (8K) levels are stored as 16-bit codes, RGB, then RGBA
-    from the second lookup: the same render to within half a code step (7.6e-6),
-    cold and warm. Measured 6.3e-6 cold, 7.3e-6 warm (each edge mode)."""
-    import shapemaps.render._pyramid as pyramid
-
-    params = dict(BLUR, at=(90, 60), edge=edge)
-    floats = render.Compositor(SHAPE, BIG, ENV, FG)
-    first = [floats.render(**{**params, "a": a}) for a in (0.7, -0.9)]
-    monkeypatch.setattr(pyramid, "_FLOAT_ATLAS_BYTES", 0)
-    codes = render.Compositor(SHAPE, BIG, ENV, FG)
-    for a, expected in zip((0.7, -0.9), first):
-        assert np.abs(codes.render(**{**params, "a": a}) - expected).max() <= 0.5 / 65535 + 1e-7
-    (pyr,) = codes._cache["pyramid-background"].values()
-    assert pyr._atlas.dtype == np.uint16 and pyr._atlas.shape[2] == 4  # re-stored as RGBA
