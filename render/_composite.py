@@ -217,16 +217,23 @@ class Compositor:
 
     def __init__(self, shape, background, environment=None, foreground=None, *, dark=None, bright=None,
                  alpha_control=None, back_map=None):
-        self.shape = as_shapemap(shape)
+        # the shape map is read and checked on a worker while the images are (one pass each);
+        # its error, if any, comes first, as it would one after the other
+        checked = _workers.pool().submit(as_shapemap, shape)
+        try:
+            self.background, _ = split_alpha(_load(background, "background"))
+            if environment is None:
+                self.environment = self.background
+            else:
+                self.environment, _ = split_alpha(_load(environment, "environment"))
+            fg = None if foreground is None else _load(foreground, "foreground")
+        except BaseException:
+            checked.result()
+            raise
+        self.shape = checked.result()
         self.shape_source = shape if isinstance(shape, (str, Path)) else None  # the mock3d profile reads it raw
-        self.background, _ = split_alpha(_load(background, "background"))
-        if environment is None:
-            self.environment = self.background
-        else:
-            self.environment, _ = split_alpha(_load(environment, "environment"))
         self.foreground = self.foreground_alpha = None
         if foreground is not None:
-            fg = _load(foreground, "foreground")
             if fg.shape[:2] != self.shape.shape:
                 raise ShapemapError(
                     f"the foreground is {fg.shape[1]}x{fg.shape[0]} but the shape map is "
@@ -678,22 +685,36 @@ def _copy_outside(image, box):
 
 
 class _Fields:
-    """Per-pixel inputs over the coverage box, computed once per layout."""
+    """Per-pixel inputs over the coverage box, computed once per layout (in bands of
+    rows on the worker threads: a dozen passes of numpy arithmetic, each on one core)."""
+
+    NAMES = ("x", "y", "d", "c", "dx", "dy", "length", "dlen")
 
     def __init__(self, data, cols, rows):
-        x, y, d, c = cv2.split(np.ascontiguousarray(data) if data.strides[1:] != (16, 4) else data)
-        self.x, self.y, self.d, self.c = x, y, d, c
         self.cols, self.rows = cols, rows
-        self.dx, self.dy = d * x, d * y  # displacement per unit of a·s·m, before the sign
+        h, w = data.shape[:2]
+        for name in self.NAMES:
+            setattr(self, name, np.empty((h, w), np.float32))
+        self.uncovered = np.empty((h, w), np.uint8)  # a cv2.copyTo mask (1 where c ≤ 0)
+        n = _workers.threads() if h * w >= 1 << 17 else 1
+        parts = [(slice(r0, r1), data[r0:r1]) for r0, r1 in _workers.bands(h, n)]
+        list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
+        self.fully_covered = cv2.minMaxLoc(self.c)[0] >= 1
+
+    def _band(self, part):
+        rows, data = part
+        x, y, d, c = (getattr(self, name)[rows] for name in ("x", "y", "d", "c"))
+        cv2.split(np.ascontiguousarray(data) if data.strides[1:] != (16, 4) else data, [x, y, d, c])
+        np.multiply(d, x, out=self.dx[rows])  # displacement per unit of a·s·m, before the sign
+        np.multiply(d, y, out=self.dy[rows])
         # |(x, y)|: np.hypot is slow; cv2.magnitude differs in the last bit with the arrays'
         # alignment (its vector and scalar paths round differently), which a Fresnel curve's
         # steep step turns into 6e-5 between two renders: IEEE operations, one at a time
-        self.length = x * x
-        self.length += y * y
-        np.sqrt(self.length, out=self.length)
-        self.dlen = d * self.length
-        self.fully_covered = cv2.minMaxLoc(c)[0] >= 1
-        self.uncovered = (c <= 0).view(np.uint8)  # a cv2.copyTo mask
+        length = np.multiply(x, x, out=self.length[rows])
+        length += y * y
+        np.sqrt(length, out=length)
+        np.multiply(d, length, out=self.dlen[rows])
+        np.less_equal(c, 0, out=self.uncovered[rows].view(bool))
 
 
 def _bbox(mask, r0, c0):
@@ -733,9 +754,11 @@ class _Layout:
         self.box = self.fg_box = None
         if r1 <= r0 or c1 <= c0:
             return
-        if fg_alpha is not None:
-            self.fg_box = _bbox(self._take(fg_alpha) > 0, r0, c0)
+        if fg_alpha is not None:  # both boxes at once, on two threads
+            fg_box = _workers.pool().submit(lambda: _bbox(self._take(fg_alpha) > 0, r0, c0))
         self.box = _bbox(self._take(shape.c) > 0, r0, c0)
+        if fg_alpha is not None:
+            self.fg_box = fg_box.result()
         if self.box is None:
             return
         self.box_rows, self.box_cols = self._indices(self.box)

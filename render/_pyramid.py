@@ -360,11 +360,12 @@ class BlurPyramid:
         # bands of rows: on the worker threads (most of a lookup is per-pixel OpenCV
         # arithmetic on one core), and at most _BAND_PIXELS each, so that an 8K
         # frame's temporaries are a few bands', not the whole box's
-        n = _workers.threads() if _PARALLEL_PIXELS <= cols.size <= _BAND_PIXELS * 4 else 1
+        need = _levels_needed(sigma)
+        # (σ = 0 is one remap of the image, which OpenCV spreads over its threads itself)
+        n = _workers.threads() if need is not None and _PARALLEL_PIXELS <= cols.size <= _BAND_PIXELS * 4 else 1
         step = max(1, min(_BAND_PIXELS // max(1, w), -(-h // n)))
         if h <= step:
             return self._sample(cols, rows, sigma)
-        need = _levels_needed(sigma)
         if need is not None:  # build once for all bands: each band's own build is then a no-op
             self._ensure(self._reach(cols, rows), need[1], need[0])._tables()
         out = _workers.empty((h, w, self._image.shape[2]))
