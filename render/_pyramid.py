@@ -96,7 +96,6 @@ def _to_float(codes, channels):
     return out
 
 
-
 class _Spare:
     """Atlases of pyramids that are gone, for the next pyramid of the same size
     (a batch's frames, a sweep): a fresh one costs a page fault per 4 KB touched,
@@ -108,11 +107,11 @@ class _Spare:
     def __init__(self):
         self.arrays = []
 
-    def take(self, shape, dtype=np.uint16):
+    def take(self, shape):
         for i, a in enumerate(self.arrays):
-            if a.shape == shape and a.dtype == dtype:
+            if a.shape == shape:
                 return self.arrays.pop(i)
-        return np.zeros(shape, dtype)  # pages mapped on first touch
+        return np.zeros(shape, np.uint16)  # pages mapped on first touch
 
     def give(self, array):
         if array.nbytes <= self.LIMIT:
@@ -122,7 +121,6 @@ class _Spare:
 
 
 _SPARE = _Spare()
-
 
 
 def _gaussian(image, sigma, border):

@@ -151,9 +151,8 @@ def test_a_reused_atlas_is_read_only_where_stored(edge, at, monkeypatch):
     clean = render.composite(SHAPE, BIG, ENV, FG, **params)
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
     warm = [comp.render(**{**params, "a": a}) for a in (0.7, -0.9, 0.7)]
-    monkeypatch.setattr(pyramid._Spare, "take", lambda self, shape, dtype=np.uint16: np.full(shape, 54321, dtype))
+    monkeypatch.setattr(pyramid._Spare, "take", lambda self, shape: np.full(shape, 54321, np.uint16))
     assert np.array_equal(render.composite(SHAPE, BIG, ENV, FG, **params), clean)
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
     for a, expected in zip((0.7, -0.9, 0.7), warm):  # the second render re-stores as RGBA
         assert np.array_equal(comp.render(**{**params, "a": a}), expected)
-
