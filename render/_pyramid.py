@@ -355,25 +355,20 @@ class BlurPyramid:
         """
         self._rgba()
         h, w = cols.shape
-        # bands of rows: on the worker threads (most of a lookup is per-pixel OpenCV
-        # arithmetic on one core), and at most _BAND_PIXELS each, so that an 8K
-        # frame's temporaries are a few bands', not the whole box's
-        need = _levels_needed(sigma)
-        # (σ = 0 is one remap of the image, which OpenCV spreads over its threads itself)
-        n = _workers.threads() if need is not None and _PARALLEL_PIXELS <= cols.size <= _BAND_PIXELS * 4 else 1
-        step = max(1, min(_BAND_PIXELS // max(1, w), -(-h // n)))
+        step = max(1, _BAND_PIXELS // max(1, w))
         if h <= step:
             return self._sample(cols, rows, sigma)
-        if need is not None:  # build once for all bands: each band's own build is then a no-op
-            self._ensure(self._reach(cols, rows), need[1], need[0])._tables()
+        # Many lookups (8K): build once for all, then look up a band of rows at a
+        # time, so that the temporaries are a band's, not the whole box's. (Bands on
+        # worker threads measured slower at 512² and 1080p: OpenCV's own threads
+        # already share remap and the blends, and the two fight for the cores.)
+        need = _levels_needed(sigma)
+        if need is not None:
+            self._ensure(self._reach(cols, rows), need[1], need[0])
         out = _workers.empty((h, w, self._image.shape[2]))
-
-        def band(r):
+        for r in range(0, h, step):
             part = slice(r, r + step)
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
-
-        starts = range(0, h, step)
-        list(_workers.pool().map(band, starts) if n > 1 else map(band, starts))
         return out
 
     def _reach(self, cols, rows):
@@ -443,10 +438,6 @@ class BlurPyramid:
 
 #: Lookups of more pixels than this are made a band of rows at a time.
 _BAND_PIXELS = 1 << 21
-#: Lookups of this many pixels or more are made in bands on the worker threads;
-#: beyond four bands (8 MP) one at a time, as the temporaries of several would
-#: take an 8K frame past 4 GB.
-_PARALLEL_PIXELS = 1 << 17
 
 
 def _levels_needed(sigma):
