@@ -154,11 +154,11 @@ def _gaussian(image, sigma, border):
 _IN_PLACE_VALUES = 1 << 26
 
 
-def _blur(image, sigma, border):
-    """`image` blurred by σ = sigma pixels; a large one is overwritten in place."""
+def _blur(image, sigma, border, *, in_place=True):
+    """`image` blurred by σ = sigma pixels; a large one is overwritten in place (if `in_place`)."""
     if sigma <= 0:
         return image
-    if image.size >= _IN_PLACE_VALUES and border != cv2.BORDER_WRAP and image.flags.c_contiguous:
+    if in_place and image.size >= _IN_PLACE_VALUES and border != cv2.BORDER_WRAP and image.flags.c_contiguous:
         return cv2.GaussianBlur(image, (0, 0), sigma, dst=image, borderType=border).reshape(image.shape)
     if border == cv2.BORDER_WRAP:  # GaussianBlur has no wrap: pad periodically, blur, crop
         pad = int(math.ceil(4 * sigma))
@@ -396,6 +396,9 @@ class BlurPyramid:
         if need is None:  # σ = 0: the image itself
             return sample(self._image, cols, rows, edge=self.edge)
         kmin, top = need
+        if np.ndim(sigma) == 0 and sigma <= _DIRECT_SIGMA and self._border != cv2.BORDER_REPLICATE and \
+                self._image.shape[0] * self._image.shape[1] <= _DIRECT_PIXELS:
+            return self._blurred_lookup(cols, rows, float(sigma))
         fc, fr = self._fold(cols, rows)
         win = self._ensure(_bounds(fc, fr), top, kmin)
         if np.ndim(sigma) == 0:
@@ -416,6 +419,24 @@ class BlurPyramid:
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
         return win.trilinear(lo, frac, fc, fr, out)
+
+    def _blurred_lookup(self, cols, rows, sigma):
+        """One σ everywhere, a small image (an environment's gloss): the image blurred by σ
+        exactly, once (the last two σ kept), and one lookup in it; cheaper than a
+        pyramid's levels, their two lookups and their blend, and exact. Wrap and
+        reflect only: their extension of a blurred image is the blur of the extended
+        image, while clamp's is not (the pyramid blurs the clamped margin)."""
+        blurred = getattr(self, "_blurred", {})
+        if sigma not in blurred:
+            image = _blur(self._image, sigma, self._border, in_place=False)  # never the caller's image
+            if image.shape[2] == 3:  # remap of four float channels is twice as fast as of three
+                image = cv2.cvtColor(image, cv2.COLOR_RGB2RGBA)
+            blurred = {k: v for k, v in blurred.items() if k != sigma}
+            self._blurred = blurred = dict(list(blurred.items())[-1:] + [(sigma, image)])
+        got = sample(blurred[sigma], cols, rows, edge=self.edge)
+        if got.shape[2] != self._image.shape[2]:
+            got = cv2.cvtColor(got, cv2.COLOR_RGBA2RGB)
+        return got.reshape(cols.shape + (-1,))
 
     def _fold(self, cols, rows):
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
@@ -438,6 +459,10 @@ class BlurPyramid:
 
 #: Lookups of more pixels than this are made a band of rows at a time.
 _BAND_PIXELS = 1 << 21
+#: Images of at most this many pixels are blurred exactly for a constant σ of at most
+#: _DIRECT_SIGMA (wrap, reflect; a wider kernel costs more than the pyramid's levels).
+_DIRECT_PIXELS = 1 << 20
+_DIRECT_SIGMA = 16.0
 
 
 def _levels_needed(sigma):

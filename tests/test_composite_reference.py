@@ -290,10 +290,12 @@ def test_zero_blur_leaves_the_other_lookup_unblurred():
 
 # The blur is a mip pyramid with a per-pixel level (docs/format.md §4), an approximation of
 # the Gaussian. Max |render − exact Gaussian| measured on these inputs (14 Dec 2026):
-# translucency T=3: 7.0e-4, T=6: 3.9e-3 (3.7e-3 after 5915090); gloss G=3: 3.7e-4, G=5: 2.3e-3.
-# Each bound is ~1.5x the measured value.
+# translucency T=3: 7.0e-4, T=6: 3.9e-3 (3.7e-3 after 5915090). Each bound is ~1.5x the
+# measured value. One σ over a small image with wrap or reflect (an environment's gloss) is
+# the exact Gaussian instead (render/_pyramid.py, _blurred_lookup): G=3 1.8e-7, G=5 1.7e-7
+# (the pyramid's 3.7e-4 and 2.3e-3 before 15 Dec 2026); bound 1e-6.
 TRANSLUCENCY_BOUND = {3: 1.1e-3, 6: 6e-3}
-GLOSS_BOUND = {3: 5.5e-4, 5: 3.4e-3}
+GLOSS_BOUND = {3: 1e-6, 5: 1e-6}
 
 
 @pytest.mark.parametrize("sigma", [3, 6])
@@ -319,7 +321,9 @@ def test_gloss_is_a_gaussian_blur_of_the_environment(sigma):
 # A layer covering the whole background pushes samples across every border, so
 # the blur's edge handling counts: a Gaussian of the background extended by the
 # edge mode. Measured (clamp / reflect / wrap): T=3 9.0e-4 / 1.3e-3 / 8.4e-4,
-# T=6 4.0e-3 / 4.1e-3 / 4.2e-3; the bounds are ~1.5x the largest. (Before 5915090
+# T=6 4.0e-3 / 4.1e-3 / 4.2e-3; the bounds are ~1.5x the largest. Since 15 Dec 2026 one σ
+# over this small a background with reflect or wrap is the exact Gaussian: 2.4e-7 / 2.2e-7
+# at T=3, 2.6e-7 / 2.5e-7 at T=6 (clamp still goes through the pyramid). (Before 5915090
 # clamp's border was 0.018 / 0.045 off: the levels were not built from the clamped image.)
 BORDER_BOUND = {3: 2e-3, 6: 6.5e-3}
 NDIMAGE_MODE = {"clamp": "nearest", "reflect": "reflect", "wrap": "wrap"}

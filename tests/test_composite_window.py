@@ -87,7 +87,10 @@ WINDOW_BOUND = {1.5: 2e-4, 4.0: 1.8e-3}
 @pytest.mark.parametrize("edge", EDGES)
 @pytest.mark.parametrize("sigma", [1.5, 4.0])
 @pytest.mark.parametrize("at", [(90, 60), (-20, 130), (190, -15)], ids=["inside", "left-bottom-out", "right-top-out"])
-def test_window_and_level_cap_against_the_oracle(edge, sigma, at):
+def test_window_and_level_cap_against_the_oracle(edge, sigma, at, monkeypatch):
+    import shapemaps.render._pyramid as pyramid
+
+    monkeypatch.setattr(pyramid, "_DIRECT_PIXELS", 0)  # the pyramid, not the exact blur of a small image
     blurred = gaussian_filter(BIG.astype(np.float64), sigma=(sigma, sigma, 0), mode=NDIMAGE_MODE[edge])
     kw = dict(no_reflection=True, a=0.8, scale=1.0, at=at, edge=edge)
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
@@ -156,3 +159,22 @@ def test_a_reused_atlas_is_read_only_where_stored(edge, at, monkeypatch):
     comp = render.Compositor(SHAPE, BIG, ENV, FG)
     for a, expected in zip((0.7, -0.9, 0.7), warm):  # the second render re-stores as RGBA
         assert np.array_equal(comp.render(**{**params, "a": a}), expected)
+
+
+@pytest.mark.parametrize("edge", ["reflect", "wrap"])
+@pytest.mark.parametrize("sigma", [1.5, 4.0])
+def test_one_sigma_over_a_small_image_is_the_exact_gaussian(edge, sigma):
+    """One σ everywhere over a small image with reflect or wrap (an environment's gloss)
+    is the image blurred exactly, not the pyramid: measured 9.5e-8 .. 1.8e-7 against
+    the oracle fed scipy's Gaussian, off the edges too; the caller's image is untouched."""
+    blurred = gaussian_filter(BIG.astype(np.float64), sigma=(sigma, sigma, 0), mode=NDIMAGE_MODE[edge])
+    before = BIG.copy()
+    for at in [(90, 60), (-20, 130), (190, -15)]:
+        kw = dict(no_reflection=True, a=0.8, scale=1.0, at=at, edge=edge)
+        comp = render.Compositor(SHAPE, BIG, ENV, FG)
+        out = comp.render(**kw, translucency=sigma, adaptive_blur=0, gloss=0)
+        ref = reference_composite(SHAPE, BIG, ENV, FG, **kw, refraction_image=blurred)
+        assert np.abs(out - ref).max() <= 1e-6
+        (pyr,) = comp._cache["pyramid-background"].values()
+        assert pyr._built is None  # no level was built
+    assert np.array_equal(BIG, before)
