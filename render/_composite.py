@@ -358,7 +358,13 @@ class Compositor:
         if fg_box is not None:
             fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
             sub = lay.within(fg_box, region)
-            work[sub] = _blend(fg, work[sub], fg_alpha * np.float32(p["alpha_g"]))
+            if self.dark is None:  # a foreground's α stays for the layout (a painting's follows the lights)
+                weights = self._cached("foreground-weights", (p["at"], p["tile"], p["linear"], p["alpha_g"]),
+                                       lambda: tuple(np.array(w) for w in
+                                                     _blend_weights(fg_alpha * np.float32(p["alpha_g"]))))
+            else:
+                weights = _blend_weights(fg_alpha * np.float32(p["alpha_g"]))
+            work[sub] = _blend(fg, work[sub], None, weights=weights)
         if p["blend"] != "normal":  # a blend mode: the layer's result meets what lies behind it (render/_blend.py)
             _modes.blend_layer(self, lay, p, region, fg_box, work, bg[region])
         if linear:
@@ -503,7 +509,9 @@ class Compositor:
                 np.copyto(out, inside)
             return inside
         base = bg[lay.box]
-        out = _blend(inside, base, g.c, out=out)
+        if not hasattr(g, "weights"):  # the coverage stays for the layout: its weights too
+            g.weights = tuple(np.array(w) for w in _blend_weights(g.c))  # (own arrays: kept)
+        out = _blend(inside, base, g.c, out=out, weights=g.weights)
         cv2.copyTo(base, g.uncovered, out)  # exactly the background where c = 0
         return out
 
@@ -657,15 +665,21 @@ def _paintings(dark, bright):
     return d, b
 
 
-def _blend(top, bottom, weight, out=None):
+def _blend_weights(weight):
+    """(1e5·weight, 1e5 − 1e5·weight): :func:`_blend`'s weights, to compute once for a weight that stays."""
+    w1 = np.multiply(weight, np.float32(1e5), out=_workers.empty(weight.shape))
+    return w1, np.subtract(np.float32(1e5), w1, out=_workers.empty(weight.shape))
+
+
+def _blend(top, bottom, weight, out=None, *, weights=None):
     """weight·top + (1 − weight)·bottom for (h, w, 3) images and an (h, w) weight.
 
     OpenCV's blendLinear divides by (w₁ + w₂ + 1e-5); scaling both weights by
     1e5 makes that a relative error of 1e-10 instead of 1e-5. `out` (float32,
-    each row contiguous: a box of a frame) receives the result in place.
+    each row contiguous: a box of a frame) receives the result in place;
+    `weights` are :func:`_blend_weights` of `weight`, computed before.
     """
-    w1 = np.multiply(weight, np.float32(1e5), out=_workers.empty(weight.shape))
-    w0 = np.subtract(np.float32(1e5), w1, out=_workers.empty(weight.shape))
+    w1, w0 = _blend_weights(weight) if weights is None else weights
     if out is not None and out.strides[1:] == (12, 4):  # OpenCV writes such rows in place
         return cv2.blendLinear(top, bottom, w1, w0, dst=out)
     result = cv2.blendLinear(top, bottom, w1, w0, dst=_workers.empty(top.shape) if out is None else None)

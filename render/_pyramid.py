@@ -442,8 +442,12 @@ class BlurPyramid:
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
         h, w = self._image.shape[:2]
         if self._border == cv2.BORDER_REPLICATE:
-            return (np.clip(cols, 0, w - 1, out=_workers.empty(cols.shape)),
-                    np.clip(rows, 0, h - 1, out=_workers.empty(rows.shape)))
+            out = []
+            for x, n in ((cols, w), (rows, h)):
+                lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
+                inside = 0 <= lo and hi <= n - 1  # (a lens over the middle of a photo): no pass
+                out.append(x if inside else np.clip(x, 0, n - 1, out=_workers.empty(x.shape)))
+            return out
         out = []
         for x, n in ((cols, w), (rows, h)):
             lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
