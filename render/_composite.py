@@ -358,7 +358,8 @@ class Compositor:
         if fg_box is not None:
             fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
             sub = lay.within(fg_box, region)
-            if self.dark is None:  # a foreground's α stays for the layout (a painting's follows the lights)
+            if self.dark is None and fg_alpha.size <= _KEPT_WEIGHTS:  # a foreground's α stays for the layout
+                # (a painting's follows the lights; at 8K the memory counts more)
                 weights = self._cached("foreground-weights", (p["at"], p["tile"], p["linear"], p["alpha_g"]),
                                        lambda: tuple(np.array(w) for w in
                                                      _blend_weights(fg_alpha * np.float32(p["alpha_g"]))))
@@ -509,8 +510,8 @@ class Compositor:
                 np.copyto(out, inside)
             return inside
         base = bg[lay.box]
-        if not hasattr(g, "weights"):  # the coverage stays for the layout: its weights too
-            g.weights = tuple(np.array(w) for w in _blend_weights(g.c))  # (own arrays: kept)
+        if not hasattr(g, "weights"):  # the coverage stays for the layout: its weights too (not at 8K: memory)
+            g.weights = tuple(np.array(w) for w in _blend_weights(g.c)) if g.c.size <= _KEPT_WEIGHTS else None
         out = _blend(inside, base, g.c, out=out, weights=g.weights)
         cv2.copyTo(base, g.uncovered, out)  # exactly the background where c = 0
         return out
@@ -663,6 +664,10 @@ def _paintings(dark, bright):
     if b is None:
         b = (np.ones_like(d[0]), d[1])
     return d, b
+
+
+#: Blend weights of at most this many pixels are kept for the layout (two arrays each).
+_KEPT_WEIGHTS = 1 << 23
 
 
 def _blend_weights(weight):
