@@ -217,21 +217,16 @@ class Compositor:
 
     def __init__(self, shape, background, environment=None, foreground=None, *, dark=None, bright=None,
                  alpha_control=None, back_map=None):
-        # the shape map is read and checked on a worker while the images are (one pass each);
-        # its error, if any, comes first, as it would one after the other
-        checked = _workers.pool().submit(as_shapemap, shape)
-        try:
-            self.background, _ = split_alpha(_load(background, "background"))
-            if environment is None:
-                self.environment = self.background
-            else:
-                self.environment, _ = split_alpha(_load(environment, "environment"))
-            fg = None if foreground is None else _load(foreground, "foreground")
-        except BaseException:
-            checked.result()
-            raise
-        self.shape = checked.result()
+        # (one after the other: the readers' warnings filters are the process's, and
+        # warnings.catch_warnings is not thread-safe, so decoding on two threads lost them)
+        self.shape = as_shapemap(shape)
         self.shape_source = shape if isinstance(shape, (str, Path)) else None  # the mock3d profile reads it raw
+        self.background, _ = split_alpha(_load(background, "background"))
+        if environment is None:
+            self.environment = self.background
+        else:
+            self.environment, _ = split_alpha(_load(environment, "environment"))
+        fg = None if foreground is None else _load(foreground, "foreground")
         self.foreground = self.foreground_alpha = None
         if foreground is not None:
             if fg.shape[:2] != self.shape.shape:

@@ -92,7 +92,10 @@ def _to_float(codes, channels):
     if codes.ndim == 3 and codes.shape[2] != channels:  # RGBA storage of RGB
         codes = cv2.cvtColor(codes, cv2.COLOR_RGBA2RGB, dst=_workers.empty((h, w, channels), np.uint16))
     out = _workers.empty((h, w, channels))
-    cv2.multiply(codes.reshape(h, -1), float(_UNIT), dst=out.reshape(h, -1), dtype=cv2.CV_32F)
+    if codes.size <= 4:  # OpenCV would take so small an array beside a number for a scalar
+        np.multiply(codes.reshape(out.shape), _UNIT, out=out)
+    else:
+        cv2.multiply(codes.reshape(h, -1), float(_UNIT), dst=out.reshape(h, -1), dtype=cv2.CV_32F)
     return out
 
 
@@ -363,7 +366,7 @@ class BlurPyramid:
         # worker threads measured slower at 512² and 1080p: OpenCV's own threads
         # already share remap and the blends, and the two fight for the cores.)
         need = _levels_needed(sigma)
-        if need is not None:
+        if need is not None and not self._exact(sigma):
             self._ensure(self._reach(cols, rows), need[1], need[0])
         out = _workers.empty((h, w, self._image.shape[2]))
         for r in range(0, h, step):
@@ -396,8 +399,7 @@ class BlurPyramid:
         if need is None:  # σ = 0: the image itself
             return sample(self._image, cols, rows, edge=self.edge)
         kmin, top = need
-        if np.ndim(sigma) == 0 and sigma <= _DIRECT_SIGMA and self._border != cv2.BORDER_REPLICATE and \
-                self._image.shape[0] * self._image.shape[1] <= _DIRECT_PIXELS:
+        if self._exact(sigma):
             return self._blurred_lookup(cols, rows, float(sigma))
         fc, fr = self._fold(cols, rows)
         win = self._ensure(_bounds(fc, fr), top, kmin)
@@ -419,6 +421,11 @@ class BlurPyramid:
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
         return win.trilinear(lo, frac, fc, fr, out)
+
+    def _exact(self, sigma):
+        """Whether lookups with blur `sigma` go to the exactly blurred image (:meth:`_blurred_lookup`)."""
+        return (np.ndim(sigma) == 0 and 0 < sigma <= _DIRECT_SIGMA and self._border != cv2.BORDER_REPLICATE
+                and self._image.shape[0] * self._image.shape[1] <= _DIRECT_PIXELS)
 
     def _blurred_lookup(self, cols, rows, sigma):
         """One σ everywhere, a small image (an environment's gloss): the image blurred by σ
@@ -509,8 +516,8 @@ def _levels_of_variance(s2, *, small=True):
     bits = s2.view(np.int32)
     # in double, rounded once to float32: λ to 1e-6 (2⁻²⁰ at λ = 16)
     lam = cv2.addWeighted(bits, 2.0**-23, bits, 0.0, -126.0, dtype=cv2.CV_32F, dst=_workers.empty(s2.shape))
-    if small:
-        cv2.max(lam, cv2.min(s2, 1.0, dst=s2), dst=lam)
+    if small:  # (numpy: OpenCV takes a 1x1 or 4x1 array beside a number for a scalar)
+        np.maximum(lam, np.minimum(s2, np.float32(1), out=s2), out=lam)
     lo = _workers.empty(lam.shape, np.uint8)
     np.copyto(lo, lam, casting="unsafe")  # truncated, as astype does
     np.subtract(lam, lo, out=lam)

@@ -34,7 +34,9 @@ from ._lights import Light, as_lights
 
 #: Rows per band of the banded evaluation.
 _BAND = 64
-_empty = _workers.empty  # frame-sized arrays recycled from earlier renders
+# Frame-sized arrays recycled from earlier renders, at any size: a light drag makes six new
+# ones per render, and at 4K and beyond their page faults cost more than keeping them.
+_empty = _workers.Recycler(idle=8, idle_bytes=float("inf"), largest=float("inf")).empty
 
 
 def alpha_control(rgb, alpha_rgb):

@@ -67,7 +67,8 @@ class Recycler:
     IDLE_BYTES = 96 << 20
     LARGEST = 32 << 20
 
-    def __init__(self):
+    def __init__(self, *, idle=IDLE, idle_bytes=IDLE_BYTES, largest=LARGEST):
+        self.IDLE, self.IDLE_BYTES, self.LARGEST = idle, idle_bytes, largest
         self._arrays = []
         self._lock = threading.Lock()
 

@@ -178,3 +178,24 @@ def test_one_sigma_over_a_small_image_is_the_exact_gaussian(edge, sigma):
         (pyr,) = comp._cache["pyramid-background"].values()
         assert pyr._built is None  # no level was built
     assert np.array_equal(BIG, before)
+
+
+@pytest.mark.parametrize("at", [(31, 31), (31, 28)], ids=["1x1", "4x1"])
+def test_a_box_of_one_or_four_pixels(at):
+    """A layer almost off the background leaves a coverage box of 1x1 or 4x1 pixels, which
+    OpenCV takes for a scalar beside a number: the per-pixel blur (adaptive, σ ≈ 0.04 here)
+    is then about the unblurred lookup (measured 1.7e-4 and 5.3e-4 off), and a warm render
+    the cold one (before the fix: 0.1 off, and the blur level 255)."""
+    sm = np.zeros((8, 8, 4), np.float32)
+    sm[..., 0], sm[..., 2], sm[..., 3] = 0.4, 1, 1
+    bg = np.random.default_rng(1).random((32, 32, 3)).astype(np.float32)
+    cold = render.composite(sm, bg, at=at, no_reflection=True)
+    sharp = render.composite(sm, bg, at=at, no_reflection=True, adaptive_blur=0)
+    assert np.abs(cold - sharp).max() <= 2e-3
+    comp = render.Compositor(sm, bg)
+    comp.render(at=at, no_reflection=True, translucency=2)
+    assert np.abs(comp.render(at=at, no_reflection=True) - cold).max() <= 1e-6
+    pyr = render.BlurPyramid(bg[:6, :6, :1])  # one channel, one lookup: a float, not stale memory
+    got = pyr.sample(np.full((1, 1), 2.3, np.float32), np.full((1, 1), 3.1, np.float32), 2.0)
+    ref = gaussian_filter(bg[:6, :6, 0].astype(np.float64), 2.0, mode="nearest")
+    assert abs(float(got[0, 0, 0]) - 0.7 * (0.9 * ref[3, 2] + 0.1 * ref[4, 2]) - 0.3 * (0.9 * ref[3, 3] + 0.1 * ref[4, 3])) < 0.02
