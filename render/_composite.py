@@ -356,8 +356,7 @@ class Compositor:
             if self.dark is None and fg_alpha.size <= _KEPT_WEIGHTS:  # a foreground's α stays for the layout
                 # (a painting's follows the lights; at 8K the memory counts more)
                 weights = self._cached("foreground-weights", (p["at"], p["tile"], p["linear"], p["alpha_g"]),
-                                       lambda: tuple(np.array(w) for w in
-                                                     _blend_weights(fg_alpha * np.float32(p["alpha_g"]))))
+                                       lambda: _blend_weights(fg_alpha * np.float32(p["alpha_g"]), kept=True))
             else:
                 weights = _blend_weights(fg_alpha * np.float32(p["alpha_g"]))
             work[sub] = _blend(fg, work[sub], None, weights=weights)
@@ -506,7 +505,7 @@ class Compositor:
             return inside
         base = bg[lay.box]
         if not hasattr(g, "weights"):  # the coverage stays for the layout: its weights too (not at 8K: memory)
-            g.weights = tuple(np.array(w) for w in _blend_weights(g.c)) if g.c.size <= _KEPT_WEIGHTS else None
+            g.weights = _blend_weights(g.c, kept=True) if g.c.size <= _KEPT_WEIGHTS else None
         out = _blend(inside, base, g.c, out=out, weights=g.weights)
         cv2.copyTo(base, g.uncovered, out)  # exactly the background where c = 0
         return out
@@ -665,10 +664,12 @@ def _paintings(dark, bright):
 _KEPT_WEIGHTS = 1 << 23
 
 
-def _blend_weights(weight):
-    """(1e5·weight, 1e5 − 1e5·weight): :func:`_blend`'s weights, to compute once for a weight that stays."""
-    w1 = np.multiply(weight, np.float32(1e5), out=_workers.empty(weight.shape))
-    return w1, np.subtract(np.float32(1e5), w1, out=_workers.empty(weight.shape))
+def _blend_weights(weight, *, kept=False):
+    """(1e5·weight, 1e5 − 1e5·weight): :func:`_blend`'s weights, to compute once for a weight
+    that stays; `kept` ones (cached) are arrays of their own, not recycled temporaries."""
+    empty = (lambda shape: np.empty(shape, np.float32)) if kept else _workers.empty
+    w1 = np.multiply(weight, np.float32(1e5), out=empty(weight.shape))
+    return w1, np.subtract(np.float32(1e5), w1, out=empty(weight.shape))
 
 
 def _blend(top, bottom, weight, out=None, *, weights=None):

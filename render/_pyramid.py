@@ -255,6 +255,7 @@ class BlurPyramid:
         self._levels = None  # per level, the whole (padded) level: views into the atlas if there is one
         self._built = None  # the _Window built so far
         self._lookups = 0
+        self._blurred = {}  # σ -> the image blurred exactly (_blurred_lookup), the last two
 
     def _storage(self, channels=None):
         """The levels' storage, laid out for the whole image. np.zeros maps pages on
@@ -433,14 +434,12 @@ class BlurPyramid:
         pyramid's levels, their two lookups and their blend, and exact. Wrap and
         reflect only: their extension of a blurred image is the blur of the extended
         image, while clamp's is not (the pyramid blurs the clamped margin)."""
-        blurred = getattr(self, "_blurred", {})
-        if sigma not in blurred:
+        if sigma not in self._blurred:
             image = _blur(self._image, sigma, self._border, in_place=False)  # never the caller's image
             if image.shape[2] == 3:  # remap of four float channels is twice as fast as of three
                 image = cv2.cvtColor(image, cv2.COLOR_RGB2RGBA)
-            blurred = {k: v for k, v in blurred.items() if k != sigma}
-            self._blurred = blurred = dict(list(blurred.items())[-1:] + [(sigma, image)])
-        got = sample(blurred[sigma], cols, rows, edge=self.edge)
+            self._blurred = dict(list(self._blurred.items())[-1:] + [(sigma, image)])
+        got = sample(self._blurred[sigma], cols, rows, edge=self.edge)
         if got.shape[2] != self._image.shape[2]:
             got = cv2.cvtColor(got, cv2.COLOR_RGBA2RGB)
         return got.reshape(cols.shape + (-1,))
@@ -448,18 +447,15 @@ class BlurPyramid:
     def _fold(self, cols, rows):
         """Bring positions into the image by the edge mode (the margin covers bilinear's reach)."""
         h, w = self._image.shape[:2]
-        if self._border == cv2.BORDER_REPLICATE:
-            out = []
-            for x, n in ((cols, w), (rows, h)):
-                lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
-                inside = 0 <= lo and hi <= n - 1  # (a lens over the middle of a photo): no pass
-                out.append(x if inside else np.clip(x, 0, n - 1, out=_workers.empty(x.shape)))
-            return out
+        clamp = self._border == cv2.BORDER_REPLICATE
         out = []
         for x, n in ((cols, w), (rows, h)):
             lo, hi = cv2.minMaxLoc(x)[:2] if x.size and x.ndim == 2 else (-1, n)
-            if -0.5 <= lo and hi < n - 0.5:
-                out.append(x)  # inside already (a sphere reflection's lookups): np.mod is slow
+            # inside already (a lens over a photo's middle, a sphere reflection): no pass
+            if (0 <= lo and hi <= n - 1) if clamp else (-0.5 <= lo and hi < n - 0.5):
+                out.append(x)
+            elif clamp:
+                out.append(np.clip(x, 0, n - 1, out=_workers.empty(x.shape)))
             elif self._border == cv2.BORDER_WRAP:
                 out.append(np.mod(x + 0.5, n, dtype=np.float32) - np.float32(0.5))
             else:  # half-sample symmetric, period 2n
@@ -624,15 +620,11 @@ class _Window:
 
         Temporaries are recycled (render/_workers.py): fresh pages would cost more.
         """
-        if out is None:
-            out = _workers.empty(fc.shape + (self.pyr._image.shape[2],))
-        self._trilinear_rows(lo, frac, fc, fr, out)
-        return out
-
-    def _trilinear_rows(self, lo, frac, fc, fr, out):
         scale, bx, by = self._tables()
         atlas = self.pyr._atlas
         channels = self.pyr._image.shape[2]
+        if out is None:
+            out = _workers.empty(fc.shape + (channels,))
         atlas = atlas[:, :, 0] if channels == 1 else atlas
         h, w = fc.shape
         stored = atlas.shape[2] if atlas.ndim == 3 else 1
@@ -656,6 +648,7 @@ class _Window:
             cv2.blendLinear(samples[1], samples[0], w1, w0, dst=out)
         else:
             out[...] = cv2.blendLinear(samples[1], samples[0], w1, w0)
+        return out
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
         """Without an atlas: each level over the box of pixels using it."""
