@@ -701,29 +701,51 @@ def _clip_unit(image):
 
 
 def _copy_outside(image, box):
-    """A new array like `image` holding its values outside `box` (slices); inside, nothing yet."""
+    """A new array like `image` holding its values outside `box` (slices); inside, nothing yet.
+
+    In bands of rows on the worker threads for a frame: the copy's cost is mostly
+    the kernel's, mapping the fresh pages on their first write.
+    """
     out = np.empty(image.shape, image.dtype)  # C order, as image.copy() gives (the caller keeps it: not recycled)
     (r0, r1), (c0, c1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
-    out[:r0], out[r1:] = image[:r0], image[r1:]
-    out[r0:r1, :c0], out[r0:r1, c1:] = image[r0:r1, :c0], image[r0:r1, c1:]
+
+    def band(cut):
+        a, b = cut
+        for s, e in ((a, min(b, r0)), (max(a, r1), b)):  # rows above and below the box
+            if e > s:
+                out[s:e] = image[s:e]
+        s, e = max(a, r0), min(b, r1)
+        if e > s:  # beside it
+            out[s:e, :c0], out[s:e, c1:] = image[s:e, :c0], image[s:e, c1:]
+
+    n = _workers.threads() if image.size >= 1 << 19 else 1
+    cuts = _workers.bands(image.shape[0], n)
+    list(_workers.pool().map(band, cuts) if n > 1 else map(band, cuts))
     return out
 
 
 class _Fields:
     """Per-pixel inputs over the coverage box, computed once per layout (in bands of
-    rows on the worker threads: a dozen passes of numpy arithmetic, each on one core)."""
+    rows on the worker threads: a dozen passes of numpy arithmetic, each on one core).
 
-    NAMES = ("x", "y", "d", "c", "dx", "dy", "length", "dlen")
+    `data` is the shape map under the box, whose top-left pixel is background
+    pixel `origin` (row, column): `rows` and `cols` hold each pixel's background
+    row and column.
+    """
 
-    def __init__(self, data, cols, rows):
-        self.cols, self.rows = cols, rows
+    NAMES = ("x", "y", "d", "c", "dx", "dy", "length", "dlen", "cols", "rows")
+
+    def __init__(self, data, origin):
         h, w = data.shape[:2]
         for name in self.NAMES:
             setattr(self, name, np.empty((h, w), np.float32))
         self.uncovered = np.empty((h, w), np.uint8)  # a cv2.copyTo mask (1 where c ≤ 0)
+        self._grid = (np.arange(origin[0], origin[0] + h, dtype=np.float32),
+                      np.arange(origin[1], origin[1] + w, dtype=np.float32))
         n = _workers.threads() if h * w >= 1 << 17 else 1
         parts = [(slice(r0, r1), data[r0:r1]) for r0, r1 in _workers.bands(h, n)]
         list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
+        del self._grid
         self.fully_covered = cv2.minMaxLoc(self.c)[0] >= 1
 
     def _band(self, part):
@@ -735,19 +757,24 @@ class _Fields:
         # |(x, y)|: np.hypot is slow; cv2.magnitude differs in the last bit with the arrays'
         # alignment (its vector and scalar paths round differently), which a Fresnel curve's
         # steep step turns into 6e-5 between two renders: IEEE operations, one at a time
+        dlen = np.multiply(y, y, out=self.dlen[rows])  # y² for now
         length = np.multiply(x, x, out=self.length[rows])
-        length += y * y
+        length += dlen
         np.sqrt(length, out=length)
-        np.multiply(d, length, out=self.dlen[rows])
+        np.multiply(d, length, out=dlen)
         np.less_equal(c, 0, out=self.uncovered[rows].view(bool))
+        grid_r, grid_c = self._grid
+        self.rows[rows] = grid_r[rows, None]
+        self.cols[rows] = grid_c
 
 
-def _bbox(mask, r0, c0):
-    """Bounding box of `mask` as background slices, offset by (r0, c0); None if empty."""
-    rr = np.flatnonzero(mask.any(axis=1))
+def _bbox(row_any, col_any, r0, c0):
+    """Bounding box, as background slices offset by (r0, c0), of a mask whose rows and
+    columns holding a True are `row_any` and `col_any`; None if it is empty."""
+    rr = np.flatnonzero(row_any)
     if rr.size == 0:
         return None
-    cc = np.flatnonzero(mask.any(axis=0))
+    cc = np.flatnonzero(col_any)
     return (slice(r0 + rr[0], r0 + rr[-1] + 1), slice(c0 + cc[0], c0 + cc[-1] + 1))
 
 
@@ -779,19 +806,31 @@ class _Layout:
         self.box = self.fg_box = None
         if r1 <= r0 or c1 <= c0:
             return
-        if fg_alpha is not None:  # both boxes at once, on two threads
-            fg_box = _workers.pool().submit(lambda: _bbox(self._take(fg_alpha) > 0, r0, c0))
-        self.box = _bbox(self._take(shape.c) > 0, r0, c0)
-        if fg_alpha is not None:
-            self.fg_box = fg_box.result()
+        self.box, self.fg_box = self._boxes([shape.c] + ([] if fg_alpha is None else [fg_alpha]),
+                                            (slice(r0, r1), slice(c0, c1)))
         if self.box is None:
             return
         self.box_rows, self.box_cols = self._indices(self.box)
-        data = self._take(shape.data, self.box)
-        grid_r, grid_c = np.meshgrid(np.arange(self.box[0].start, self.box[0].stop, dtype=np.float32),
-                                     np.arange(self.box[1].start, self.box[1].stop, dtype=np.float32),
-                                     indexing="ij")
-        self.fields = _Fields(data, grid_c, grid_r)
+        self.fields = _Fields(self._take(shape.data, self.box), (self.box[0].start, self.box[1].start))
+
+    def _boxes(self, planes, window):
+        """The bounding boxes of `planes` > 0 (layer (h, w) arrays) over the background
+        `window`, each None if empty: both planes in bands of rows on the worker threads."""
+        (r0, r1), c0 = (window[0].start, window[0].stop), window[1].start
+        n = _workers.threads() if (r1 - r0) * (window[1].stop - c0) >= 1 << 17 else 1
+
+        def band(cut):  # per plane: which of the band's rows, and which columns, hold a pixel > 0
+            found = []
+            for plane in planes:
+                mask = self._take(plane, (slice(*cut), window[1])) > 0
+                found.append((mask.any(axis=1), mask.any(axis=0)))
+            return found
+
+        cuts = [(r0 + a, r0 + b) for a, b in _workers.bands(r1 - r0, n)]
+        found = list(_workers.pool().map(band, cuts) if n > 1 else map(band, cuts))
+        boxes = [_bbox(np.concatenate([f[k][0] for f in found]), np.logical_or.reduce([f[k][1] for f in found]),
+                       r0, c0) for k in range(len(planes))]
+        return boxes[0], (boxes[1] if len(planes) > 1 else None)
 
     def _take(self, layer_array, box=None):
         rows, cols = (self.rows, self.cols) if box is None else self._indices(box)

@@ -1,8 +1,11 @@
 """One value policy: images are float32 in [0, 1]; shape maps float32 (H, W, 4)."""
 
+import math
+
 import cv2
 import numpy as np
 
+from . import _workers
 from ._errors import ShapemapError
 
 _CODES = {8: (np.uint8, cv2.CV_8U), 16: (np.uint16, cv2.CV_16U)}
@@ -83,9 +86,86 @@ def check_image(image, *, name="image", channels=(1, 3, 4)):
         )
     if image.shape[0] == 0 or image.shape[1] == 0:
         raise ShapemapError(f"`{name}` is empty (shape {image.shape})")
-    if not np.isfinite(image).all():
+    if not all_finite(image):
         raise ShapemapError(f"`{name}` contains NaN or infinite values")
     return image
+
+
+#: Arrays of at least this many values take the fast paths of :func:`all_finite` and
+#: :func:`in_bounds` (below it the exact tests are as quick, and OpenCV would take an
+#: array of at most four values for a scalar).
+_FAST = 1 << 16
+
+
+def all_finite(values):
+    """Whether every value of a float32 array is finite (no NaN, no ±inf), like
+    ``np.isfinite(values).all()`` but in about a third of its time at a frame's size.
+
+    OpenCV sums each channel of an (H, W, C ≤ 4) C-contiguous array in float64 on
+    its threads, in one pass, with no temporary. A NaN or infinite value makes its
+    channel's sum NaN or infinite (IEEE addition), and finite float32 values, at most
+    3.4e38 each, cannot overflow a float64 sum of fewer than 2^40 of them; so a
+    finite sum means finite values. Where a sum is not finite, or the array is small
+    or not such an image, the answer is numpy's exact test.
+
+    Examples
+    --------
+    >>> all_finite(np.zeros((2, 2, 3), np.float32)), all_finite(np.array([0, np.nan], np.float32))
+    (True, False)
+    """
+    if (values.dtype == np.float32 and values.ndim == 3 and 1 <= values.shape[2] <= 4
+            and values.size >= _FAST and values.flags.c_contiguous and values.flags.aligned
+            and max(values.shape[:2]) < 2**31):
+        if all(math.isfinite(s) for s in cv2.sumElems(values)):
+            return True
+    return bool(np.isfinite(values).all())
+
+
+def in_bounds(values, lo, hi):
+    """Whether lo[k] ≤ values[..., k] ≤ hi[k] for every value (so none is NaN), like
+    ``cv2.inRange`` over the whole array, but in a third of its time at a frame's size.
+
+    Parameters
+    ----------
+    values : (..., C) float array (C-contiguous, or it is copied)
+    lo, hi : sequences of C numbers
+
+    Notes
+    -----
+    The smallest and largest value of each channel, by ``np.minimum.reduce`` and
+    ``np.maximum.reduce`` over rows of whole pixels, in bands of rows on the worker
+    threads for a large array; both propagate NaN, which then fails the comparisons.
+
+    Examples
+    --------
+    >>> in_bounds(np.array([[0.5, -1]], np.float32), (0, -1), (1, 1))
+    True
+    >>> in_bounds(np.array([[0.5, np.nan]], np.float32), (0, -1), (1, 1))
+    False
+    """
+    c = values.shape[-1]
+    flat = values.reshape(-1)
+    row = c * 1024  # whole pixels a row
+    n = flat.size - flat.size % row
+    parts = [flat[n:].reshape(-1, c)]
+    if n:
+        rows = flat[:n].reshape(-1, row)
+        cuts = _workers.bands(len(rows), _workers.threads() if flat.size >= _FAST else 1)
+        parts += [rows[r0:r1] for r0, r1 in cuts]
+
+    def extremes(part):
+        if not len(part):
+            return None
+        return (np.minimum.reduce(part, axis=0).reshape(-1, c).min(axis=0),
+                np.maximum.reduce(part, axis=0).reshape(-1, c).max(axis=0))
+
+    found = [e for e in (_workers.pool().map(extremes, parts) if len(parts) > 2 else map(extremes, parts))
+             if e is not None]
+    if not found:  # no values
+        return True
+    low = np.minimum.reduce([e[0] for e in found])
+    high = np.maximum.reduce([e[1] for e in found])
+    return bool((low >= np.asarray(lo, np.float64)).all() and (high <= np.asarray(hi, np.float64)).all())
 
 
 def split_alpha(image):

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from ._color import linear_to_srgb, srgb_to_linear
-from ._dtype import as_float32, check_image, to_codes
+from ._dtype import all_finite, as_float32, check_image, in_bounds, to_codes
 from ._errors import ShapemapError
 from ._imageio import decode, encode_exr, encode_png, encode_tiff, file_info, read_file
 from ._io import atomic_path, atomic_write_bytes
@@ -55,13 +55,13 @@ class ShapeMap:
         if data.ndim != 3 or data.shape[2] not in (3, 4) or 0 in data.shape[:2]:
             raise ShapemapError(f"a shape map must be (H, W, 4) (x, y, d, c); got shape {data.shape}")
         if data.shape[2] == 3:
-            if not np.isfinite(data).all():
+            if not all_finite(data):
                 raise ShapemapError("the shape map contains NaN or infinite values")
             data = np.dstack([data, (data[:, :, 2] > 0).astype(np.float32)])
         if data.flags.c_contiguous and _in_range(data):
             out = data.view()  # in range already (so finite): a read-only view, no copy of a large map
         else:
-            if not np.isfinite(data).all():
+            if not all_finite(data):
                 raise ShapemapError("the shape map contains NaN or infinite values")
             out = np.empty(data.shape, np.float32)
             np.clip(data[:, :, :2], -1, 1, out=out[:, :, :2])
@@ -112,12 +112,8 @@ def as_shapemap(shape):
 
 
 def _in_range(data):
-    """x, y in [-1, 1] and d, c in [0, 1] everywhere (NaN is not), in one pass."""
-    h, w = data.shape[:2]
-    if h * w >= 2**31:
-        return False
-    inside = cv2.inRange(data, np.array([-1, -1, 0, 0], np.float64), np.array([1, 1, 1, 1], np.float64))
-    return cv2.countNonZero(inside) == h * w
+    """x, y in [-1, 1] and d, c in [0, 1] everywhere (NaN is not): each channel's extremes, in bands."""
+    return in_bounds(data, (-1, -1, 0, 0), (1, 1, 1, 1))
 
 
 def decode_shapemap(image, *, convention="opengl"):

@@ -126,8 +126,14 @@ class _Spare:
 _SPARE = _Spare()
 
 
+#: From this many pixels on, OpenCV (5.1) spreads one GaussianBlur over its own threads,
+#: faster than bands (a 1208x1408x3 level at σ 1: 3.0 against 3.9 ms); below, it runs
+#: on one core and the bands win (604x704x3 at σ 1.35: 1.75 against 2.08 ms).
+_OWN_THREADS = 1 << 20
+
+
 def _gaussian(image, sigma, border):
-    """cv2.GaussianBlur in row bands on the worker threads (OpenCV runs it on one core).
+    """cv2.GaussianBlur, in row bands on the worker threads where OpenCV would run it on one core.
 
     Each band is blurred with a halo of rows that covers the kernel and then
     cropped, so the result is bit for bit the one-call blur. Bands are at most
@@ -135,7 +141,7 @@ def _gaussian(image, sigma, border):
     """
     h = image.shape[0]
     n = _workers.threads()
-    if n == 1 or image.size < 1 << 19:
+    if n == 1 or image.size < 1 << 19 or h * image.shape[1] >= _OWN_THREADS:
         return cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
     halo = int(math.ceil(4 * sigma)) + 2
     n = max(n, h // max(512, 16 * halo))
