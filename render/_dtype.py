@@ -101,8 +101,8 @@ def all_finite(values):
     """Whether every value of a float32 array is finite (no NaN, no ±inf), like
     ``np.isfinite(values).all()`` but in about a third of its time at a frame's size.
 
-    OpenCV sums each channel of an (H, W, C ≤ 4) C-contiguous array in float64 on
-    its threads, in one pass, with no temporary. A NaN or infinite value makes its
+    OpenCV sums each channel of an (H, W, C ≤ 4) array whose rows are contiguous (a
+    crop of a frame, say) in float64 on its threads, in one pass, with no temporary. A NaN or infinite value makes its
     channel's sum NaN or infinite (IEEE addition), and finite float32 values, at most
     3.4e38 each, cannot overflow a float64 sum of fewer than 2^40 of them; so a
     finite sum means finite values. Where a sum is not finite, or the array is small
@@ -113,9 +113,9 @@ def all_finite(values):
     >>> all_finite(np.zeros((2, 2, 3), np.float32)), all_finite(np.array([0, np.nan], np.float32))
     (True, False)
     """
-    if (values.dtype == np.float32 and values.ndim == 3 and 1 <= values.shape[2] <= 4
-            and values.size >= _FAST and values.flags.c_contiguous and values.flags.aligned
-            and max(values.shape[:2]) < 2**31):
+    if (values.dtype == np.float32 and values.ndim == 3 and 1 <= values.shape[2] <= 4 and values.size >= _FAST
+            and values.strides[1:] == (4 * values.shape[2], 4) and values.strides[0] >= 4 * values[0].size
+            and values.flags.aligned and max(values.shape[:2]) < 2**31):  # rows OpenCV takes as they are
         if all(math.isfinite(s) for s in cv2.sumElems(values)):
             return True
     return bool(np.isfinite(values).all())

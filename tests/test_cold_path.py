@@ -65,9 +65,11 @@ def test_all_finite_of_views_and_other_layouts():
     rng = np.random.default_rng(0)
     image = rng.random((300, 280, 4), dtype=np.float32)
     image[7, 9, 1] = np.nan
-    for view in (image[:, ::2], image[::-1], np.asfortranarray(image), image[:, :, :3], image[..., 1:2]):
+    for view in (image[:, ::2], image[::-1], np.asfortranarray(image), image[:, :, :3], image[..., 1:2],
+                 image[5:, 8:], image[::2, 3:], image[:, :-5]):
         assert all_finite(view) == bool(np.isfinite(view).all())
     assert all_finite(image[100:]) and not all_finite(image[:, 9:10])
+    assert all_finite(image[:, 10:]) and not all_finite(image[:, 9:])  # a crop: rows OpenCV sums in place
     unaligned = np.frombuffer(b"\0" + np.ones((256, 256, 3), np.float32).tobytes(), np.float32, offset=1)
     assert all_finite(unaligned.reshape(256, 256, 3))
 
