@@ -24,7 +24,7 @@ from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, pa
 from ._pyramid import BlurPyramid
 from ._sample import EDGE_MODES
 from . import _blend as _modes  # blend modes (the name _blend is the linear mix below)
-from . import _workers
+from . import _compiled, _workers
 from . import _shading
 from . import _shadows
 from . import _snell
@@ -491,6 +491,11 @@ class Compositor:
         """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box (into `out`, if given)."""
         g = lay.fields
         refraction, reflection, f = self._lookups(lay, p)
+        plain = reflection is not None and p["reflection_blend"] == "normal" and not p["mirror"]
+        if plain and _compiled.AVAILABLE and refraction.shape[2] == 3:  # one pass for the whole mix
+            if out is None:
+                out = _workers.empty(refraction.shape)
+            return _compiled.mix_layer(reflection, refraction, f, g.c, bg[lay.box], out)
         if reflection is None:
             inside = refraction
         elif p["reflection_blend"] != "normal":

@@ -25,12 +25,13 @@ import weakref
 import cv2
 import numpy as np
 
-from . import _workers
+from . import _compiled, _workers
 from ._dtype import to_codes
 from ._sample import edge_mode, sample
 
 
 _UNIT = np.float32(1 / 65535)  # value of one step of the stored levels
+_FOLD_MODES = {cv2.BORDER_REPLICATE: 0, cv2.BORDER_REFLECT: 1, cv2.BORDER_WRAP: 2}
 
 
 def _to_codes(image, out):
@@ -408,6 +409,10 @@ class BlurPyramid:
         kmin, top = need
         if self._exact(sigma):
             return self._blurred_lookup(cols, rows, float(sigma))
+        s2max = sigma_of_level(_TOP) ** 2 if top == _TOP else math.inf
+        if _compiled.AVAILABLE and np.ndim(sigma) and self._storage() and self._atlas is not None:
+            win = self._ensure(self._reach(cols, rows), top, kmin)
+            return win.trilinear_compiled(cols, rows, sigma, s2max=s2max, small=kmin == 0, out=out)
         fc, fr = self._fold(cols, rows)
         win = self._ensure(_bounds(fc, fr), top, kmin)
         if np.ndim(sigma) == 0:
@@ -423,7 +428,7 @@ class BlurPyramid:
             return got.reshape(cols.shape + (-1,))
         s2 = cv2.multiply(sigma, sigma, dst=_workers.empty(sigma.shape))
         if top == _TOP:
-            np.minimum(s2, np.float32(sigma_of_level(_TOP) ** 2), out=s2)
+            np.minimum(s2, np.float32(s2max), out=s2)
         lo, frac = _levels_of_variance(s2, small=kmin == 0)
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
@@ -655,6 +660,26 @@ class _Window:
         else:
             out[...] = cv2.blendLinear(samples[1], samples[0], w1, w0)
         return out
+
+    def trilinear_compiled(self, cols, rows, sigma, *, s2max, small, out=None):
+        """:meth:`trilinear` from the unfolded positions and σ, with the passes around
+        the two remaps compiled (render/_compiled.py), into `out` if given. Variances
+        are clamped to `s2max`; `small` says some σ² may be below 1."""
+        pyr = self.pyr
+        atlas, channels = pyr._atlas, pyr._image.shape[2]
+        h, w = cols.shape
+        ac0, ar0, ac1, ar1, frac = _compiled.trilinear_maps(
+            [t[0] for t in self._tables()], cols, rows, sigma, s2max=s2max, small=small,
+            size=pyr._image.shape[:2], mode=_FOLD_MODES[pyr._border])
+        stored = atlas.shape[2]
+        src = atlas[:, :, 0] if stored == 1 else atlas
+        got = []
+        for ac, ar in ((ac0, ar0), (ac1, ar1)):
+            codes = _workers.empty((h, w, stored), np.uint16)
+            cv2.remap(src, ac, ar, cv2.INTER_LINEAR, dst=codes if stored > 1 else codes[:, :, 0],
+                      borderMode=cv2.BORDER_REPLICATE)
+            got.append(codes)
+        return _compiled.blend_levels(*got, frac, _workers.empty((h, w, channels)) if out is None else out)
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
         """Without an atlas: each level over the box of pixels using it."""

@@ -41,6 +41,15 @@ def bands(height, n=None):
     return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
+def run(work, cuts):
+    """`work(cut)` for each of `cuts` (from :func:`bands`) on the pool, the first in this thread."""
+    if len(cuts) > 1:
+        rest = [pool().submit(work, cut) for cut in cuts[1:]]
+    work(cuts[0])
+    for job in rest if len(cuts) > 1 else ():
+        job.result()
+
+
 class Recycler:
     """Hands out arrays, reusing those that nothing references any more.
 

@@ -45,6 +45,9 @@ REQUIREMENTS = {
                 "Chromium: " + _APT.format("chromium") + ", or set SHAPEMAPS_CHROMIUM to a Chromium binary"),
     "gl": (_has_gl, "Mesa's offscreen OpenGL (EGL): " + _APT.format("libegl1 libegl-mesa0 libgl1-mesa-dri")),
     "krita": (_has_krita, "Krita under Xvfb: " + _APT.format("krita xvfb xauth python3-pyqt5")),
+    "compiled": (lambda: __import__("shapemaps.render._compiled").render._compiled.AVAILABLE,
+                 "the renderer's compiled passes (setup.py): a C compiler and Python's headers "
+                 "(sudo apt-get install gcc python3-dev), then pip install -e . again"),
 }
 
 

@@ -1,0 +1,114 @@
+"""The renderer's compiled per-pixel passes (render/_kernels.c), in bands of rows.
+
+Each replaces a chain of OpenCV passes whose frame-sized temporaries cost more
+than their arithmetic. The extension is optional (setup.py): :data:`AVAILABLE`
+is False where it was not built, and the callers then take their OpenCV passes,
+which give the same values within 1e-6. Calls go through ctypes, which releases
+the GIL, so the bands run on the renderer's worker threads at once.
+"""
+
+import ctypes
+
+import numpy as np
+
+from . import _workers
+
+
+def _load():
+    try:
+        from . import _kernels
+    except ImportError:
+        return None
+    lib = ctypes.CDLL(_kernels.__file__)
+    p, i64, f32, i32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float, ctypes.c_int
+    lib.trilinear_maps.argtypes = [p, p, p] + [p, i64, i64] * 3 + [f32, i32, f32, f32, i32, i64, i64, i64] + [p] * 5
+    lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
+    lib.mix_layer.argtypes = [p, i64, i64] * 5 + [i64, i64, i64] + [p, i64, i64]
+    for fn in (lib.trilinear_maps, lib.blend_levels, lib.mix_layer):
+        fn.restype = None
+    return lib
+
+
+_LIB = _load()
+#: Whether the compiled passes are there (tests set it False to compare with the OpenCV passes).
+AVAILABLE = _LIB is not None
+
+
+def _view(a):
+    """Pointer, row stride and pixel stride (elements) of a float32 (h, w[, c]) array."""
+    assert a.dtype == np.float32 and (a.ndim == 2 or a.strides[2] == 4) and a.strides[0] % 4 == a.strides[1] % 4 == 0
+    return a.ctypes.data, a.strides[0] // 4, a.strides[1] // 4
+
+
+def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
+    """Both levels' atlas positions and the upper one's weight for each pixel.
+
+    Parameters
+    ----------
+    tables : (scale, bx, by), each 256 float32
+        Per level, atlas position = b + folded position · scale (_Window._tables).
+    cols, rows, sigma : (h, w) float32
+        Unfolded positions (image pixels) and blur σ.
+    s2max : float
+        The largest variance (the top level's); larger ones are clamped to it.
+    small : bool
+        Whether some σ² may be below 1 (then level 0 is blended towards level 1).
+    size : (int, int)
+        The image's (rows, cols), for folding.
+    mode : int
+        0 clamp, 1 reflect, 2 wrap.
+
+    Returns
+    -------
+    ac0, ar0, ac1, ar1, frac : (h, w) float32
+        Atlas columns and rows of the lower and the upper level, the upper's weight
+        (recycled arrays).
+    """
+    scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
+    h, w = cols.shape
+    outs = [_workers.empty((h, w)) for _ in range(5)]
+    views = [x for a in (cols, rows, sigma) for x in _view(a)]
+
+    def band(cut):
+        _LIB.trilinear_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, *views, min(s2max, 3e38), int(small), size[0], size[1], mode, cut[0], cut[1], w,
+                            *(o.ctypes.data for o in outs))
+
+    _workers.run(band, _workers.bands(h))
+    return outs
+
+
+def blend_levels(lower, upper, frac, out):
+    """out = ((1 − frac)·lower + frac·upper) / 65535 of two remapped uint16 levels.
+
+    `lower`, `upper`: (h, w, stored) uint16, contiguous; `frac`: (h, w) float32;
+    `out`: (h, w, channels ≤ stored) float32 (a view will do). Returns `out`.
+    """
+    h, w, stored = lower.shape
+    assert upper.shape == lower.shape and lower.flags.c_contiguous and upper.flags.c_contiguous
+    assert frac.flags.c_contiguous and out.shape[:2] == (h, w)
+    view = _view(out)
+
+    def band(cut):
+        _LIB.blend_levels(lower.ctypes.data, upper.ctypes.data, stored, out.shape[2], frac.ctypes.data,
+                          cut[0], cut[1], w, *view)
+
+    _workers.run(band, _workers.bands(h))
+    return out
+
+
+def mix_layer(reflection, refraction, f, c, base, out):
+    """out = c·(f·reflection + (1 − f)·refraction) + (1 − c)·base, and exactly base where c = 0.
+
+    Images (h, w, 3) and weights (h, w), float32, any strides (`out` may be a box of
+    a frame). Returns `out`.
+    """
+    h, w = c.shape
+    assert all(a.shape == (h, w, 3) for a in (reflection, refraction, base, out)) and f.shape == (h, w)
+    views = [x for a in (reflection, refraction, f, c, base) for x in _view(a)]
+    view = _view(out)
+
+    def band(cut):
+        _LIB.mix_layer(*views, cut[0], cut[1], w, *view)
+
+    _workers.run(band, _workers.bands(h))
+    return out

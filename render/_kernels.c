@@ -1,0 +1,169 @@
+/* The renderer's compiled per-pixel passes (loaded by render/_compiled.py).
+ *
+ * 1. The blur pyramid's per-pixel lookup around OpenCV's remap (render/_pyramid.py,
+ *    _Window.trilinear).
+ * A lookup with a per-pixel blur folds each position into the image by the edge
+ * mode, takes the blur's variance to a lower level and the upper one's weight,
+ * maps the position into both levels' places in the 16-bit atlas, remaps the atlas
+ * twice and blends the two results. Around the remaps that was a dozen OpenCV and
+ * NumPy passes over the coverage box (per level three LUTs and two products; two
+ * conversions to float and a blend), each writing a frame-sized temporary; here it
+ * is one pass before the remaps (`trilinear_maps`) and one after (`blend_levels`).
+ * The remaps stay OpenCV's: its SIMD gather beat a scalar one written here by three
+ * times (measured: 31 against 11 ms of CPU for two levels over a 0.94 MP box).
+ *
+ * 2. The layer's mix c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI (docs/format.md §4) in one
+ *    pass instead of two blends and a copy (render/_composite.py, _refract_reflect).
+ *
+ * Called through ctypes (which releases the GIL), a band of rows per call, so that
+ * the renderer's worker threads share the rows. The Python module at the end only
+ * lets setuptools build and install this file as an extension.
+ */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+enum { CLAMP = 0, REFLECT = 1, WRAP = 2 };
+
+/* numpy's float32 mod (the sign of the divisor), as _BlurPyramid._fold computes it */
+static inline float mod_f(float x, float n)
+{
+    float r = fmodf(x, n);
+    if (r != 0.0f && ((r < 0.0f) != (n < 0.0f)))
+        r += n;
+    return r;
+}
+
+/* A position brought into [0, n - 1] (clamp) or [-0.5, n - 0.5) (reflect, wrap), as
+ * _BlurPyramid._fold does for a whole array; positions already inside are kept. */
+static inline float fold(float x, float n, int mode)
+{
+    if (mode == CLAMP)
+        return x < 0.0f ? 0.0f : (x > n - 1.0f ? n - 1.0f : x);
+    if (x >= -0.5f && x < n - 0.5f)
+        return x;
+    if (mode == WRAP)
+        return mod_f(x + 0.5f, n) - 0.5f;
+    float t = mod_f(x + 0.5f, 2.0f * n); /* half-sample symmetric, period 2n */
+    return (t < 2.0f * n - t ? t : 2.0f * n - t) - 0.5f;
+}
+
+/* Rows [r0, r1) of the two levels' atlas positions and the upper one's weight.
+ *
+ * scale, bx, by: 256 entries per level (_Window._tables): atlas column = bx[k] +
+ * col·scale[k], row = by[k] + row·scale[k]. cols, rows, sigma: (h, w) float32, each with
+ * its row and column strides in elements. s2max: the largest
+ * variance (the top level's); small: whether σ² below 1 occurs. n_rows, n_cols: the
+ * image's size, for folding by `mode`. Outputs, (h, w) float32 with row stride w:
+ * ac0, ar0 (the lower level), ac1, ar1 (the upper), frac.
+ */
+void trilinear_maps(const float *scale, const float *bx, const float *by,
+                    const float *cols, int64_t cols_rs, int64_t cols_ps, const float *rows, int64_t rows_rs,
+                    int64_t rows_ps, const float *sigma, int64_t sigma_rs, int64_t sigma_ps, float s2max, int small,
+                    float n_rows, float n_cols, int mode, int64_t r0, int64_t r1, int64_t w,
+                    float *ac0, float *ar0, float *ac1, float *ar1, float *frac)
+{
+    for (int64_t r = r0; r < r1; r++) {
+        const float *cr = cols + r * cols_rs, *rr = rows + r * rows_rs, *sr = sigma + r * sigma_rs;
+        int64_t o = r * w;
+        for (int64_t i = 0; i < w; i++) {
+            float fc = fold(cr[i * cols_ps], n_cols, mode), fr = fold(rr[i * rows_ps], n_rows, mode);
+            float s = sr[i * sigma_ps];
+            float s2 = s * s;
+            if (s2 > s2max)
+                s2 = s2max;
+            /* σ² = m·2^E: lower level E, weight m − 1, read off the float's bits
+             * (_levels_of_variance: in double, rounded once to float) */
+            int32_t bits;
+            memcpy(&bits, &s2, sizeof bits);
+            float lam = (float)((double)bits * (1.0 / 8388608.0) - 126.0);
+            if (small) {
+                float low = s2 < 1.0f ? s2 : 1.0f;
+                lam = lam > low ? lam : low;
+            }
+            int k = (int)lam;
+            frac[o + i] = lam - (float)k;
+            ac0[o + i] = bx[k] + fc * scale[k];
+            ar0[o + i] = by[k] + fr * scale[k];
+            ac1[o + i] = bx[k + 1] + fc * scale[k + 1];
+            ar1[o + i] = by[k + 1] + fr * scale[k + 1];
+        }
+    }
+}
+
+/* Rows [r0, r1) of out = ((1 − frac)·lower + frac·upper) / 65535: the two remapped
+ * levels (h, w, stored) uint16, contiguous, blended into `channels` ≤ stored float32
+ * values per pixel (row and pixel strides of out in elements). */
+void blend_levels(const uint16_t *lower, const uint16_t *upper, int64_t stored, int channels,
+                  const float *frac, int64_t r0, int64_t r1, int64_t w, float *out, int64_t out_stride,
+                  int64_t out_ps)
+{
+    const float unit = 1.0f / 65535.0f;
+    for (int64_t r = r0; r < r1; r++) {
+        const uint16_t *a = lower + r * w * stored, *b = upper + r * w * stored;
+        const float *t = frac + r * w;
+        float *o = out + r * out_stride;
+        if (stored == 3 && channels == 3 && out_ps == 3) { /* constant counts: unrolled */
+            for (int64_t i = 0; i < w; i++) {
+                float u = t[i] * unit, l = unit - u;
+                for (int c = 0; c < 3; c++)
+                    o[3 * i + c] = l * (float)a[3 * i + c] + u * (float)b[3 * i + c];
+            }
+        } else if (stored == 4 && channels == 3 && out_ps == 3) {
+            for (int64_t i = 0; i < w; i++) {
+                float u = t[i] * unit, l = unit - u;
+                for (int c = 0; c < 3; c++)
+                    o[3 * i + c] = l * (float)a[4 * i + c] + u * (float)b[4 * i + c];
+            }
+        } else {
+            for (int64_t i = 0; i < w; i++) {
+                float u = t[i] * unit, l = unit - u;
+                for (int c = 0; c < channels; c++)
+                    o[out_ps * i + c] = l * (float)a[stored * i + c] + u * (float)b[stored * i + c];
+            }
+        }
+    }
+}
+
+/* Rows [r0, r1) of out = c·(f·E + (1 − f)·T) + (1 − c)·B, and exactly B where c ≤ 0.
+ * E, T, B, out: (h, w, 3) float32; f, c: (h, w) float32; each with its row and pixel
+ * strides in elements (views: a box of a frame, the RGB of an RGBA image). */
+void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64_t t_rs, int64_t t_ps,
+               const float *f, int64_t f_rs, int64_t f_ps, const float *c, int64_t c_rs, int64_t c_ps,
+               const float *B, int64_t b_rs, int64_t b_ps, int64_t r0, int64_t r1, int64_t w,
+               float *out, int64_t o_rs, int64_t o_ps)
+{
+    for (int64_t r = r0; r < r1; r++) {
+        const float *e = E + r * e_rs, *t = T + r * t_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
+        float *o = out + r * o_rs;
+        for (int64_t i = 0; i < w; i++) {
+            float cv = cr[i * c_ps], fv = fr[i * f_ps];
+            const float *ei = e + i * e_ps, *ti = t + i * t_ps, *bi = b + i * b_ps;
+            float *oi = o + i * o_ps;
+            if (cv <= 0.0f) {
+                oi[0] = bi[0];
+                oi[1] = bi[1];
+                oi[2] = bi[2];
+                continue;
+            }
+            for (int ch = 0; ch < 3; ch++) {
+                float inside = fv * ei[ch] + (1.0f - fv) * ti[ch];
+                oi[ch] = cv * inside + (1.0f - cv) * bi[ch];
+            }
+        }
+    }
+}
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_kernels",
+    "The renderer's compiled per-pixel passes; called through ctypes (render/_compiled.py).", -1, NULL,
+};
+
+PyMODINIT_FUNC PyInit__kernels(void)
+{
+    return PyModule_Create(&module);
+}

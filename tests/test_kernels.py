@@ -1,0 +1,120 @@
+"""The compiled passes (render/_kernels.c) against numpy, and the renderer with them
+against the renderer with its OpenCV passes (render/_compiled.py: AVAILABLE False).
+
+The two methods differ in float32 rounding only: the level blend is (1 − t)·a + t·b
+where OpenCV's blendLinear divides by the weights' sum, and a position is folded
+alone where NumPy folds a whole array. Measured at most 3.0e-7 apart at 1080p
+(benchmarks/bench_composite.py's inputs, every case) and 1.8e-7 here; bound 2e-6.
+"""
+
+import numpy as np
+import pytest
+
+import shapemaps.render as render
+from shapemaps.render import _compiled, _pyramid
+
+pytestmark = pytest.mark.compiled
+
+TWO_METHODS = 2e-6
+
+
+def smooth(rng, shape, lo, hi):
+    from scipy.ndimage import gaussian_filter
+
+    g = gaussian_filter(rng.random(shape), (4, 4) + (0,) * (len(shape) - 2), mode="wrap")
+    return (lo + (hi - lo) * (g - g.min()) / (g.max() - g.min())).astype(np.float32)
+
+
+def inputs(seed=0, h=48, w=56, H=60, W=72, bg_channels=3):
+    rng = np.random.default_rng(seed)
+    xy = smooth(rng, (h, w, 2), -0.95, 0.95)
+    d = smooth(rng, (h, w), 0.0, 1.0)
+    c = np.clip(smooth(rng, (h, w), -0.6, 1.6), 0, 1)  # zeros, ones and partial coverage
+    shape = np.dstack([xy, d, c]).astype(np.float32)
+    bg = smooth(rng, (H, W, bg_channels), 0.05, 0.95)
+    env = smooth(rng, (40, 64, 3), 0.05, 0.95)
+    fg = np.dstack([smooth(rng, (h, w, 3), 0, 1), smooth(rng, (h, w), -1, 1).clip(0, 1)])
+    return shape, bg, env, fg
+
+
+def both(monkeypatch, *args, **params):
+    """The composite with the compiled passes and with the OpenCV ones, cold and warm."""
+    got = render.composite(*args, **params)
+    comp = render.Compositor(*args)
+    comp.render(**params)
+    warm = comp.render(**params)
+    with monkeypatch.context() as m:
+        m.setattr(_compiled, "AVAILABLE", False)
+        other = render.composite(*args, **params)
+    return got, warm, other
+
+
+@pytest.mark.parametrize("edge", ["clamp", "reflect", "wrap"])
+@pytest.mark.parametrize("at", [(6, 8), (-20, 30)])  # inside; partly off the top-left
+def test_the_compiled_passes_give_the_opencv_passes_values(monkeypatch, edge, at):
+    shape, bg, env, fg = inputs()
+    params = dict(a=0.9, scale=1.0, at=at, edge=edge, adaptive_blur=0.4, translucency=0.5, gloss=2)
+    got, warm, other = both(monkeypatch, shape, bg, env, fg, **params)
+    assert np.abs(got - other).max() <= TWO_METHODS
+    np.testing.assert_array_equal(got, warm)  # cold and warm: the same passes
+    # the lookups really crossed the border and used several levels
+    sigma = 0.5 + 0.4 * 0.9 * 1.0 * 48 * shape[..., 2] * np.hypot(shape[..., 0], shape[..., 1])
+    assert sigma.max() > 8 and np.abs(got - bg[..., :3]).max() > 0.05
+
+
+def test_an_rgba_background_and_a_tiled_layer(monkeypatch):
+    shape, bg, env, fg = inputs(seed=3, bg_channels=4)  # the RGB of RGBA: pixel stride 4
+    params = dict(a=-0.8, tile=True, adaptive_blur=0.3, reflection="plane")
+    got, warm, other = both(monkeypatch, shape, bg, env, None, **params)
+    assert np.abs(got - other).max() <= TWO_METHODS
+    np.testing.assert_array_equal(got, warm)
+
+
+def test_trilinear_maps_are_the_levels_and_positions_of_numpy():
+    rng = np.random.default_rng(1)
+    h, w, n_rows, n_cols = 7, 9, 20, 30
+    cols = rng.uniform(-40, 70, (h, w)).astype(np.float32)
+    rows = rng.uniform(-25, 45, (h, w)).astype(np.float32)
+    sigma = rng.uniform(0, 6, (h, w)).astype(np.float32)
+    sigma[0, :3] = (0, 1, 2 ** 0.5)  # on levels
+    tables = [rng.uniform(0.1, 3, 256).astype(np.float32) for _ in range(3)]
+    for mode, fold in enumerate((lambda x, n: np.clip(x, 0, n - 1),
+                                 lambda x, n: (lambda t: np.minimum(t, 2 * n - t))(np.mod(x + 0.5, 2 * n)) - 0.5,
+                                 lambda x, n: np.mod(x + 0.5, n) - 0.5)):
+        ac0, ar0, ac1, ar1, frac = _compiled.trilinear_maps(tables, cols, rows, sigma, s2max=16.0, small=True,
+                                                            size=(n_rows, n_cols), mode=mode)
+        lam = _pyramid.level_of_sigma(np.minimum(sigma, 4.0))  # variance clamped to 16
+        lo = np.rint(lam - frac).astype(int)  # σ = √2 in float32 may be level 1 at weight 1 - 1e-7
+        np.testing.assert_allclose(lo + frac, lam, atol=2e-6)
+        assert (frac >= 0).all() and (frac < 1).all()
+        inside = (cols >= -0.5) & (cols < n_cols - 0.5) if mode else np.ones(cols.shape, bool)
+        fc = np.where(inside, cols, fold(cols, n_cols)) if mode else fold(cols, n_cols)
+        fr = np.where((rows >= -0.5) & (rows < n_rows - 0.5), rows, fold(rows, n_rows)) if mode else fold(rows, n_rows)
+        scale, bx, by = tables
+        np.testing.assert_allclose(ac0, bx[lo] + fc * scale[lo], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(ar0, by[lo] + fr * scale[lo], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(ac1, bx[lo + 1] + fc * scale[lo + 1], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(ar1, by[lo + 1] + fr * scale[lo + 1], rtol=1e-6, atol=1e-5)
+        assert 0 <= fc.min() + 0.5 and fc.max() < n_cols  # folded into the image
+
+
+def test_blend_levels_and_mix_layer_are_their_formulas():
+    rng = np.random.default_rng(2)
+    h, w = 5, 6
+    lower, upper = (rng.integers(0, 65536, (h, w, 4)).astype(np.uint16) for _ in range(2))
+    frac = rng.random((h, w)).astype(np.float32)
+    frame = np.zeros((h + 2, w + 3, 3), np.float32)
+    out = _compiled.blend_levels(lower, upper, frac, frame[1:-1, 2:-1])  # a box of a frame
+    want = ((1 - frac[..., None]) * lower[..., :3] + frac[..., None] * upper[..., :3]) / 65535
+    np.testing.assert_allclose(out, want, rtol=1e-6, atol=1e-7)
+    assert not frame[0].any() and not frame[:, :2].any()  # nothing written outside the box
+
+    E, T = rng.random((h, w, 3), np.float32), rng.random((h, w, 3), np.float32)
+    B = rng.random((h, w, 4), np.float32)[..., :3]  # a view: pixel stride 4
+    f, c = rng.random((h, w), np.float32), rng.random((h, w), np.float32)
+    c[0, 0], c[1, 1] = 0, 1
+    out = _compiled.mix_layer(E, T, f, c, B, np.empty((h, w, 3), np.float32))
+    want = c[..., None] * (f[..., None] * E + (1 - f[..., None]) * T) + (1 - c[..., None]) * B
+    np.testing.assert_allclose(out, want, rtol=1e-6, atol=1e-7)
+    assert (out[0, 0] == B[0, 0]).all()  # c = 0: exactly the background
+    np.testing.assert_allclose(out[1, 1], f[1, 1] * E[1, 1] + (1 - f[1, 1]) * T[1, 1], rtol=1e-7)
