@@ -23,7 +23,8 @@ def _load():
     p, i64, f32, i32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float, ctypes.c_int
     lib.trilinear_maps.argtypes = [p, p, p] + [p, i64, i64] * 3 + [f32, i32, f32, f32, i32, i64, i64, i64] + [p] * 5
     lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
-    lib.mix_layer.argtypes = [p, i64, i64] * 5 + [i64, i64, i64] + [p, i64, i64]
+    lib.mix_layer.argtypes = ([p, i64, i64] * 4 + [f32, f32] + [p, i64, i64] * 4 + [f32] + [i64] * 4 + [i32]
+                              + [i64] * 3 + [p, i64, i64])
     for fn in (lib.trilinear_maps, lib.blend_levels, lib.mix_layer):
         fn.restype = None
     return lib
@@ -96,19 +97,44 @@ def blend_levels(lower, upper, frac, out):
     return out
 
 
-def mix_layer(reflection, refraction, f, c, base, out):
-    """out = c·(f·reflection + (1 − f)·refraction) + (1 − c)·base, and exactly base where c = 0.
+def _maybe(a):
+    return (0, 0, 0) if a is None else _view(a)
 
-    Images (h, w, 3) and weights (h, w), float32, any strides (`out` may be a box of
-    a frame). Returns `out`.
+
+def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, foreground=None, clip=False):
+    """The layer over its coverage box, into `out` (docs/format.md §4).
+
+    ``out = α·FI + (1 − α)·(c·(f·reflection + (1 − f)·refraction) + (1 − c)·base)``, exactly
+    the base where c = 0 and α = 0, then clipped to [0, 1] if `clip`.
+
+    Parameters
+    ----------
+    reflection, refraction, base : (h, w, 3) float32
+    f : (h, w) float32
+        Fresnel's weight; with ``fresnel_ends = (f2, w1, w2)`` it is ``w1·f + w2·f2``.
+    c : (h, w) float32
+    out : (h, w, 3) float32
+        Any strides: a box of a frame.
+    foreground : (FI, A, alpha_g, (r0, r1, c0, c1)), optional
+        The foreground's colour (h', w', 3) and alpha (h', w') over rows r0:r1 and
+        columns c0:c1 of the box; α = alpha_g·A.
+
+    Returns
+    -------
+    out
     """
     h, w = c.shape
     assert all(a.shape == (h, w, 3) for a in (reflection, refraction, base, out)) and f.shape == (h, w)
-    views = [x for a in (reflection, refraction, f, c, base) for x in _view(a)]
+    f2, w1, w2 = fresnel_ends if fresnel_ends is not None else (None, 1.0, 0.0)
+    fg, alpha, alpha_g, (r0, r1, c0, c1) = foreground if foreground is not None else (None, None, 0.0, (0, 0, 0, 0))
+    assert fg is None or (fg.shape == (r1 - r0, c1 - c0, 3) and alpha.shape == fg.shape[:2]
+                          and 0 <= r0 <= r1 <= h and 0 <= c0 <= c1 <= w)
+    args = [*_view(reflection), *_view(refraction), *_view(f), *_maybe(f2), w1, w2, *_view(c), *_view(base),
+            *_maybe(fg), *_maybe(alpha), alpha_g, r0, r1, c0, c1, int(clip)]
     view = _view(out)
 
     def band(cut):
-        _LIB.mix_layer(*views, cut[0], cut[1], w, *view)
+        _LIB.mix_layer(*args, cut[0], cut[1], w, *view)
 
     _workers.run(band, _workers.bands(h))
     return out

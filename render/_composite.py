@@ -346,28 +346,38 @@ class Compositor:
             else:
                 cv2.multiply(out, darken, dst=out)
         work = bg[region].copy() if linear else out[region]  # sRGB: composite in the output, in place
+        # written straight into the output with nothing after it, the layer's mix also
+        # paints the foreground and clips (one pass where it is compiled)
+        last = direct and p["blend"] == "normal"
+        foreground = None
+        if fg_box is not None:
+            foreground = (*self._foreground_layer(lay, p, fg_box), lay.within(fg_box, region))
         if direct:
-            self._refract_reflect(lay, p, bg, out=work)
+            self._refract_reflect(lay, p, bg, out=work, foreground=foreground if last else None, clip=last)
         elif lay.box is not None:
             work[lay.within(lay.box, region)] = self._refract_reflect(lay, p, bg)
-        if fg_box is not None:
-            fg, fg_alpha = self._foreground_layer(lay, p, fg_box)
-            sub = lay.within(fg_box, region)
-            if self.dark is None and fg_alpha.size <= _KEPT_WEIGHTS:  # a foreground's α stays for the layout
-                # (a painting's follows the lights; at 8K the memory counts more)
-                weights = self._cached("foreground-weights", (p["at"], p["tile"], p["linear"], p["alpha_g"]),
-                                       lambda: _blend_weights(fg_alpha * np.float32(p["alpha_g"]), kept=True))
-            else:
-                weights = _blend_weights(fg_alpha * np.float32(p["alpha_g"]))
-            work[sub] = _blend(fg, work[sub], None, weights=weights)
+        if foreground is not None and not last:
+            self._paint_foreground(work, foreground, p)
         if p["blend"] != "normal":  # a blend mode: the layer's result meets what lies behind it (render/_blend.py)
             _modes.blend_layer(self, lay, p, region, fg_box, work, bg[region])
         if linear:
             work = linear_to_srgb(work)
-        _clip_unit(work)
+        if not last:
+            _clip_unit(work)
         if linear:
             out[region] = work
         return out
+
+    def _paint_foreground(self, work, foreground, p):
+        """work[box] = α·FI + (1 − α)·work[box], α = α_G·α_FI, for `foreground` = (FI, α_FI, box)."""
+        fg, fg_alpha, sub = foreground
+        if self.dark is None and fg_alpha.size <= _KEPT_WEIGHTS:  # a foreground's α stays for the layout
+            # (a painting's follows the lights; at 8K the memory counts more)
+            weights = self._cached("foreground-weights", (p["at"], p["tile"], p["linear"], p["alpha_g"]),
+                                   lambda: _blend_weights(fg_alpha * np.float32(p["alpha_g"]), kept=True))
+        else:
+            weights = _blend_weights(fg_alpha * np.float32(p["alpha_g"]))
+        work[sub] = _blend(fg, work[sub], None, weights=weights)
 
     def _foreground_layer(self, lay, p, fg_box):
         """FI and α_FI under `fg_box`: the foreground, or the shaded painting S (docs/format.md §8)."""
@@ -449,19 +459,25 @@ class Compositor:
         out[lay.box] = np.clip(shading.T[sub] * inputs.c[sub][:, :, None], 0, 1)
         return out
 
-    def _lookups(self, lay, p):
-        """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection."""
+    def _lookups(self, lay, p, *, fresnel_parts=False):
+        """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection.
+
+        With `fresnel_parts`, f is (f, ends) as :meth:`_fresnel` gives it with `parts`.
+        """
         if p["optics"] == "snell":
-            return snell_lookups(self, lay, p)
+            refraction, reflection, f = snell_lookups(self, lay, p)
+            return refraction, reflection, (f, None) if fresnel_parts else f
         refraction = self._cached("refraction", (p["at"], p["tile"], p["a"], p["scale"], p["translucency"],
                                                  p["adaptive_blur"], p["edge"], p["linear"], p["tint"], p["density"]),
                                   lambda: self._refraction(lay, p))
         g = lay.fields
         if p["no_reflection"]:
-            return refraction, None, None
+            return refraction, None, (None, None) if fresnel_parts else None
         reflection = self._reflection(lay, p)
-        f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p)
-        return refraction, reflection, f
+        if p["mirror"]:
+            f = np.ones(g.c.shape, np.float32)
+            return refraction, reflection, (f, None) if fresnel_parts else f
+        return refraction, reflection, self._fresnel(lay, p, parts=fresnel_parts)
 
     def _refraction(self, lay, p):
         """BI(T) over the coverage box (artistic mode); cached, so a light drag does not redo it."""
@@ -487,15 +503,35 @@ class Compositor:
                                 lambda: lay.transmittance(p["tint"], p["density"]))
         return refraction * transmit
 
-    def _refract_reflect(self, lay, p, bg, out=None):
-        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box (into `out`, if given)."""
+    def _refract_reflect(self, lay, p, bg, out=None, *, foreground=None, clip=False):
+        """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box (into `out`, if given).
+
+        `foreground` (FI, α_FI, its box within the coverage box) is then painted over
+        it, and the result clipped to [0, 1] if `clip`: render's last steps, which need
+        `out`.
+        """
         g = lay.fields
-        refraction, reflection, f = self._lookups(lay, p)
-        plain = reflection is not None and p["reflection_blend"] == "normal" and not p["mirror"]
-        if plain and _compiled.AVAILABLE and refraction.shape[2] == 3:  # one pass for the whole mix
-            if out is None:
-                out = _workers.empty(refraction.shape)
-            return _compiled.mix_layer(reflection, refraction, f, g.c, bg[lay.box], out)
+        refraction, reflection, (f, ends) = self._lookups(lay, p, fresnel_parts=True)
+        if _compiled.AVAILABLE and reflection is not None and p["reflection_blend"] == "normal" and not p["mirror"]:
+            fg = None
+            if foreground is not None:  # (one pass for all of it)
+                rgb, alpha, sub = foreground
+                fg = (rgb, alpha, float(p["alpha_g"]), (sub[0].start, sub[0].stop, sub[1].start, sub[1].stop))
+            return _compiled.mix_layer(reflection, refraction, f, g.c, bg[lay.box],
+                                       _workers.empty(refraction.shape) if out is None else out,
+                                       fresnel_ends=ends, foreground=fg, clip=clip)
+        if ends is not None:
+            f = cv2.addWeighted(f, ends[1], ends[0], ends[2], 0.0)
+        result = self._mix(lay, p, bg, refraction, reflection, f, out)
+        if foreground is not None:
+            self._paint_foreground(out, foreground, p)
+        if clip:
+            _clip_unit(out)
+        return result if out is None else out
+
+    def _mix(self, lay, p, bg, refraction, reflection, f, out):
+        """:meth:`_refract_reflect`'s mix with OpenCV's passes."""
+        g = lay.fields
         if reflection is None:
             inside = refraction
         elif p["reflection_blend"] != "normal":
@@ -507,6 +543,7 @@ class Compositor:
         if g.fully_covered:
             if out is not None:
                 np.copyto(out, inside)
+                return out
             return inside
         base = bg[lay.box]
         if not hasattr(g, "weights"):  # the coverage stays for the layout: its weights too (not at 8K: memory)
@@ -570,18 +607,23 @@ class Compositor:
         passes.update(_shadows.shadow_passes(self, lay, p, (H, W)))
         return passes
 
-    def _fresnel(self, lay, p):
+    def _fresnel(self, lay, p, *, parts=False):
+        """Fresnel's weight f over the coverage box; with `parts`, (f₀, ends): f = f₀ where
+        ends is None, else ``w₀·f₀ + w₁·f₁`` for ends = (f₁, w₀, w₁), left for the mix to add."""
         key = (p["at"], p["tile"], p["fresnel_t"], p["w"])
         t_code = self._cached("fresnel-t", key, lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
         a = p["a"]
         first = self._cached("fresnel-a", key, lambda: a) == a  # no drag on a yet
         if abs(a) > 1 or first:  # beyond the two curves the blend is clipped: through the blended curve
-            return np.take(fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code)
+            f = np.take(fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code)
+            return (f, None) if parts else f
         # f = ((1 − a)/2)·f₋(t) + ((1 + a)/2)·f₊(t) (render/_fresnel.py): during a drag on a, f₋ and
         # f₊ looked up once, so that each render costs one pass, not a gather from a 64K table
         curves = tuple(np.asarray(p[k], np.float64).tobytes() for k in ("fresnel_lo", "fresnel_hi"))
         ends = self._cached("fresnel-ends", key + curves, lambda: [
             np.take(fresnel_lut(end, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code) for end in (-1.0, 1.0)])
+        if parts:
+            return ends[0], (ends[1], (1 - a) / 2, (1 + a) / 2)
         return cv2.addWeighted(ends[0], (1 - a) / 2, ends[1], (1 + a) / 2, 0.0)
 
     def _reflection(self, lay, p):

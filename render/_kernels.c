@@ -129,31 +129,51 @@ void blend_levels(const uint16_t *lower, const uint16_t *upper, int64_t stored, 
     }
 }
 
-/* Rows [r0, r1) of out = c·(f·E + (1 − f)·T) + (1 − c)·B, and exactly B where c ≤ 0.
- * E, T, B, out: (h, w, 3) float32; f, c: (h, w) float32; each with its row and pixel
- * strides in elements (views: a box of a frame, the RGB of an RGBA image). */
+/* Rows [r0, r1) of the layer over its coverage box (docs/format.md §4):
+ *
+ *     v = c·(f·E + (1 − f)·T) + (1 − c)·B    (exactly B where c ≤ 0)
+ *     out = α·FG + (1 − α)·v                 (α = alpha_g·A, only inside the foreground's box)
+ *
+ * then clipped to [0, 1] if `clip`. E, T, B, FG, out: (h, w, 3) float32; f, f2, c, A:
+ * (h, w) float32; each with its row and pixel strides in elements (views: a box of a
+ * frame, the RGB of an RGBA image). f = wf·f + wf2·f2 where f2 is given (Fresnel's
+ * weight during a drag on a: two curves' values, render/_composite.py _fresnel). FG and A
+ * (or NULL) cover the rows [fr0, fr1) and columns [fc0, fc1) of the box, from their
+ * first element.
+ */
 void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64_t t_rs, int64_t t_ps,
-               const float *f, int64_t f_rs, int64_t f_ps, const float *c, int64_t c_rs, int64_t c_ps,
-               const float *B, int64_t b_rs, int64_t b_ps, int64_t r0, int64_t r1, int64_t w,
-               float *out, int64_t o_rs, int64_t o_ps)
+               const float *f, int64_t f_rs, int64_t f_ps, const float *f2, int64_t f2_rs, int64_t f2_ps,
+               float wf, float wf2, const float *c, int64_t c_rs, int64_t c_ps,
+               const float *B, int64_t b_rs, int64_t b_ps,
+               const float *FG, int64_t g_rs, int64_t g_ps, const float *A, int64_t a_rs, int64_t a_ps,
+               float alpha_g, int64_t fr0, int64_t fr1, int64_t fc0, int64_t fc1, int clip,
+               int64_t r0, int64_t r1, int64_t w, float *out, int64_t o_rs, int64_t o_ps)
 {
     for (int64_t r = r0; r < r1; r++) {
         const float *e = E + r * e_rs, *t = T + r * t_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
+        const float *f2r = f2 ? f2 + r * f2_rs : NULL;
+        int painted = FG && r >= fr0 && r < fr1;
+        const float *g = painted ? FG + (r - fr0) * g_rs : NULL, *ar = painted ? A + (r - fr0) * a_rs : NULL;
         float *o = out + r * o_rs;
         for (int64_t i = 0; i < w; i++) {
-            float cv = cr[i * c_ps], fv = fr[i * f_ps];
-            const float *ei = e + i * e_ps, *ti = t + i * t_ps, *bi = b + i * b_ps;
+            float cv = cr[i * c_ps];
+            const float *bi = b + i * b_ps;
+            float v[3] = {bi[0], bi[1], bi[2]};
+            if (cv > 0.0f) {
+                float fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
+                const float *ei = e + i * e_ps, *ti = t + i * t_ps;
+                for (int ch = 0; ch < 3; ch++)
+                    v[ch] = cv * (fv * ei[ch] + (1.0f - fv) * ti[ch]) + (1.0f - cv) * v[ch];
+            }
+            if (painted && i >= fc0 && i < fc1) {
+                float av = alpha_g * ar[(i - fc0) * a_ps];
+                const float *gi = g + (i - fc0) * g_ps;
+                for (int ch = 0; ch < 3; ch++)
+                    v[ch] = av * gi[ch] + (1.0f - av) * v[ch];
+            }
             float *oi = o + i * o_ps;
-            if (cv <= 0.0f) {
-                oi[0] = bi[0];
-                oi[1] = bi[1];
-                oi[2] = bi[2];
-                continue;
-            }
-            for (int ch = 0; ch < 3; ch++) {
-                float inside = fv * ei[ch] + (1.0f - fv) * ti[ch];
-                oi[ch] = cv * inside + (1.0f - cv) * bi[ch];
-            }
+            for (int ch = 0; ch < 3; ch++)
+                oi[ch] = clip ? (v[ch] > 0.0f ? (v[ch] < 1.0f ? v[ch] : 1.0f) : 0.0f) : v[ch];
         }
     }
 }
