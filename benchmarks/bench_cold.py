@@ -2,6 +2,7 @@
 
     python benchmarks/bench_cold.py --against /tmp/old            # CHECKOUT: git archive main | tar -x -C /tmp/old
     python benchmarks/bench_cold.py --repeat 31                   # this checkout alone
+    python benchmarks/bench_cold.py --gaussians --repeat 31       # one GaussianBlur against bands, per size
 
 A cold :func:`render.composite` first checks its inputs, lays the layer out and
 copies the background outside the layer's box; only then does it blur and look
@@ -30,6 +31,7 @@ import cv2
 import numpy as np
 
 import shapemaps.render as render
+from _timing import interleaved
 from bench_composite import CASES, load_checkout, make_inputs
 
 #: Level sizes and σ of the background pyramid's blurs in a cold 1080p
@@ -70,6 +72,25 @@ def stages(r, sm, bg, env, fg, blur_inputs):
     }
 
 
+def gaussians(repeat):
+    """One cv2.GaussianBlur against bands of rows on the worker threads, per level size, interleaved."""
+    from shapemaps.render import _pyramid
+
+    print(f"_gaussian at the pyramid's level sizes: one call against bands, interleaved; ms wall (CPU), "
+          f"medians of {repeat}; the renderer takes bands below {_pyramid._OWN_THREADS} pixels")
+    rng = np.random.default_rng(0)
+    for shape, s in sorted(set(GAUSSIANS)) + [((536, 792, 3), 3.0)]:
+        image = rng.random(shape, np.float32)
+        border = cv2.BORDER_REPLICATE
+        fns = {"one call": lambda: _pyramid._gaussian(image, s, border, bands=False),
+               "bands": lambda: _pyramid._gaussian(image, s, border, bands=True)}
+        assert np.array_equal(fns["one call"](), fns["bands"]()), (shape, s)
+        l0 = os.getloadavg()[0]
+        times = interleaved(fns, repeat, scale=1e3)
+        print(f"  {str(shape):<15} σ {s:<6.4g} " + "  ".join(f"{k} {w:6.2f} ({c:6.2f})" for k, (w, c) in times.items())
+              + f"  same: yes  load {l0:.1f}-{os.getloadavg()[0]:.1f}", flush=True)
+
+
 def same(a, b):
     if isinstance(a, (list, tuple)):
         return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
@@ -88,7 +109,12 @@ def main(argv=None):
     ap.add_argument("--against", metavar="CHECKOUT", help="also time this other checkout, interleaved")
     ap.add_argument("--repeat", type=int, default=21)
     ap.add_argument("--stages", nargs="+", help="only these stages (default: all)")
+    ap.add_argument("--gaussians", action="store_true",
+                    help="instead: one GaussianBlur against bands at each level size (this checkout)")
     args = ap.parse_args(argv)
+    if args.gaussians:
+        gaussians(args.repeat)
+        return 0
     sm, bg, env, fg = make_inputs(1080, 1920)
     rng = np.random.default_rng(0)
     blur_inputs = [(rng.random(shape, np.float32), s) for shape, s in GAUSSIANS]

@@ -133,16 +133,19 @@ _SPARE = _Spare()
 _OWN_THREADS = 1 << 20
 
 
-def _gaussian(image, sigma, border):
+def _gaussian(image, sigma, border, *, bands=None):
     """cv2.GaussianBlur, in row bands on the worker threads where OpenCV would run it on one core.
 
     Each band is blurred with a halo of rows that covers the kernel and then
     cropped, so the result is bit for bit the one-call blur. Bands are at most
     about 512 rows, so that the bands' own copies stay small beside the image.
+    `bands` True or False forces the choice (benchmarks/bench_cold.py compares them).
     """
     h = image.shape[0]
     n = _workers.threads()
-    if n == 1 or image.size < 1 << 19 or h * image.shape[1] >= _OWN_THREADS:
+    if bands is None:
+        bands = image.size >= 1 << 19 and h * image.shape[1] < _OWN_THREADS
+    if n == 1 or not bands:
         return cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
     halo = int(math.ceil(4 * sigma)) + 2
     n = max(n, h // max(512, 16 * halo))

@@ -165,6 +165,16 @@ def test_banded_gaussian_is_the_one_call_blur(shape, sigma, border):
     image = np.random.default_rng(3).random(shape, dtype=np.float32)
     one = cv2.GaussianBlur(image, (0, 0), sigma, borderType=border)
     assert np.array_equal(_pyramid._gaussian(image, sigma, border), one)
+    assert np.array_equal(_pyramid._gaussian(image, sigma, border, bands=True), one)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 2.0])
+def test_bands_of_a_level_opencv_blurs_on_its_threads_are_its_blur(sigma):
+    # from 2^20 pixels the one call is OpenCV's own threaded blur: bands of it must match it too
+    image = np.random.default_rng(6).random((1024, 1030, 3), dtype=np.float32)
+    one = _pyramid._gaussian(image, sigma, cv2.BORDER_REPLICATE)
+    assert np.array_equal(one, cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE))
+    assert np.array_equal(_pyramid._gaussian(image, sigma, cv2.BORDER_REPLICATE, bands=True), one)
 
 
 @pytest.mark.parametrize("tile", [False, True])
