@@ -655,12 +655,14 @@ class Compositor:
     def _lookup_environment(self, lay, p):
         he, we = self.environment.shape[:2]
         cx, cy = p["env_center"]
-        if p["reflection"] == "sphere":
-            ucol, vrow = lay.sphere_uv()
+        if p["reflection"] == "sphere":  # u = 0.5·x + 0.5, v = 0.5·y + 0.5: one pass each
+            g = lay.fields
+            cols = _affine(g.x, 0.5 * we, (0.5 + cx) * we - 0.5)
+            rows = _affine(g.y, -0.5 * he, (0.5 - cy) * he - 0.5)
         else:
             ucol, vrow = lay.plane_uv(p["w"], p["env_distance"])
-        cols = (ucol + np.float32(cx)) * np.float32(we) - np.float32(0.5)
-        rows = (np.float32(1 - cy) - vrow) * np.float32(he) - np.float32(0.5)
+            cols = (ucol + np.float32(cx)) * np.float32(we) - np.float32(0.5)
+            rows = (np.float32(1 - cy) - vrow) * np.float32(he) - np.float32(0.5)
         gloss = p["gloss"]
         if np.ndim(gloss) == 2:
             gloss = lay.crop_box(gloss)
@@ -735,6 +737,13 @@ def _blend(top, bottom, weight, out=None, *, weights=None):
         return result
     out[...] = result
     return out
+
+
+def _affine(x, scale, offset):
+    """scale·x + offset for a float32 (h, w) array, in one pass (recycled)."""
+    if x.size <= 4:  # OpenCV would take so small an array for a scalar
+        return (x * np.float32(scale) + np.float32(offset)).astype(np.float32)
+    return cv2.addWeighted(x, scale, x, 0.0, offset, dst=_workers.empty(x.shape), dtype=cv2.CV_32F)
 
 
 def _clip_unit(image):
@@ -939,11 +948,6 @@ class _Layout:
         """tint^(d·density) over the box, (h, w, 3) float32 (Beer–Lambert absorption)."""
         log_tint = np.log(np.asarray(tint, np.float32)) * np.float32(density)
         return np.exp(self.fields.d[:, :, None] * log_tint[None, None, :]).astype(np.float32)
-
-    def sphere_uv(self):
-        """R of sphere mode without the centre offset: (0.5x + 0.5, 0.5y + 0.5)."""
-        g = self.fields
-        return 0.5 * g.x + np.float32(0.5), 0.5 * g.y + np.float32(0.5)
 
     def plane_uv(self, w, distance):
         """Where the reflected eye ray meets the environment plane, in layer (u, v)."""

@@ -266,6 +266,7 @@ class BlurPyramid:
         self._built = None  # the _Window built so far
         self._lookups = 0
         self._blurred = {}  # σ -> the image blurred exactly (_blurred_lookup), the last two
+        self._sharp_rgba = None  # the image as RGBA (_sharp_lookup)
 
     def _storage(self, channels=None):
         """The levels' storage, laid out for the whole image. np.zeros maps pages on
@@ -408,7 +409,7 @@ class BlurPyramid:
     def _lookup(self, cols, rows, sigma, out=None):
         need = _levels_needed(sigma)
         if need is None:  # σ = 0: the image itself
-            return sample(self._image, cols, rows, edge=self.edge)
+            return self._sharp_lookup(cols, rows)
         kmin, top = need
         if self._exact(sigma):
             return self._blurred_lookup(cols, rows, float(sigma))
@@ -436,6 +437,19 @@ class BlurPyramid:
         if self._atlas is None:
             return win.sample_by_level(lo, frac, top, cols, rows, fc, fr)
         return win.trilinear(lo, frac, fc, fr, out)
+
+    def _sharp_lookup(self, cols, rows):
+        """The image itself at (cols, rows). An RGB image of at most half as many pixels as
+        the lookups (an environment) is looked up as RGBA, made once: OpenCV's remap of
+        four float channels takes half the time of three, same values."""
+        image = self._image
+        h, w = image.shape[:2]
+        if image.shape[2] != 3 or 2 * h * w > cols.size:
+            return sample(image, cols, rows, edge=self.edge)
+        if self._sharp_rgba is None:
+            self._sharp_rgba = cv2.cvtColor(image, cv2.COLOR_RGB2RGBA)
+        got = sample(self._sharp_rgba, cols, rows, edge=self.edge)
+        return cv2.cvtColor(got, cv2.COLOR_RGBA2RGB, dst=_workers.empty(cols.shape + (3,)))
 
     def _exact(self, sigma):
         """Whether lookups with blur `sigma` go to the exactly blurred image (:meth:`_blurred_lookup`)."""
