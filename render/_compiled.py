@@ -22,10 +22,12 @@ def _load():
     lib = ctypes.CDLL(_kernels.__file__)
     p, i64, f32, i32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float, ctypes.c_int
     lib.trilinear_maps.argtypes = [p, p, p] + [p, i64, i64] * 3 + [f32, i32, f32, f32, i32, i64, i64, i64] + [p] * 5
+    lib.moved_maps.argtypes = ([p, p, p] + [p, i64, i64] * 5 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
+                               + [p] * 6)
     lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
     lib.mix_layer.argtypes = ([p, i64, i64] * 4 + [f32, f32] + [p, i64, i64] * 4 + [f32] + [i64] * 4 + [i32]
                               + [i64] * 3 + [p, i64, i64])
-    for fn in (lib.trilinear_maps, lib.blend_levels, lib.mix_layer):
+    for fn in (lib.trilinear_maps, lib.moved_maps, lib.blend_levels, lib.mix_layer):
         fn.restype = None
     return lib
 
@@ -76,6 +78,33 @@ def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
 
     _workers.run(band, _workers.bands(h))
     return outs
+
+
+def moved_maps(tables, cols, rows, dcols, drows, field, *, move, blur, s2max, small, size, mode):
+    """:func:`trilinear_maps` at (cols + move[0]·dcols, rows + move[1]·drows) with blur
+    σ = blur[0] + blur[1]·field, without those as arrays; also their folded bounds.
+
+    Returns
+    -------
+    ac0, ar0, ac1, ar1, frac : (h, w) float32
+    bounds : (rmin, rmax, cmin, cmax)
+        Of the folded positions.
+    """
+    scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
+    h, w = cols.shape
+    outs = [_workers.empty((h, w)) for _ in range(5)]
+    views = [x for a in (cols, rows, dcols, drows, field) for x in _view(a)]
+    cuts = _workers.bands(h)
+    bounds = np.empty((len(cuts), 4), np.float32)
+
+    def band(i):
+        _LIB.moved_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, *views, move[0], move[1], blur[0],
+                        blur[1], min(s2max, 3e38), int(small), size[0], size[1], mode, cuts[i][0], cuts[i][1], w,
+                        *(o.ctypes.data for o in outs), bounds[i].ctypes.data)
+
+    _workers.run(band, range(len(cuts)))
+    lo, hi = bounds.min(axis=0), bounds.max(axis=0)
+    return outs, (float(lo[0]), float(hi[1]), float(lo[2]), float(hi[3]))
 
 
 def blend_levels(lower, upper, frac, out):

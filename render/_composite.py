@@ -483,13 +483,16 @@ class Compositor:
         """BI(T) over the coverage box (artistic mode); cached, so a light drag does not redo it."""
         g = lay.fields
         k = p["a"] * p["scale"] * lay.m
+        pyramid = self._pyramid("background", p["edge"], p["linear"])
+        if p["adaptive_blur"] > 0 and k != 0:  # σ = T + K·|k|·d·|(x, y)|, its range the layout's
+            blur = (p["translucency"], p["adaptive_blur"] * abs(k))
+            lo, hi = g.dlen_range
+            refraction = pyramid.sample_moved(g.cols, g.rows, g.dx, g.dy, g.dlen, move=(-k, k), blur=blur,
+                                              sigma_range=(blur[0] + blur[1] * lo, blur[0] + blur[1] * hi))
+            return self._tinted(lay, p, refraction)
         cols = cv2.scaleAdd(g.dx, -k, g.cols, dst=_workers.empty(g.cols.shape))
         rows = cv2.scaleAdd(g.dy, k, g.rows, dst=_workers.empty(g.rows.shape))
-        sigma = p["translucency"]
-        if p["adaptive_blur"] > 0 and k != 0:
-            sigma = cv2.addWeighted(g.dlen, p["adaptive_blur"] * abs(k), g.dlen, 0.0, p["translucency"],
-                                    dst=_workers.empty(g.dlen.shape))
-        refraction = self._pyramid("background", p["edge"], p["linear"]).sample(cols, rows, sigma)
+        refraction = pyramid.sample(cols, rows, p["translucency"])
         return self._tinted(lay, p, refraction)
 
     def _tinted(self, lay, p, refraction):
@@ -803,6 +806,13 @@ class _Fields:
         list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
         del self._grid
         self.fully_covered = cv2.minMaxLoc(self.c)[0] >= 1
+
+    @property
+    def dlen_range(self):
+        """(min, max) of d·|(x, y)|, which bound an adaptive blur's σ without a pass over it."""
+        if not hasattr(self, "_dlen_range"):
+            self._dlen_range = cv2.minMaxLoc(self.dlen)[:2]
+        return self._dlen_range
 
     def _band(self, part):
         rows, data = part

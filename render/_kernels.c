@@ -8,7 +8,8 @@
  * twice and blends the two results. Around the remaps that was a dozen OpenCV and
  * NumPy passes over the coverage box (per level three LUTs and two products; two
  * conversions to float and a blend), each writing a frame-sized temporary; here it
- * is one pass before the remaps (`trilinear_maps`) and one after (`blend_levels`).
+ * is one pass before the remaps (`trilinear_maps`, or `moved_maps` from a displacement
+ * field, without the positions as arrays) and one after (`blend_levels`).
  * The remaps stay OpenCV's: its SIMD gather beat a scalar one written here by three
  * times (measured: 31 against 11 ms of CPU for two levels over a 0.94 MP box).
  *
@@ -52,6 +53,31 @@ static inline float fold(float x, float n, int mode)
     return (t < 2.0f * n - t ? t : 2.0f * n - t) - 0.5f;
 }
 
+/* One folded position's two levels (blur σ) and their atlas positions. */
+static inline void level_positions(const float *scale, const float *bx, const float *by, float fc, float fr,
+                                   float s, float s2max, int small,
+                                   float *ac0, float *ar0, float *ac1, float *ar1, float *frac)
+{
+    float s2 = s * s;
+    if (s2 > s2max)
+        s2 = s2max;
+    /* σ² = m·2^E: lower level E, weight m − 1, read off the float's bits
+     * (_levels_of_variance: in double, rounded once to float) */
+    int32_t bits;
+    memcpy(&bits, &s2, sizeof bits);
+    float lam = (float)((double)bits * (1.0 / 8388608.0) - 126.0);
+    if (small) {
+        float low = s2 < 1.0f ? s2 : 1.0f;
+        lam = lam > low ? lam : low;
+    }
+    int k = (int)lam;
+    *frac = lam - (float)k;
+    *ac0 = bx[k] + fc * scale[k];
+    *ar0 = by[k] + fr * scale[k];
+    *ac1 = bx[k + 1] + fc * scale[k + 1];
+    *ar1 = by[k + 1] + fr * scale[k + 1];
+}
+
 /* Rows [r0, r1) of the two levels' atlas positions and the upper one's weight.
  *
  * scale, bx, by: 256 entries per level (_Window._tables): atlas column = bx[k] +
@@ -72,27 +98,44 @@ void trilinear_maps(const float *scale, const float *bx, const float *by,
         int64_t o = r * w;
         for (int64_t i = 0; i < w; i++) {
             float fc = fold(cr[i * cols_ps], n_cols, mode), fr = fold(rr[i * rows_ps], n_rows, mode);
-            float s = sr[i * sigma_ps];
-            float s2 = s * s;
-            if (s2 > s2max)
-                s2 = s2max;
-            /* σ² = m·2^E: lower level E, weight m − 1, read off the float's bits
-             * (_levels_of_variance: in double, rounded once to float) */
-            int32_t bits;
-            memcpy(&bits, &s2, sizeof bits);
-            float lam = (float)((double)bits * (1.0 / 8388608.0) - 126.0);
-            if (small) {
-                float low = s2 < 1.0f ? s2 : 1.0f;
-                lam = lam > low ? lam : low;
-            }
-            int k = (int)lam;
-            frac[o + i] = lam - (float)k;
-            ac0[o + i] = bx[k] + fc * scale[k];
-            ar0[o + i] = by[k] + fr * scale[k];
-            ac1[o + i] = bx[k + 1] + fc * scale[k + 1];
-            ar1[o + i] = by[k + 1] + fr * scale[k + 1];
+            level_positions(scale, bx, by, fc, fr, sr[i * sigma_ps], s2max, small,
+                            ac0 + o + i, ar0 + o + i, ac1 + o + i, ar1 + o + i, frac + o + i);
         }
     }
+}
+
+/* trilinear_maps for positions (C + kc·DC, R + kr·DR) and blur σ = s0 + s1·S, never
+ * formed as arrays (a refraction: the layer's pixel grid, its displacement field and
+ * d·|(x, y)|, render/_composite.py _refraction), with the bounds (rmin, rmax, cmin,
+ * cmax) of the folded positions of these rows in bounds[0..3]: the atlas places do
+ * not depend on the window the pyramid builds, so it is built after. */
+void moved_maps(const float *scale, const float *bx, const float *by,
+                const float *C, int64_t c_rs, int64_t c_ps, const float *R, int64_t r_rs, int64_t r_ps,
+                const float *DC, int64_t dc_rs, int64_t dc_ps, const float *DR, int64_t dr_rs, int64_t dr_ps,
+                const float *S, int64_t s_rs, int64_t s_ps, float kc, float kr, float s0, float s1,
+                float s2max, int small, float n_rows, float n_cols, int mode, int64_t r0, int64_t r1, int64_t w,
+                float *ac0, float *ar0, float *ac1, float *ar1, float *frac, float *bounds)
+{
+    float rmin = INFINITY, rmax = -INFINITY, cmin = INFINITY, cmax = -INFINITY;
+    for (int64_t r = r0; r < r1; r++) {
+        const float *cr = C + r * c_rs, *rr = R + r * r_rs, *dcr = DC + r * dc_rs, *drr = DR + r * dr_rs;
+        const float *sr = S + r * s_rs;
+        int64_t o = r * w;
+        for (int64_t i = 0; i < w; i++) {
+            float fc = fold(cr[i * c_ps] + kc * dcr[i * dc_ps], n_cols, mode);
+            float fr = fold(rr[i * r_ps] + kr * drr[i * dr_ps], n_rows, mode);
+            cmin = fc < cmin ? fc : cmin;
+            cmax = fc > cmax ? fc : cmax;
+            rmin = fr < rmin ? fr : rmin;
+            rmax = fr > rmax ? fr : rmax;
+            level_positions(scale, bx, by, fc, fr, s0 + s1 * sr[i * s_ps], s2max, small,
+                            ac0 + o + i, ar0 + o + i, ac1 + o + i, ar1 + o + i, frac + o + i);
+        }
+    }
+    bounds[0] = rmin;
+    bounds[1] = rmax;
+    bounds[2] = cmin;
+    bounds[3] = cmax;
 }
 
 /* Rows [r0, r1) of out = ((1 − frac)·lower + frac·upper) / 65535: the two remapped

@@ -386,6 +386,31 @@ class BlurPyramid:
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
         return out
 
+    def sample_moved(self, cols, rows, dcols, drows, field, *, move, blur, sigma_range):
+        """:meth:`sample` at (cols + move[0]·dcols, rows + move[1]·drows) with blur
+        σ = blur[0] + blur[1]·field (blur[1] ≥ 0), all (h, w) float32: a refraction. With
+        the compiled passes the positions and σ are never arrays; `sigma_range` is σ's
+        (min, max), which the caller knows without a pass over σ.
+        """
+        h, w = cols.shape
+        need = _levels_needed_between(*sigma_range)
+        if not (_compiled.AVAILABLE and need is not None and h * w <= _BAND_PIXELS
+                and self._storage() and self._atlas is not None):
+            cols = cv2.scaleAdd(dcols, move[0], cols, dst=_workers.empty(cols.shape))
+            rows = cv2.scaleAdd(drows, move[1], rows, dst=_workers.empty(rows.shape))
+            sigma = cv2.addWeighted(field, blur[1], field, 0.0, blur[0], dst=_workers.empty(field.shape))
+            return self.sample(cols, rows, sigma)
+        self._rgba()
+        kmin, top = need
+        s2max = sigma_of_level(_TOP) ** 2 if top == _TOP else math.inf
+        # the atlas places do not depend on the window, so it is built after, around the
+        # bounds found on the way (and a wider one built before holds these levels too)
+        maps, bounds = _compiled.moved_maps(
+            [t[0] for t in _level_tables(self._offsets, kmin, top)], cols, rows, dcols, drows, field,
+            move=move, blur=blur, s2max=s2max, small=kmin == 0, size=self._image.shape[:2],
+            mode=_FOLD_MODES[self._border])
+        return self._ensure(bounds, top, kmin).remap_blend(*maps)
+
     def _reach(self, cols, rows):
         """(rmin, rmax, cmin, cmax) holding every folded position of (cols, rows)."""
         out = []
@@ -514,6 +539,11 @@ def _levels_needed(sigma):
     return None if top == 0 else (kmin, top)
 
 
+def _levels_needed_between(smin, smax):
+    """:func:`_levels_needed` for blurs σ in [smin, smax], from the two alone."""
+    return _levels_needed(np.array([[smin, smax]], np.float32))
+
+
 def _bounds(fc, fr):
     """(rmin, rmax, cmin, cmax) of folded positions."""
     rmin, rmax = cv2.minMaxLoc(fr)[:2]
@@ -546,6 +576,17 @@ def _levels_of_variance(s2, *, small=True):
     np.copyto(lo, lam, casting="unsafe")  # truncated, as astype does
     np.subtract(lam, lo, out=lam)
     return lo, lam
+
+
+def _level_tables(offsets, kmin, top):
+    """_Window._tables for levels kmin..top of an atlas whose levels lie at `offsets`."""
+    lev = np.clip(np.arange(256), kmin, top)
+    f = np.array([factor_of_level(k) for k in range(_TOP + 1)], np.float64)[lev]
+    y, x = np.array(offsets, np.float64)[lev].T
+    scale = (1 / f).astype(np.float32)[None]
+    bx = ((_PAD + 0.5) / f - 0.5 + x).astype(np.float32)[None]
+    by = ((_PAD + 0.5) / f - 0.5 + y).astype(np.float32)[None]
+    return scale, bx, by
 
 
 class _Window:
@@ -624,13 +665,7 @@ class _Window:
         return self._table
 
     def _make_tables(self):
-        lev = np.clip(np.arange(256), self.kmin, self.top)
-        f = np.array([factor_of_level(k) for k in range(_TOP + 1)], np.float64)[lev]
-        y, x = np.array(self.pyr._offsets, np.float64)[lev].T
-        scale = (1 / f).astype(np.float32)[None]
-        bx = ((_PAD + 0.5) / f - 0.5 + x).astype(np.float32)[None]
-        by = ((_PAD + 0.5) / f - 0.5 + y).astype(np.float32)[None]
-        return scale, bx, by
+        return _level_tables(self.pyr._offsets, self.kmin, self.top)
 
     def sample_level(self, k, fc, fr):
         """Level k ≥ 1 at folded positions, in place (no atlas needed)."""
@@ -683,11 +718,15 @@ class _Window:
         the two remaps compiled (render/_compiled.py), into `out` if given. Variances
         are clamped to `s2max`; `small` says some σ² may be below 1."""
         pyr = self.pyr
-        atlas, channels = pyr._atlas, pyr._image.shape[2]
-        h, w = cols.shape
-        ac0, ar0, ac1, ar1, frac = _compiled.trilinear_maps(
-            [t[0] for t in self._tables()], cols, rows, sigma, s2max=s2max, small=small,
-            size=pyr._image.shape[:2], mode=_FOLD_MODES[pyr._border])
+        maps = _compiled.trilinear_maps([t[0] for t in self._tables()], cols, rows, sigma, s2max=s2max,
+                                        small=small, size=pyr._image.shape[:2], mode=_FOLD_MODES[pyr._border])
+        return self.remap_blend(*maps, out=out)
+
+    def remap_blend(self, ac0, ar0, ac1, ar1, frac, out=None):
+        """The atlas remapped at both levels' positions and blended by the upper one's
+        weight `frac` (:func:`_compiled.trilinear_maps`'s outputs), into `out` if given."""
+        atlas, channels = self.pyr._atlas, self.pyr._image.shape[2]
+        h, w = ac0.shape
         stored = atlas.shape[2]
         src = atlas[:, :, 0] if stored == 1 else atlas
         got = []

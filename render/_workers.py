@@ -42,7 +42,7 @@ def bands(height, n=None):
 
 
 def run(work, cuts):
-    """`work(cut)` for each of `cuts` (from :func:`bands`) on the pool, the first in this thread."""
+    """`work(cut)` for each of `cuts` (say from :func:`bands`) on the pool, the first in this thread."""
     if len(cuts) > 1:
         rest = [pool().submit(work, cut) for cut in cuts[1:]]
     work(cuts[0])

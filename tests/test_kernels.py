@@ -2,20 +2,32 @@
 against the renderer with its OpenCV passes (render/_compiled.py: AVAILABLE False).
 
 The two methods differ in float32 rounding only: the level blend is (1 − t)·a + t·b
-where OpenCV's blendLinear divides by the weights' sum, and a position is folded
-alone where NumPy folds a whole array. Measured at most 3.0e-7 apart at 1080p
-(benchmarks/bench_composite.py's inputs, every case) and 1.8e-7 here; bound 2e-6.
+where OpenCV's blendLinear divides by the weights' sum, a position is folded alone
+where NumPy folds a whole array, and a refraction's positions are C + k·D in the
+kernel where OpenCV's scaleAdd may round differently. That last bit can move a
+position onto the neighbouring 1/32-pixel step of remap's grid, so a few pixels may
+differ by up to a step's worth of the image's slope (two lookups: twice
+reference_composite.remap_error_bound); all others agree within 1e-6. Measured here:
+1-2 pixels of 2688 beyond 1e-6, at most 9.1e-6 (the bound is 4.1e-3); at 1080p
+(benchmarks/bench_composite.py's inputs) at most 3.6e-5.
 """
 
 import numpy as np
 import pytest
 
 import shapemaps.render as render
+from reference_composite import remap_error_bound
 from shapemaps.render import _compiled, _pyramid
 
 pytestmark = pytest.mark.compiled
 
-TWO_METHODS = 2e-6
+ALMOST_ALL = 1e-6  # all but a few pixels (at most 0.5 %)
+
+
+def assert_two_methods_agree(got, other, bg, edge):
+    diff = np.abs(got - other).max(axis=2)
+    assert (diff > ALMOST_ALL).mean() <= 0.005
+    assert diff.max() <= 2 * remap_error_bound(bg[..., :3], edge)
 
 
 def smooth(rng, shape, lo, hi):
@@ -55,7 +67,7 @@ def test_the_compiled_passes_give_the_opencv_passes_values(monkeypatch, edge, at
     shape, bg, env, fg = inputs()
     params = dict(a=0.9, scale=1.0, at=at, edge=edge, adaptive_blur=0.4, translucency=0.5, gloss=2)
     got, warm, other = both(monkeypatch, shape, bg, env, fg, **params)
-    assert np.abs(got - other).max() <= TWO_METHODS
+    assert_two_methods_agree(got, other, bg, edge)
     np.testing.assert_array_equal(got, warm)  # cold and warm: the same passes
     # the lookups really crossed the border and used several levels
     sigma = 0.5 + 0.4 * 0.9 * 1.0 * 48 * shape[..., 2] * np.hypot(shape[..., 0], shape[..., 1])
@@ -66,7 +78,7 @@ def test_an_rgba_background_and_a_tiled_layer(monkeypatch):
     shape, bg, env, fg = inputs(seed=3, bg_channels=4)  # the RGB of RGBA: pixel stride 4
     params = dict(a=-0.8, tile=True, adaptive_blur=0.3, reflection="plane")
     got, warm, other = both(monkeypatch, shape, bg, env, None, **params)
-    assert np.abs(got - other).max() <= TWO_METHODS
+    assert_two_methods_agree(got, other, bg, "clamp")
     np.testing.assert_array_equal(got, warm)
 
 

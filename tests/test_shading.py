@@ -232,15 +232,22 @@ def test_a_light_drag_recomputes_only_the_shading(monkeypatch):
     sm = ball()
     comp = render.Compositor(sm, GREY, dark=plain(48, 0.1), bright=plain(48, 0.9))
     calls = {"sample": 0, "shade": 0}
-    sample, weight = render.BlurPyramid.sample, _shading.bright_weight
+    sample, moved, weight = render.BlurPyramid.sample, render.BlurPyramid.sample_moved, _shading.bright_weight
+
+    inside = []  # a lookup within a counted one (sample_moved without the compiled passes calls sample)
 
     def count(name, fn):
         def wrapped(*args, **kwargs):
-            calls[name] += 1
-            return fn(*args, **kwargs)
+            calls[name] += not inside
+            inside.append(1)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                inside.pop()
         return wrapped
 
     monkeypatch.setattr(render.BlurPyramid, "sample", count("sample", sample))
+    monkeypatch.setattr(render.BlurPyramid, "sample_moved", count("sample", moved))  # a refraction's lookup
     monkeypatch.setattr(_shading, "bright_weight", count("shade", weight))
     comp.render(lights=["point:10,10"], specular=True, gloss=2)
     assert calls == {"sample": 2, "shade": 1}  # refraction and reflection, then the shading
