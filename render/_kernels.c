@@ -184,6 +184,28 @@ void blend_levels(const uint16_t *lower, const uint16_t *upper, int64_t stored, 
  * (or NULL) cover the rows [fr0, fr1) and columns [fc0, fc1) of the box, from their
  * first element.
  */
+static inline float clip_unit(float v)
+{
+    v = v > 0.0f ? v : 0.0f;
+    return v < 1.0f ? v : 1.0f;
+}
+
+/* mix_layer's first step for one row of packed RGB (pixel strides 3), written so that
+ * the compiler vectorises it (constant strides, no branch per pixel: where c = 0 the
+ * sum is exactly B, since E and T are finite); with_f2 and clip are constants. */
+static inline void mix_row(const float *restrict e, const float *restrict t, const float *restrict fr,
+                           const float *restrict f2r, float wf, float wf2, const float *restrict cr,
+                           const float *restrict b, float *restrict o, int64_t w, const int with_f2, const int clip)
+{
+    for (int64_t i = 0; i < w; i++) {
+        float cv = cr[i], fv = with_f2 ? wf * fr[i] + wf2 * f2r[i] : fr[i];
+        for (int ch = 0; ch < 3; ch++) {
+            float v = cv * (fv * e[3 * i + ch] + (1.0f - fv) * t[3 * i + ch]) + (1.0f - cv) * b[3 * i + ch];
+            o[3 * i + ch] = clip ? clip_unit(v) : v;
+        }
+    }
+}
+
 void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64_t t_rs, int64_t t_ps,
                const float *f, int64_t f_rs, int64_t f_ps, const float *f2, int64_t f2_rs, int64_t f2_ps,
                float wf, float wf2, const float *c, int64_t c_rs, int64_t c_ps,
@@ -192,32 +214,48 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
                float alpha_g, int64_t fr0, int64_t fr1, int64_t fc0, int64_t fc1, int clip,
                int64_t r0, int64_t r1, int64_t w, float *out, int64_t o_rs, int64_t o_ps)
 {
+    int packed = e_ps == 3 && t_ps == 3 && b_ps == 3 && o_ps == 3 && f_ps == 1 && c_ps == 1 && (!f2 || f2_ps == 1);
     for (int64_t r = r0; r < r1; r++) {
         const float *e = E + r * e_rs, *t = T + r * t_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
         const float *f2r = f2 ? f2 + r * f2_rs : NULL;
-        int painted = FG && r >= fr0 && r < fr1;
-        const float *g = painted ? FG + (r - fr0) * g_rs : NULL, *ar = painted ? A + (r - fr0) * a_rs : NULL;
+        int painted = FG && r >= fr0 && r < fr1 && fc1 > fc0;
+        int clip_now = clip && !painted; /* else after the foreground */
         float *o = out + r * o_rs;
-        for (int64_t i = 0; i < w; i++) {
-            float cv = cr[i * c_ps];
-            const float *bi = b + i * b_ps;
-            float v[3] = {bi[0], bi[1], bi[2]};
-            if (cv > 0.0f) {
-                float fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
-                const float *ei = e + i * e_ps, *ti = t + i * t_ps;
-                for (int ch = 0; ch < 3; ch++)
-                    v[ch] = cv * (fv * ei[ch] + (1.0f - fv) * ti[ch]) + (1.0f - cv) * v[ch];
+        if (packed) {
+            if (f2r && clip_now)
+                mix_row(e, t, fr, f2r, wf, wf2, cr, b, o, w, 1, 1);
+            else if (f2r)
+                mix_row(e, t, fr, f2r, wf, wf2, cr, b, o, w, 1, 0);
+            else if (clip_now)
+                mix_row(e, t, fr, NULL, 1.0f, 0.0f, cr, b, o, w, 0, 1);
+            else
+                mix_row(e, t, fr, NULL, 1.0f, 0.0f, cr, b, o, w, 0, 0);
+        } else {
+            for (int64_t i = 0; i < w; i++) {
+                float cv = cr[i * c_ps], fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
+                const float *ei = e + i * e_ps, *ti = t + i * t_ps, *bi = b + i * b_ps;
+                float *oi = o + i * o_ps;
+                for (int ch = 0; ch < 3; ch++) {
+                    float v = cv * (fv * ei[ch] + (1.0f - fv) * ti[ch]) + (1.0f - cv) * bi[ch];
+                    oi[ch] = clip_now ? clip_unit(v) : v;
+                }
             }
-            if (painted && i >= fc0 && i < fc1) {
-                float av = alpha_g * ar[(i - fc0) * a_ps];
-                const float *gi = g + (i - fc0) * g_ps;
-                for (int ch = 0; ch < 3; ch++)
-                    v[ch] = av * gi[ch] + (1.0f - av) * v[ch];
-            }
+        }
+        if (!painted)
+            continue;
+        /* the foreground over its columns of this row, then the clip of the whole row */
+        const float *g = FG + (r - fr0) * g_rs, *ar = A + (r - fr0) * a_rs;
+        for (int64_t i = fc0; i < fc1; i++) {
+            float av = alpha_g * ar[(i - fc0) * a_ps];
+            const float *gi = g + (i - fc0) * g_ps;
             float *oi = o + i * o_ps;
             for (int ch = 0; ch < 3; ch++)
-                oi[ch] = clip ? (v[ch] > 0.0f ? (v[ch] < 1.0f ? v[ch] : 1.0f) : 0.0f) : v[ch];
+                oi[ch] = av * gi[ch] + (1.0f - av) * oi[ch];
         }
+        if (clip)
+            for (int64_t i = 0; i < w; i++)
+                for (int ch = 0; ch < 3; ch++)
+                    o[i * o_ps + ch] = clip_unit(o[i * o_ps + ch]);
     }
 }
 
