@@ -102,11 +102,11 @@ def all_finite(values):
     ``np.isfinite(values).all()`` but in about a third of its time at a frame's size.
 
     OpenCV sums each channel of an (H, W, C ≤ 4) array whose rows are contiguous (a
-    crop of a frame, say) in float64 on its threads, in one pass, with no temporary. A NaN or infinite value makes its
-    channel's sum NaN or infinite (IEEE addition), and finite float32 values, at most
-    3.4e38 each, cannot overflow a float64 sum of fewer than 2^40 of them; so a
-    finite sum means finite values. Where a sum is not finite, or the array is small
-    or not such an image, the answer is numpy's exact test.
+    crop of a frame, say) in float64 on its threads, in one pass, with no temporary.
+    A NaN or infinite value makes its channel's sum NaN or infinite (IEEE addition),
+    and finite float32 values, at most 3.4e38 each, cannot overflow a float64 sum of
+    fewer than 2^40 of them; so a finite sum means finite values. Where a sum is not
+    finite, or the array is small or not such an image, the answer is numpy's exact test.
 
     Examples
     --------
@@ -114,7 +114,7 @@ def all_finite(values):
     (True, False)
     """
     if (values.dtype == np.float32 and values.ndim == 3 and 1 <= values.shape[2] <= 4 and values.size >= _FAST
-            and values.strides[1:] == (4 * values.shape[2], 4) and values.strides[0] >= 4 * values[0].size
+            and values.strides[1:] == (4 * values.shape[2], 4) and values.strides[0] >= values.strides[1] * values.shape[1]
             and values.flags.aligned and max(values.shape[:2]) < 2**31):  # rows OpenCV takes as they are
         if all(math.isfinite(s) for s in cv2.sumElems(values)):
             return True
