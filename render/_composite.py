@@ -8,6 +8,7 @@ artist dragging a slider pays only for the lookups; :func:`composite` is the
 one-shot function.
 """
 
+import functools
 import hashlib
 import math
 from pathlib import Path
@@ -798,14 +799,22 @@ class _Fields:
         h, w = data.shape[:2]
         for name in self.NAMES:
             setattr(self, name, np.empty((h, w), np.float32))
-        self.uncovered = np.empty((h, w), np.uint8)  # a cv2.copyTo mask (1 where c ≤ 0)
         self._grid = (np.arange(origin[0], origin[0] + h, dtype=np.float32),
                       np.arange(origin[1], origin[1] + w, dtype=np.float32))
         n = _workers.threads() if h * w >= 1 << 17 else 1
         parts = [(slice(r0, r1), data[r0:r1]) for r0, r1 in _workers.bands(h, n)]
         list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
         del self._grid
-        self.fully_covered = cv2.minMaxLoc(self.c)[0] >= 1
+
+    # only the OpenCV passes of the layer's mix ask for these (the compiled one reads c)
+    @functools.cached_property
+    def uncovered(self):
+        """A cv2.copyTo mask, uint8 (h, w): 1 where c ≤ 0."""
+        return np.less_equal(self.c, 0).view(np.uint8)
+
+    @functools.cached_property
+    def fully_covered(self):
+        return cv2.minMaxLoc(self.c)[0] >= 1
 
     @property
     def dlen_range(self):
@@ -828,7 +837,6 @@ class _Fields:
         length += dlen
         np.sqrt(length, out=length)
         np.multiply(d, length, out=dlen)
-        np.less_equal(c, 0, out=self.uncovered[rows].view(bool))
         grid_r, grid_c = self._grid
         self.rows[rows] = grid_r[rows, None]
         self.cols[rows] = grid_c

@@ -217,7 +217,8 @@ def test_layout_boxes_and_fields_by_the_literal_definitions(at, tile):
     for name, want in (("x", x), ("y", y), ("d", d), ("c", c), ("dx", d * x), ("dy", d * y),
                        ("length", np.sqrt(x * x + y * y)), ("dlen", d * np.sqrt(x * x + y * y))):
         assert np.array_equal(getattr(g, name), want), name
-    assert np.array_equal(g.uncovered, (c <= 0).astype(np.uint8))
+    assert g.uncovered.dtype == np.uint8 and np.array_equal(g.uncovered, (c <= 0).astype(np.uint8))
+    assert g.fully_covered == bool((c >= 1).all())
     rr, cc = np.mgrid[lay.box[0], lay.box[1]]
     assert np.array_equal(g.rows, rr.astype(np.float32)) and np.array_equal(g.cols, cc.astype(np.float32))
 
