@@ -25,8 +25,8 @@ def _load():
     lib.moved_maps.argtypes = ([p, p, p] + [p, i64, i64] * 5 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
                                + [p] * 6)
     lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
-    lib.mix_layer.argtypes = ([p, i64, i64] * 4 + [f32, f32] + [p, i64, i64] * 4 + [f32] + [i64] * 4 + [i32]
-                              + [i64] * 3 + [p, i64, i64])
+    lib.mix_layer.argtypes = ([p, i64, i64] * 2 + [p, p, i64, p] + [p, i64, i64] * 2 + [f32, f32]
+                              + [p, i64, i64] * 4 + [f32] + [i64] * 4 + [i32] + [i64] * 3 + [p, i64, i64])
     for fn in (lib.trilinear_maps, lib.moved_maps, lib.blend_levels, lib.mix_layer):
         fn.restype = None
     return lib
@@ -138,7 +138,10 @@ def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, for
 
     Parameters
     ----------
-    reflection, refraction, base : (h, w, 3) float32
+    reflection, base : (h, w, 3) float32
+    refraction : (h, w, 3) float32, or (lower, upper, frac)
+        The image, or two remapped levels ((h, w, stored) uint16 codes, contiguous) and
+        the upper one's weight ((h, w) float32), blended as :func:`blend_levels` does.
     f : (h, w) float32
         Fresnel's weight; with ``fresnel_ends = (f2, w1, w2)`` it is ``w1·f + w2·f2``.
     c : (h, w) float32
@@ -153,12 +156,20 @@ def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, for
     out
     """
     h, w = c.shape
-    assert all(a.shape == (h, w, 3) for a in (reflection, refraction, base, out)) and f.shape == (h, w)
+    assert all(a.shape == (h, w, 3) for a in (reflection, base, out)) and f.shape == (h, w)
+    if isinstance(refraction, np.ndarray):
+        assert refraction.shape == (h, w, 3)
+        source = [*_view(refraction), 0, 0, 0, 0]
+    else:
+        lower, upper, frac = refraction
+        assert lower.shape == upper.shape and lower.shape[:2] == (h, w) and lower.shape[2] >= 3
+        assert lower.flags.c_contiguous and upper.flags.c_contiguous and frac.flags.c_contiguous
+        source = [0, 0, 0, lower.ctypes.data, upper.ctypes.data, lower.shape[2], frac.ctypes.data]
     f2, w1, w2 = fresnel_ends if fresnel_ends is not None else (None, 1.0, 0.0)
     fg, alpha, alpha_g, (r0, r1, c0, c1) = foreground if foreground is not None else (None, None, 0.0, (0, 0, 0, 0))
     assert fg is None or (fg.shape == (r1 - r0, c1 - c0, 3) and alpha.shape == fg.shape[:2]
                           and 0 <= r0 <= r1 <= h and 0 <= c0 <= c1 <= w)
-    args = [*_view(reflection), *_view(refraction), *_view(f), *_maybe(f2), w1, w2, *_view(c), *_view(base),
+    args = [*_view(reflection), *source, *_view(f), *_maybe(f2), w1, w2, *_view(c), *_view(base),
             *_maybe(fg), *_maybe(alpha), alpha_g, r0, r1, c0, c1, int(clip)]
     view = _view(out)
 

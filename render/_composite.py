@@ -22,7 +22,7 @@ from ._errors import ShapemapError
 from ._format import as_shapemap, read_image
 from ._mock3d import mock3d_settings, render_mock3d
 from ._fresnel import FRESNEL_HI, FRESNEL_LO, FRESNEL_T_CHOICES, fresnel_lut, parse_curve
-from ._pyramid import BlurPyramid
+from ._pyramid import BlurPyramid, TwoLevels, values
 from ._sample import EDGE_MODES
 from . import _blend as _modes  # blend modes (the name _blend is the linear mix below)
 from . import _compiled, _workers
@@ -489,7 +489,8 @@ class Compositor:
             blur = (p["translucency"], p["adaptive_blur"] * abs(k))
             lo, hi = g.dlen_range
             refraction = pyramid.sample_moved(g.cols, g.rows, g.dx, g.dy, g.dlen, move=(-k, k), blur=blur,
-                                              sigma_range=(blur[0] + blur[1] * lo, blur[0] + blur[1] * hi))
+                                              sigma_range=(blur[0] + blur[1] * lo, blur[0] + blur[1] * hi),
+                                              levels=True)  # blended as the mix reads them
             return self._tinted(lay, p, refraction)
         cols = cv2.scaleAdd(g.dx, -k, g.cols, dst=_workers.empty(g.cols.shape))
         rows = cv2.scaleAdd(g.dy, k, g.rows, dst=_workers.empty(g.rows.shape))
@@ -505,7 +506,7 @@ class Compositor:
             return refraction
         transmit = self._cached("transmittance", (p["at"], p["tile"], p["tint"], p["density"]),
                                 lambda: lay.transmittance(p["tint"], p["density"]))
-        return refraction * transmit
+        return values(refraction) * transmit
 
     def _refract_reflect(self, lay, p, bg, out=None, *, foreground=None, clip=False):
         """c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI over the coverage box (into `out`, if given).
@@ -521,12 +522,14 @@ class Compositor:
             if foreground is not None:  # (one pass for all of it)
                 rgb, alpha, sub = foreground
                 fg = (rgb, alpha, float(p["alpha_g"]), (sub[0].start, sub[0].stop, sub[1].start, sub[1].stop))
+            if isinstance(refraction, TwoLevels):
+                refraction = (refraction.lower, refraction.upper, refraction.frac)
             return _compiled.mix_layer(reflection, refraction, f, g.c, bg[lay.box],
-                                       _workers.empty(refraction.shape) if out is None else out,
+                                       _workers.empty(reflection.shape) if out is None else out,
                                        fresnel_ends=ends, foreground=fg, clip=clip)
         if ends is not None:
             f = cv2.addWeighted(f, ends[1], ends[0], ends[2], 0.0)
-        result = self._mix(lay, p, bg, refraction, reflection, f, out)
+        result = self._mix(lay, p, bg, values(refraction), reflection, f, out)
         if foreground is not None:
             self._paint_foreground(out, foreground, p)
         if clip:
@@ -597,7 +600,7 @@ class Compositor:
         lay = self._layout(p["at"], p["tile"])
         if lay.box is not None:
             refraction, reflection, f = self._lookups(lay, p)
-            passes["refraction"][lay.box] = refraction
+            passes["refraction"][lay.box] = values(refraction)
             passes["coverage"][lay.box] = lay.fields.c
             if reflection is not None:
                 passes["reflection"][lay.box] = reflection

@@ -172,41 +172,29 @@ void blend_levels(const uint16_t *lower, const uint16_t *upper, int64_t stored, 
     }
 }
 
-/* Rows [r0, r1) of the layer over its coverage box (docs/format.md §4):
- *
- *     v = c·(f·E + (1 − f)·T) + (1 − c)·B    (exactly B where c ≤ 0)
- *     out = α·FG + (1 − α)·v                 (α = alpha_g·A, only inside the foreground's box)
- *
- * then clipped to [0, 1] if `clip`. E, T, B, FG, out: (h, w, 3) float32; f, f2, c, A:
- * (h, w) float32; each with its row and pixel strides in elements (views: a box of a
- * frame, the RGB of an RGBA image). f = wf·f + wf2·f2 where f2 is given (Fresnel's
- * weight during a drag on a: two curves' values, render/_composite.py _fresnel). FG and A
- * (or NULL) cover the rows [fr0, fr1) and columns [fc0, fc1) of the box, from their
- * first element.
- */
 static inline float clip_unit(float v)
 {
     v = v > 0.0f ? v : 0.0f;
     return v < 1.0f ? v : 1.0f;
 }
 
-/* mix_layer's first step for one row of packed RGB (pixel strides 3), written so that
- * the compiler vectorises it (constant strides, no branch per pixel: where c = 0 the
- * sum is exactly B, since E and T are finite); with_f2 and clip are constants. */
-static inline void mix_row(const float *restrict e, const float *restrict t, const float *restrict fr,
-                           const float *restrict f2r, float wf, float wf2, const float *restrict cr,
-                           const float *restrict b, float *restrict o, int64_t w, const int with_f2, const int clip)
-{
-    for (int64_t i = 0; i < w; i++) {
-        float cv = cr[i], fv = with_f2 ? wf * fr[i] + wf2 * f2r[i] : fr[i];
-        for (int ch = 0; ch < 3; ch++) {
-            float v = cv * (fv * e[3 * i + ch] + (1.0f - fv) * t[3 * i + ch]) + (1.0f - cv) * b[3 * i + ch];
-            o[3 * i + ch] = clip ? clip_unit(v) : v;
-        }
-    }
-}
-
+/* Rows [r0, r1) of the layer over its coverage box (docs/format.md §4):
+ *
+ *     v = c·(f·E + (1 − f)·T) + (1 − c)·B    (exactly B where c = 0: E and T are finite)
+ *     out = α·FG + (1 − α)·v                 (α = alpha_g·A, only inside the foreground's box)
+ *
+ * then clipped to [0, 1] if `clip`. E, T, B, FG, out: (h, w, 3) float32; f, f2, c, A:
+ * (h, w) float32; each with its row and pixel strides in elements (views: a box of a
+ * frame, the RGB of an RGBA image). f = wf·f + wf2·f2 where f2 is given (Fresnel's
+ * weight during a drag on a: two curves' values, render/_composite.py _fresnel). T may
+ * instead be two remapped levels (T NULL): lower, upper (h, w, stored) uint16 codes,
+ * contiguous, and the upper one's weight frac (h, w), blended as blend_levels does (the
+ * same values). FG and A (or NULL) cover the rows [fr0, fr1) and columns [fc0, fc1) of
+ * the box, from their first element. Memory, not arithmetic, bounds this pass: what
+ * counts is that it reads each input once.
+ */
 void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64_t t_rs, int64_t t_ps,
+               const uint16_t *lower, const uint16_t *upper, int64_t stored, const float *frac,
                const float *f, int64_t f_rs, int64_t f_ps, const float *f2, int64_t f2_rs, int64_t f2_ps,
                float wf, float wf2, const float *c, int64_t c_rs, int64_t c_ps,
                const float *B, int64_t b_rs, int64_t b_ps,
@@ -214,48 +202,39 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
                float alpha_g, int64_t fr0, int64_t fr1, int64_t fc0, int64_t fc1, int clip,
                int64_t r0, int64_t r1, int64_t w, float *out, int64_t o_rs, int64_t o_ps)
 {
-    int packed = e_ps == 3 && t_ps == 3 && b_ps == 3 && o_ps == 3 && f_ps == 1 && c_ps == 1 && (!f2 || f2_ps == 1);
+    const float unit = 1.0f / 65535.0f;
     for (int64_t r = r0; r < r1; r++) {
-        const float *e = E + r * e_rs, *t = T + r * t_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
-        const float *f2r = f2 ? f2 + r * f2_rs : NULL;
+        const float *e = E + r * e_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
+        const float *t = T ? T + r * t_rs : NULL, *f2r = f2 ? f2 + r * f2_rs : NULL;
+        const uint16_t *lo = T ? NULL : lower + r * w * stored, *up = T ? NULL : upper + r * w * stored;
+        const float *tr = T ? NULL : frac + r * w;
         int painted = FG && r >= fr0 && r < fr1 && fc1 > fc0;
-        int clip_now = clip && !painted; /* else after the foreground */
+        const float *g = painted ? FG + (r - fr0) * g_rs : NULL, *ar = painted ? A + (r - fr0) * a_rs : NULL;
         float *o = out + r * o_rs;
-        if (packed) {
-            if (f2r && clip_now)
-                mix_row(e, t, fr, f2r, wf, wf2, cr, b, o, w, 1, 1);
-            else if (f2r)
-                mix_row(e, t, fr, f2r, wf, wf2, cr, b, o, w, 1, 0);
-            else if (clip_now)
-                mix_row(e, t, fr, NULL, 1.0f, 0.0f, cr, b, o, w, 0, 1);
-            else
-                mix_row(e, t, fr, NULL, 1.0f, 0.0f, cr, b, o, w, 0, 0);
-        } else {
-            for (int64_t i = 0; i < w; i++) {
-                float cv = cr[i * c_ps], fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
-                const float *ei = e + i * e_ps, *ti = t + i * t_ps, *bi = b + i * b_ps;
-                float *oi = o + i * o_ps;
-                for (int ch = 0; ch < 3; ch++) {
-                    float v = cv * (fv * ei[ch] + (1.0f - fv) * ti[ch]) + (1.0f - cv) * bi[ch];
-                    oi[ch] = clip_now ? clip_unit(v) : v;
-                }
+        for (int64_t i = 0; i < w; i++) {
+            float cv = cr[i * c_ps], fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
+            const float *ei = e + i * e_ps, *bi = b + i * b_ps;
+            float tv[3], v[3];
+            if (t) {
+                for (int ch = 0; ch < 3; ch++)
+                    tv[ch] = t[i * t_ps + ch];
+            } else {
+                float u = tr[i] * unit, l = unit - u;
+                for (int ch = 0; ch < 3; ch++)
+                    tv[ch] = l * (float)lo[stored * i + ch] + u * (float)up[stored * i + ch];
             }
-        }
-        if (!painted)
-            continue;
-        /* the foreground over its columns of this row, then the clip of the whole row */
-        const float *g = FG + (r - fr0) * g_rs, *ar = A + (r - fr0) * a_rs;
-        for (int64_t i = fc0; i < fc1; i++) {
-            float av = alpha_g * ar[(i - fc0) * a_ps];
-            const float *gi = g + (i - fc0) * g_ps;
+            for (int ch = 0; ch < 3; ch++)
+                v[ch] = cv * (fv * ei[ch] + (1.0f - fv) * tv[ch]) + (1.0f - cv) * bi[ch];
+            if (painted && i >= fc0 && i < fc1) {
+                float av = alpha_g * ar[(i - fc0) * a_ps];
+                const float *gi = g + (i - fc0) * g_ps;
+                for (int ch = 0; ch < 3; ch++)
+                    v[ch] = av * gi[ch] + (1.0f - av) * v[ch];
+            }
             float *oi = o + i * o_ps;
             for (int ch = 0; ch < 3; ch++)
-                oi[ch] = av * gi[ch] + (1.0f - av) * oi[ch];
+                oi[ch] = clip ? clip_unit(v[ch]) : v[ch];
         }
-        if (clip)
-            for (int64_t i = 0; i < w; i++)
-                for (int ch = 0; ch < 3; ch++)
-                    o[i * o_ps + ch] = clip_unit(o[i * o_ps + ch]);
     }
 }
 

@@ -386,11 +386,12 @@ class BlurPyramid:
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
         return out
 
-    def sample_moved(self, cols, rows, dcols, drows, field, *, move, blur, sigma_range):
+    def sample_moved(self, cols, rows, dcols, drows, field, *, move, blur, sigma_range, levels=False):
         """:meth:`sample` at (cols + move[0]·dcols, rows + move[1]·drows) with blur
         σ = blur[0] + blur[1]·field (blur[1] ≥ 0), all (h, w) float32: a refraction. With
         the compiled passes the positions and σ are never arrays; `sigma_range` is σ's
-        (min, max), which the caller knows without a pass over σ.
+        (min, max), which the caller knows without a pass over σ. With `levels`, the
+        result may be a :class:`TwoLevels` (the compiled passes), not yet blended.
         """
         h, w = cols.shape
         need = _levels_needed_between(*sigma_range)
@@ -409,7 +410,7 @@ class BlurPyramid:
             [t[0] for t in _level_tables(self._offsets, kmin, top)], cols, rows, dcols, drows, field,
             move=move, blur=blur, s2max=s2max, small=kmin == 0, size=self._image.shape[:2],
             mode=_FOLD_MODES[self._border])
-        return self._ensure(bounds, top, kmin).remap_blend(*maps)
+        return self._ensure(bounds, top, kmin).remap_blend(*maps, blend=not levels)
 
     def _reach(self, cols, rows):
         """(rmin, rmax, cmin, cmax) holding every folded position of (cols, rows)."""
@@ -578,6 +579,38 @@ def _levels_of_variance(s2, *, small=True):
     return lo, lam
 
 
+class TwoLevels:
+    """A blurred lookup left as its two remapped levels and the upper one's weight, for
+    a compiled pass that blends them as it reads them (render/_compiled.py mix_layer):
+    the blended image is written and read once fewer. :meth:`values` blends them.
+
+    Attributes
+    ----------
+    lower, upper : (h, w, stored) uint16
+        The two levels' codes (steps of 1/65535), stored ≥ channels.
+    frac : (h, w) float32
+        The upper level's weight.
+    """
+
+    def __init__(self, lower, upper, frac, channels):
+        self.lower, self.upper, self.frac, self.channels = lower, upper, frac, channels
+        self._values = None
+
+    shape = property(lambda self: self.frac.shape + (self.channels,))
+
+    def values(self):
+        """The blended lookup, (h, w, channels) float32 (made once)."""
+        if self._values is None:
+            self._values = _compiled.blend_levels(self.lower, self.upper, self.frac,
+                                                  np.empty(self.shape, np.float32))
+        return self._values
+
+
+def values(lookup):
+    """A lookup's (h, w, C) float32 image, whether an array or a :class:`TwoLevels`."""
+    return lookup.values() if isinstance(lookup, TwoLevels) else lookup
+
+
 def _level_tables(offsets, kmin, top):
     """_Window._tables for levels kmin..top of an atlas whose levels lie at `offsets`."""
     lev = np.clip(np.arange(256), kmin, top)
@@ -722,9 +755,10 @@ class _Window:
                                         small=small, size=pyr._image.shape[:2], mode=_FOLD_MODES[pyr._border])
         return self.remap_blend(*maps, out=out)
 
-    def remap_blend(self, ac0, ar0, ac1, ar1, frac, out=None):
+    def remap_blend(self, ac0, ar0, ac1, ar1, frac, out=None, *, blend=True):
         """The atlas remapped at both levels' positions and blended by the upper one's
-        weight `frac` (:func:`_compiled.trilinear_maps`'s outputs), into `out` if given."""
+        weight `frac` (:func:`_compiled.trilinear_maps`'s outputs), into `out` if given;
+        without `blend`, the two remapped levels as a :class:`TwoLevels`."""
         atlas, channels = self.pyr._atlas, self.pyr._image.shape[2]
         h, w = ac0.shape
         stored = atlas.shape[2]
@@ -735,6 +769,8 @@ class _Window:
             cv2.remap(src, ac, ar, cv2.INTER_LINEAR, dst=codes if stored > 1 else codes[:, :, 0],
                       borderMode=cv2.BORDER_REPLICATE)
             got.append(codes)
+        if not blend:
+            return TwoLevels(*got, frac, channels)
         return _compiled.blend_levels(*got, frac, _workers.empty((h, w, channels)) if out is None else out)
 
     def sample_by_level(self, lo, frac, top, cols, rows, fc, fr):
