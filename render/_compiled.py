@@ -25,7 +25,7 @@ def _load():
     lib.moved_maps.argtypes = ([p, p, p] + [p, i64, i64] * 5 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
                                + [p] * 6)
     lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
-    lib.mix_layer.argtypes = ([p, i64, i64] * 2 + [p, p, i64, p] + [p, i64, i64] * 2 + [f32, f32]
+    lib.mix_layer.argtypes = ([p, i64, i64] * 2 + [p, p, i64, p] + [p, i64, i64] * 2 + [p, p, f32, f32]
                               + [p, i64, i64] * 4 + [f32] + [i64] * 4 + [i32] + [i64] * 3 + [p, i64, i64])
     for fn in (lib.trilinear_maps, lib.moved_maps, lib.blend_levels, lib.mix_layer):
         fn.restype = None
@@ -130,7 +130,7 @@ def _maybe(a):
     return (0, 0, 0) if a is None else _view(a)
 
 
-def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, foreground=None, clip=False):
+def mix_layer(reflection, refraction, f, c, base, out, *, foreground=None, clip=False):
     """The layer over its coverage box, into `out` (docs/format.md §4).
 
     ``out = α·FI + (1 − α)·(c·(f·reflection + (1 − f)·refraction) + (1 − c)·base)``, exactly
@@ -142,8 +142,9 @@ def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, for
     refraction : (h, w, 3) float32, or (lower, upper, frac)
         The image, or two remapped levels ((h, w, stored) uint16 codes, contiguous) and
         the upper one's weight ((h, w) float32), blended as :func:`blend_levels` does.
-    f : (h, w) float32
-        Fresnel's weight; with ``fresnel_ends = (f2, w1, w2)`` it is ``w1·f + w2·f2``.
+    f : (h, w) float32, or (t_code, lut0, w0, lut1, w1)
+        Fresnel's weight, or looked up as the pass goes: ``w0·lut0[t] + w1·lut1[t]`` for
+        (h, w) uint16 codes t and float32 tables of 65536 (lut1 None: ``lut0[t]``).
     c : (h, w) float32
     out : (h, w, 3) float32
         Any strides: a box of a frame.
@@ -156,7 +157,7 @@ def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, for
     out
     """
     h, w = c.shape
-    assert all(a.shape == (h, w, 3) for a in (reflection, base, out)) and f.shape == (h, w)
+    assert all(a.shape == (h, w, 3) for a in (reflection, base, out))
     if isinstance(refraction, np.ndarray):
         assert refraction.shape == (h, w, 3)
         source = [*_view(refraction), 0, 0, 0, 0]
@@ -165,11 +166,20 @@ def mix_layer(reflection, refraction, f, c, base, out, *, fresnel_ends=None, for
         assert lower.shape == upper.shape and lower.shape[:2] == (h, w) and lower.shape[2] >= 3
         assert lower.flags.c_contiguous and upper.flags.c_contiguous and frac.flags.c_contiguous
         source = [0, 0, 0, lower.ctypes.data, upper.ctypes.data, lower.shape[2], frac.ctypes.data]
-    f2, w1, w2 = fresnel_ends if fresnel_ends is not None else (None, 1.0, 0.0)
+    if isinstance(f, np.ndarray):
+        assert f.shape == (h, w)
+        weight = [*_view(f), 0, 0, 0, 0, 0, 1.0, 0.0]
+    else:
+        t_code, lut0, w0, lut1, w1 = f
+        assert t_code.shape == (h, w) and t_code.dtype == np.uint16 and t_code.strides[1] == 2
+        tables = [np.ascontiguousarray(t, np.float32) for t in (lut0, lut1) if t is not None]
+        assert all(t.shape == (65536,) for t in tables)
+        weight = [0, 0, 0, t_code.ctypes.data, t_code.strides[0] // 2, t_code.strides[1] // 2,
+                  tables[0].ctypes.data, tables[1].ctypes.data if len(tables) > 1 else 0, w0, w1]
     fg, alpha, alpha_g, (r0, r1, c0, c1) = foreground if foreground is not None else (None, None, 0.0, (0, 0, 0, 0))
     assert fg is None or (fg.shape == (r1 - r0, c1 - c0, 3) and alpha.shape == fg.shape[:2]
                           and 0 <= r0 <= r1 <= h and 0 <= c0 <= c1 <= w)
-    args = [*_view(reflection), *source, *_view(f), *_maybe(f2), w1, w2, *_view(c), *_view(base),
+    args = [*_view(reflection), *source, *weight, *_view(c), *_view(base),
             *_maybe(fg), *_maybe(alpha), alpha_g, r0, r1, c0, c1, int(clip)]
     view = _view(out)
 

@@ -460,25 +460,22 @@ class Compositor:
         out[lay.box] = np.clip(shading.T[sub] * inputs.c[sub][:, :, None], 0, 1)
         return out
 
-    def _lookups(self, lay, p, *, fresnel_parts=False):
+    def _lookups(self, lay, p, *, fresnel_table=False):
         """BI(T), EI(R) and f over the coverage box; EI and f are None without reflection.
 
-        With `fresnel_parts`, f is (f, ends) as :meth:`_fresnel` gives it with `parts`.
+        With `fresnel_table`, f may be :meth:`_fresnel`'s table instead of an array.
         """
         if p["optics"] == "snell":
-            refraction, reflection, f = snell_lookups(self, lay, p)
-            return refraction, reflection, (f, None) if fresnel_parts else f
+            return snell_lookups(self, lay, p)
         refraction = self._cached("refraction", (p["at"], p["tile"], p["a"], p["scale"], p["translucency"],
                                                  p["adaptive_blur"], p["edge"], p["linear"], p["tint"], p["density"]),
                                   lambda: self._refraction(lay, p))
         g = lay.fields
         if p["no_reflection"]:
-            return refraction, None, (None, None) if fresnel_parts else None
+            return refraction, None, None
         reflection = self._reflection(lay, p)
-        if p["mirror"]:
-            f = np.ones(g.c.shape, np.float32)
-            return refraction, reflection, (f, None) if fresnel_parts else f
-        return refraction, reflection, self._fresnel(lay, p, parts=fresnel_parts)
+        f = np.ones(g.c.shape, np.float32) if p["mirror"] else self._fresnel(lay, p, table=fresnel_table)
+        return refraction, reflection, f
 
     def _refraction(self, lay, p):
         """BI(T) over the coverage box (artistic mode); cached, so a light drag does not redo it."""
@@ -516,8 +513,9 @@ class Compositor:
         `out`.
         """
         g = lay.fields
-        refraction, reflection, (f, ends) = self._lookups(lay, p, fresnel_parts=True)
-        if _compiled.AVAILABLE and reflection is not None and p["reflection_blend"] == "normal" and not p["mirror"]:
+        compiled = _compiled.AVAILABLE and p["reflection_blend"] == "normal" and not p["mirror"]
+        refraction, reflection, f = self._lookups(lay, p, fresnel_table=compiled)
+        if compiled and reflection is not None:
             fg = None
             if foreground is not None:  # (one pass for all of it)
                 rgb, alpha, sub = foreground
@@ -526,9 +524,7 @@ class Compositor:
                 refraction = (refraction.lower, refraction.upper, refraction.frac)
             return _compiled.mix_layer(reflection, refraction, f, g.c, bg[lay.box],
                                        _workers.empty(reflection.shape) if out is None else out,
-                                       fresnel_ends=ends, foreground=fg, clip=clip)
-        if ends is not None:
-            f = cv2.addWeighted(f, ends[1], ends[0], ends[2], 0.0)
+                                       foreground=fg, clip=clip)
         result = self._mix(lay, p, bg, values(refraction), reflection, f, out)
         if foreground is not None:
             self._paint_foreground(out, foreground, p)
@@ -614,23 +610,26 @@ class Compositor:
         passes.update(_shadows.shadow_passes(self, lay, p, (H, W)))
         return passes
 
-    def _fresnel(self, lay, p, *, parts=False):
-        """Fresnel's weight f over the coverage box; with `parts`, (f₀, ends): f = f₀ where
-        ends is None, else ``w₀·f₀ + w₁·f₁`` for ends = (f₁, w₀, w₁), left for the mix to add."""
+    def _fresnel(self, lay, p, *, table=False):
+        """Fresnel's weight f over the coverage box; with `table`, left for a compiled mix
+        to look up as it reads t: (t_code, lut₀, w₀, lut₁, w₁), f = w₀·lut₀[t] + w₁·lut₁[t]
+        (lut₁ None: f = lut₀[t])."""
         key = (p["at"], p["tile"], p["fresnel_t"], p["w"])
         t_code = self._cached("fresnel-t", key, lambda: lay.fresnel_t_code(p["fresnel_t"], p["w"], _LUT_SIZE))
         a = p["a"]
         first = self._cached("fresnel-a", key, lambda: a) == a  # no drag on a yet
         if abs(a) > 1 or first:  # beyond the two curves the blend is clipped: through the blended curve
-            f = np.take(fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code)
-            return (f, None) if parts else f
+            lut = fresnel_lut(a, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE)
+            return (t_code, lut, 1.0, None, 0.0) if table else np.take(lut, t_code)
         # f = ((1 − a)/2)·f₋(t) + ((1 + a)/2)·f₊(t) (render/_fresnel.py): during a drag on a, f₋ and
         # f₊ looked up once, so that each render costs one pass, not a gather from a 64K table
         curves = tuple(np.asarray(p[k], np.float64).tobytes() for k in ("fresnel_lo", "fresnel_hi"))
+        if table:  # the two curves' tables (the compiled mix gathers from them, 256 KB each)
+            lo, hi = self._cached("fresnel-luts", curves, lambda: [
+                fresnel_lut(end, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE) for end in (-1.0, 1.0)])
+            return t_code, lo, (1 - a) / 2, hi, (1 + a) / 2
         ends = self._cached("fresnel-ends", key + curves, lambda: [
             np.take(fresnel_lut(end, p["fresnel_lo"], p["fresnel_hi"], _LUT_SIZE), t_code) for end in (-1.0, 1.0)])
-        if parts:
-            return ends[0], (ends[1], (1 - a) / 2, (1 + a) / 2)
         return cv2.addWeighted(ends[0], (1 - a) / 2, ends[1], (1 + a) / 2, 0.0)
 
     def _reflection(self, lay, p):

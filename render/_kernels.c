@@ -183,10 +183,11 @@ static inline float clip_unit(float v)
  *     v = c·(f·E + (1 − f)·T) + (1 − c)·B    (exactly B where c = 0: E and T are finite)
  *     out = α·FG + (1 − α)·v                 (α = alpha_g·A, only inside the foreground's box)
  *
- * then clipped to [0, 1] if `clip`. E, T, B, FG, out: (h, w, 3) float32; f, f2, c, A:
- * (h, w) float32; each with its row and pixel strides in elements (views: a box of a
- * frame, the RGB of an RGBA image). f = wf·f + wf2·f2 where f2 is given (Fresnel's
- * weight during a drag on a: two curves' values, render/_composite.py _fresnel). T may
+ * then clipped to [0, 1] if `clip`. E, T, B, FG, out: (h, w, 3) float32; f, c, A: (h, w)
+ * float32; each with its row and pixel strides in elements (views: a box of a frame, the
+ * RGB of an RGBA image). Where f is NULL it is looked up: f = w0·lut0[t] + w1·lut1[t]
+ * (lut1 NULL: lut0[t]) for the uint16 codes t of tc, from tables of 65536 (Fresnel's
+ * curves, render/_composite.py _fresnel: during a drag on a, the two ends'). T may
  * instead be two remapped levels (T NULL): lower, upper (h, w, stored) uint16 codes,
  * contiguous, and the upper one's weight frac (h, w), blended as blend_levels does (the
  * same values). FG and A (or NULL) cover the rows [fr0, fr1) and columns [fc0, fc1) of
@@ -195,8 +196,8 @@ static inline float clip_unit(float v)
  */
 void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64_t t_rs, int64_t t_ps,
                const uint16_t *lower, const uint16_t *upper, int64_t stored, const float *frac,
-               const float *f, int64_t f_rs, int64_t f_ps, const float *f2, int64_t f2_rs, int64_t f2_ps,
-               float wf, float wf2, const float *c, int64_t c_rs, int64_t c_ps,
+               const float *f, int64_t f_rs, int64_t f_ps, const uint16_t *tc, int64_t tc_rs, int64_t tc_ps,
+               const float *lut0, const float *lut1, float w0, float w1, const float *c, int64_t c_rs, int64_t c_ps,
                const float *B, int64_t b_rs, int64_t b_ps,
                const float *FG, int64_t g_rs, int64_t g_ps, const float *A, int64_t a_rs, int64_t a_ps,
                float alpha_g, int64_t fr0, int64_t fr1, int64_t fc0, int64_t fc1, int clip,
@@ -204,15 +205,22 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
 {
     const float unit = 1.0f / 65535.0f;
     for (int64_t r = r0; r < r1; r++) {
-        const float *e = E + r * e_rs, *b = B + r * b_rs, *fr = f + r * f_rs, *cr = c + r * c_rs;
-        const float *t = T ? T + r * t_rs : NULL, *f2r = f2 ? f2 + r * f2_rs : NULL;
+        const float *e = E + r * e_rs, *b = B + r * b_rs, *cr = c + r * c_rs;
+        const float *fr = f ? f + r * f_rs : NULL, *t = T ? T + r * t_rs : NULL;
+        const uint16_t *tcr = f ? NULL : tc + r * tc_rs;
         const uint16_t *lo = T ? NULL : lower + r * w * stored, *up = T ? NULL : upper + r * w * stored;
         const float *tr = T ? NULL : frac + r * w;
         int painted = FG && r >= fr0 && r < fr1 && fc1 > fc0;
         const float *g = painted ? FG + (r - fr0) * g_rs : NULL, *ar = painted ? A + (r - fr0) * a_rs : NULL;
         float *o = out + r * o_rs;
         for (int64_t i = 0; i < w; i++) {
-            float cv = cr[i * c_ps], fv = f2r ? wf * fr[i * f_ps] + wf2 * f2r[i * f2_ps] : fr[i * f_ps];
+            float cv = cr[i * c_ps], fv;
+            if (fr) {
+                fv = fr[i * f_ps];
+            } else {
+                uint16_t k = tcr[i * tc_ps];
+                fv = lut1 ? w0 * lut0[k] + w1 * lut1[k] : lut0[k];
+            }
             const float *ei = e + i * e_ps, *bi = b + i * b_ps;
             float tv[3], v[3];
             if (t) {

@@ -130,3 +130,22 @@ def test_blend_levels_and_mix_layer_are_their_formulas():
     np.testing.assert_allclose(out, want, rtol=1e-6, atol=1e-7)
     assert (out[0, 0] == B[0, 0]).all()  # c = 0: exactly the background
     np.testing.assert_allclose(out[1, 1], f[1, 1] * E[1, 1] + (1 - f[1, 1]) * T[1, 1], rtol=1e-7)
+
+
+def test_mix_layer_reads_two_levels_and_fresnel_tables_as_their_values():
+    rng = np.random.default_rng(4)
+    h, w = 6, 7
+    E, B = rng.random((h, w, 3), np.float32), rng.random((h, w, 3), np.float32)
+    c = rng.random((h, w), np.float32)
+    lower, upper = (rng.integers(0, 65536, (h, w, 4)).astype(np.uint16) for _ in range(2))
+    frac = rng.random((h, w)).astype(np.float32)
+    T = _compiled.blend_levels(lower, upper, frac, np.empty((h, w, 3), np.float32))
+    t_code = rng.integers(0, 65536, (h, w)).astype(np.uint16)
+    lo, hi = rng.random(65536).astype(np.float32), rng.random(65536).astype(np.float32)
+    f = (np.float32(0.3) * lo[t_code] + np.float32(0.7) * hi[t_code]).astype(np.float32)
+    want = _compiled.mix_layer(E, T, f, c, B, np.empty((h, w, 3), np.float32))
+    got = _compiled.mix_layer(E, (lower, upper, frac), (t_code, lo, 0.3, hi, 0.7), c, B,
+                              np.empty((h, w, 3), np.float32))
+    np.testing.assert_array_equal(got, want)  # the same arithmetic, in the same order
+    one = _compiled.mix_layer(E, T, (t_code, lo, 1.0, None, 0.0), c, B, np.empty((h, w, 3), np.float32))
+    np.testing.assert_array_equal(one, _compiled.mix_layer(E, T, lo[t_code], c, B, np.empty((h, w, 3), np.float32)))
