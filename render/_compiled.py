@@ -22,7 +22,7 @@ def _load():
     lib = ctypes.CDLL(_kernels.__file__)
     p, i64, f32, i32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float, ctypes.c_int
     lib.trilinear_maps.argtypes = [p, p, p] + [p, i64, i64] * 3 + [f32, i32, f32, f32, i32, i64, i64, i64] + [p] * 5
-    lib.moved_maps.argtypes = ([p, p, p] + [p, i64, i64] * 5 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
+    lib.moved_maps.argtypes = ([p, p, p, f32, f32] + [p, i64, i64] * 3 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
                                + [p] * 6)
     lib.blend_levels.argtypes = [p, p, i64, i32, p, i64, i64, i64, p, i64, i64]
     lib.mix_layer.argtypes = ([p, i64, i64] * 2 + [p, p, i64, p] + [p, i64, i64] * 2 + [p, p, f32, f32]
@@ -80,9 +80,10 @@ def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
     return outs
 
 
-def moved_maps(tables, cols, rows, dcols, drows, field, *, move, blur, s2max, small, size, mode):
-    """:func:`trilinear_maps` at (cols + move[0]·dcols, rows + move[1]·drows) with blur
-    σ = blur[0] + blur[1]·field, without those as arrays; also their folded bounds.
+def moved_maps(tables, origin, dcols, drows, field, *, move, blur, s2max, small, size, mode):
+    """:func:`trilinear_maps` at (origin[1] + j + move[0]·dcols, origin[0] + i + move[1]·drows)
+    for pixel (i, j), with blur σ = blur[0] + blur[1]·field, without those as arrays; also
+    their folded bounds.
 
     Returns
     -------
@@ -91,14 +92,15 @@ def moved_maps(tables, cols, rows, dcols, drows, field, *, move, blur, s2max, sm
         Of the folded positions.
     """
     scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
-    h, w = cols.shape
+    h, w = field.shape
     outs = [_workers.empty((h, w)) for _ in range(5)]
-    views = [x for a in (cols, rows, dcols, drows, field) for x in _view(a)]
+    views = [x for a in (dcols, drows, field) for x in _view(a)]
     cuts = _workers.bands(h)
     bounds = np.empty((len(cuts), 4), np.float32)
 
     def band(i):
-        _LIB.moved_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, *views, move[0], move[1], blur[0],
+        _LIB.moved_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, origin[0], origin[1], *views,
+                        move[0], move[1], blur[0],
                         blur[1], min(s2max, 3e38), int(small), size[0], size[1], mode, cuts[i][0], cuts[i][1], w,
                         *(o.ctypes.data for o in outs), bounds[i].ctypes.data)
 

@@ -485,7 +485,7 @@ class Compositor:
         if p["adaptive_blur"] > 0 and k != 0:  # σ = T + K·|k|·d·|(x, y)|, its range the layout's
             blur = (p["translucency"], p["adaptive_blur"] * abs(k))
             lo, hi = g.dlen_range
-            refraction = pyramid.sample_moved(g.cols, g.rows, g.dx, g.dy, g.dlen, move=(-k, k), blur=blur,
+            refraction = pyramid.sample_moved(g.origin, g.dx, g.dy, g.dlen, move=(-k, k), blur=blur,
                                               sigma_range=(blur[0] + blur[1] * lo, blur[0] + blur[1] * hi),
                                               levels=True)  # blended as the mix reads them
             return self._tinted(lay, p, refraction)
@@ -801,6 +801,7 @@ class _Fields:
         h, w = data.shape[:2]
         for name in self.NAMES:
             setattr(self, name, np.empty((h, w), np.float32))
+        self.origin = origin  # (the grid of rows and cols starts there)
         self._grid = (np.arange(origin[0], origin[0] + h, dtype=np.float32),
                       np.arange(origin[1], origin[1] + w, dtype=np.float32))
         n = _workers.threads() if h * w >= 1 << 17 else 1

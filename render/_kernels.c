@@ -104,13 +104,13 @@ void trilinear_maps(const float *scale, const float *bx, const float *by,
     }
 }
 
-/* trilinear_maps for positions (C + kc·DC, R + kr·DR) and blur σ = s0 + s1·S, never
- * formed as arrays (a refraction: the layer's pixel grid, its displacement field and
- * d·|(x, y)|, render/_composite.py _refraction), with the bounds (rmin, rmax, cmin,
- * cmax) of the folded positions of these rows in bounds[0..3]: the atlas places do
- * not depend on the window the pyramid builds, so it is built after. */
-void moved_maps(const float *scale, const float *bx, const float *by,
-                const float *C, int64_t c_rs, int64_t c_ps, const float *R, int64_t r_rs, int64_t r_ps,
+/* trilinear_maps for positions (c0 + j + kc·DC, r0 + i + kr·DR) at pixel (i, j) and blur
+ * σ = s0 + s1·S, never formed as arrays (a refraction: the coverage box's pixel grid from
+ * background pixel (r0, c0), the displacement field and d·|(x, y)|, render/_composite.py
+ * _refraction), with the bounds (rmin, rmax, cmin, cmax) of the folded positions of these
+ * rows in bounds[0..3]: the atlas places do not depend on the window the pyramid builds,
+ * so it is built after. */
+void moved_maps(const float *scale, const float *bx, const float *by, float grid_r0, float grid_c0,
                 const float *DC, int64_t dc_rs, int64_t dc_ps, const float *DR, int64_t dr_rs, int64_t dr_ps,
                 const float *S, int64_t s_rs, int64_t s_ps, float kc, float kr, float s0, float s1,
                 float s2max, int small, float n_rows, float n_cols, int mode, int64_t r0, int64_t r1, int64_t w,
@@ -118,12 +118,12 @@ void moved_maps(const float *scale, const float *bx, const float *by,
 {
     float rmin = INFINITY, rmax = -INFINITY, cmin = INFINITY, cmax = -INFINITY;
     for (int64_t r = r0; r < r1; r++) {
-        const float *cr = C + r * c_rs, *rr = R + r * r_rs, *dcr = DC + r * dc_rs, *drr = DR + r * dr_rs;
-        const float *sr = S + r * s_rs;
+        const float *dcr = DC + r * dc_rs, *drr = DR + r * dr_rs, *sr = S + r * s_rs;
+        float row = grid_r0 + (float)r; /* integers: exact */
         int64_t o = r * w;
         for (int64_t i = 0; i < w; i++) {
-            float fc = fold(cr[i * c_ps] + kc * dcr[i * dc_ps], n_cols, mode);
-            float fr = fold(rr[i * r_ps] + kr * drr[i * dr_ps], n_rows, mode);
+            float fc = fold(grid_c0 + (float)i + kc * dcr[i * dc_ps], n_cols, mode);
+            float fr = fold(row + kr * drr[i * dr_ps], n_rows, mode);
             cmin = fc < cmin ? fc : cmin;
             cmax = fc > cmax ? fc : cmax;
             rmin = fr < rmin ? fr : rmin;

@@ -386,19 +386,21 @@ class BlurPyramid:
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
         return out
 
-    def sample_moved(self, cols, rows, dcols, drows, field, *, move, blur, sigma_range, levels=False):
-        """:meth:`sample` at (cols + move[0]·dcols, rows + move[1]·drows) with blur
-        σ = blur[0] + blur[1]·field (blur[1] ≥ 0), all (h, w) float32: a refraction. With
-        the compiled passes the positions and σ are never arrays; `sigma_range` is σ's
-        (min, max), which the caller knows without a pass over σ. With `levels`, the
-        result may be a :class:`TwoLevels` (the compiled passes), not yet blended.
+    def sample_moved(self, origin, dcols, drows, field, *, move, blur, sigma_range, levels=False):
+        """:meth:`sample` at (c₀ + j + move[0]·dcols, r₀ + i + move[1]·drows) for pixel (i, j)
+        with blur σ = blur[0] + blur[1]·field (blur[1] ≥ 0), all (h, w) float32: a refraction
+        of the box whose top-left pixel is image pixel `origin` = (r₀, c₀). With the compiled
+        passes the positions and σ are never arrays; `sigma_range` is σ's (min, max), which
+        the caller knows without a pass over σ. With `levels`, the result may be a
+        :class:`TwoLevels` (the compiled passes), not yet blended.
         """
-        h, w = cols.shape
+        h, w = field.shape
         need = _levels_needed_between(*sigma_range)
         if not (_compiled.AVAILABLE and need is not None and h * w <= _BAND_PIXELS
                 and self._storage() and self._atlas is not None):
-            cols = cv2.scaleAdd(dcols, move[0], cols, dst=_workers.empty(cols.shape))
-            rows = cv2.scaleAdd(drows, move[1], rows, dst=_workers.empty(rows.shape))
+            grid = np.mgrid[origin[0] : origin[0] + h, origin[1] : origin[1] + w].astype(np.float32)
+            cols = cv2.scaleAdd(dcols, move[0], grid[1], dst=_workers.empty((h, w)))
+            rows = cv2.scaleAdd(drows, move[1], grid[0], dst=_workers.empty((h, w)))
             sigma = cv2.addWeighted(field, blur[1], field, 0.0, blur[0], dst=_workers.empty(field.shape))
             return self.sample(cols, rows, sigma)
         self._rgba()
@@ -407,7 +409,7 @@ class BlurPyramid:
         # the atlas places do not depend on the window, so it is built after, around the
         # bounds found on the way (and a wider one built before holds these levels too)
         maps, bounds = _compiled.moved_maps(
-            [t[0] for t in _level_tables(self._offsets, kmin, top)], cols, rows, dcols, drows, field,
+            [t[0] for t in _level_tables(self._offsets, kmin, top)], origin, dcols, drows, field,
             move=move, blur=blur, s2max=s2max, small=kmin == 0, size=self._image.shape[:2],
             mode=_FOLD_MODES[self._border])
         return self._ensure(bounds, top, kmin).remap_blend(*maps, blend=not levels)
