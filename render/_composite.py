@@ -819,12 +819,10 @@ class _Fields:
     def fully_covered(self):
         return cv2.minMaxLoc(self.c)[0] >= 1
 
-    @property
+    @functools.cached_property
     def dlen_range(self):
         """(min, max) of d·|(x, y)|, which bound an adaptive blur's σ without a pass over it."""
-        if not hasattr(self, "_dlen_range"):
-            self._dlen_range = cv2.minMaxLoc(self.dlen)[:2]
-        return self._dlen_range
+        return cv2.minMaxLoc(self.dlen)[:2]
 
     def _band(self, part):
         rows, data = part
