@@ -24,6 +24,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <emmintrin.h> /* SSE2: in every x86-64 */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -61,11 +62,12 @@ static inline void level_positions(const float *scale, const float *bx, const fl
     float s2 = s * s;
     if (s2 > s2max)
         s2 = s2max;
-    /* σ² = m·2^E: lower level E, weight m − 1, read off the float's bits
-     * (_levels_of_variance: in double, rounded once to float) */
+    /* σ² = m·2^E: lower level E, weight m − 1, read off the float's bits: E + m − 1 as
+     * the exponent field less 126 plus the mantissa field·2⁻²³, both exact, rounded once
+     * by the sum (as _levels_of_variance's bits·2⁻²³ − 126 in double, rounded once) */
     int32_t bits;
     memcpy(&bits, &s2, sizeof bits);
-    float lam = (float)((double)bits * (1.0 / 8388608.0) - 126.0);
+    float lam = (float)((bits >> 23) - 126) + (float)(bits & 0x7FFFFF) * (1.0f / 8388608.0f);
     if (small) {
         float low = s2 < 1.0f ? s2 : 1.0f;
         lam = lam > low ? lam : low;
@@ -104,6 +106,73 @@ void trilinear_maps(const float *scale, const float *bx, const float *by,
     }
 }
 
+/* moved_maps's row, four pixels at a time with SSE2, as far as a whole four and positions
+ * that need no folding (clamp folds with min and max) reach; returns where it stopped.
+ * Every lane computes what the scalar loop does, in the same order: the same values. */
+static int64_t moved_maps4(const float *scale, const float *bx, const float *by, float grid_c0, float row,
+                           const float *dcr, const float *drr, const float *sr, float kc, float kr, float s0,
+                           float s1, float s2max, int small, float n_rows, float n_cols, int mode, int64_t w,
+                           float *ac0, float *ar0, float *ac1, float *ar1, float *frac, float *b4)
+{
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    const __m128 last_c = _mm_set1_ps(n_cols - 1.0f), last_r = _mm_set1_ps(n_rows - 1.0f);
+    const __m128 lo_edge = _mm_set1_ps(-0.5f), hi_c = _mm_set1_ps(n_cols - 0.5f), hi_r = _mm_set1_ps(n_rows - 0.5f);
+    const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f), mant = _mm_set1_ps(1.0f / 8388608.0f);
+    __m128 rmin = _mm_set1_ps(INFINITY), rmax = _mm_set1_ps(-INFINITY), cmin = rmin, cmax = rmax;
+    int64_t i = 0;
+    for (; i + 4 <= w; i += 4) {
+        /* (grid_c0 + i) + lane is an integer below 2^24: exact, as the scalar's */
+        __m128 cols = _mm_add_ps(_mm_set1_ps(grid_c0 + (float)i), step);
+        __m128 fc = _mm_add_ps(cols, _mm_mul_ps(_mm_set1_ps(kc), _mm_loadu_ps(dcr + i)));
+        __m128 fr = _mm_add_ps(_mm_set1_ps(row), _mm_mul_ps(_mm_set1_ps(kr), _mm_loadu_ps(drr + i)));
+        if (mode == CLAMP) {
+            fc = _mm_min_ps(_mm_max_ps(fc, zero), last_c);
+            fr = _mm_min_ps(_mm_max_ps(fr, zero), last_r);
+        } else { /* inside already, or left to the scalar loop */
+            __m128 in = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(fc, lo_edge), _mm_cmplt_ps(fc, hi_c)),
+                                   _mm_and_ps(_mm_cmpge_ps(fr, lo_edge), _mm_cmplt_ps(fr, hi_r)));
+            if (_mm_movemask_ps(in) != 0xF)
+                break;
+        }
+        cmin = _mm_min_ps(cmin, fc);
+        cmax = _mm_max_ps(cmax, fc);
+        rmin = _mm_min_ps(rmin, fr);
+        rmax = _mm_max_ps(rmax, fr);
+        __m128 sg = _mm_add_ps(_mm_set1_ps(s0), _mm_mul_ps(_mm_set1_ps(s1), _mm_loadu_ps(sr + i)));
+        __m128 s2 = _mm_min_ps(_mm_mul_ps(sg, sg), _mm_set1_ps(s2max));
+        __m128i bits = _mm_castps_si128(s2);
+        __m128 e = _mm_cvtepi32_ps(_mm_sub_epi32(_mm_srli_epi32(bits, 23), _mm_set1_epi32(126)));
+        __m128 m = _mm_mul_ps(_mm_cvtepi32_ps(_mm_and_si128(bits, _mm_set1_epi32(0x7FFFFF))), mant);
+        __m128 lam = _mm_add_ps(e, m);
+        if (small)
+            lam = _mm_max_ps(lam, _mm_min_ps(s2, one));
+        __m128i k = _mm_cvttps_epi32(lam);
+        _mm_storeu_ps(frac + i, _mm_sub_ps(lam, _mm_cvtepi32_ps(k)));
+        int32_t kk[4];
+        _mm_storeu_si128((__m128i *)kk, k);
+        __m128 sc0 = _mm_set_ps(scale[kk[3]], scale[kk[2]], scale[kk[1]], scale[kk[0]]);
+        __m128 sc1 = _mm_set_ps(scale[kk[3] + 1], scale[kk[2] + 1], scale[kk[1] + 1], scale[kk[0] + 1]);
+        __m128 x0 = _mm_set_ps(bx[kk[3]], bx[kk[2]], bx[kk[1]], bx[kk[0]]);
+        __m128 x1 = _mm_set_ps(bx[kk[3] + 1], bx[kk[2] + 1], bx[kk[1] + 1], bx[kk[0] + 1]);
+        __m128 y0 = _mm_set_ps(by[kk[3]], by[kk[2]], by[kk[1]], by[kk[0]]);
+        __m128 y1 = _mm_set_ps(by[kk[3] + 1], by[kk[2] + 1], by[kk[1] + 1], by[kk[0] + 1]);
+        _mm_storeu_ps(ac0 + i, _mm_add_ps(x0, _mm_mul_ps(fc, sc0)));
+        _mm_storeu_ps(ar0 + i, _mm_add_ps(y0, _mm_mul_ps(fr, sc0)));
+        _mm_storeu_ps(ac1 + i, _mm_add_ps(x1, _mm_mul_ps(fc, sc1)));
+        _mm_storeu_ps(ar1 + i, _mm_add_ps(y1, _mm_mul_ps(fr, sc1)));
+    }
+    float t[4];
+    _mm_storeu_ps(t, rmin);
+    b4[0] = fminf(fminf(t[0], t[1]), fminf(t[2], t[3]));
+    _mm_storeu_ps(t, rmax);
+    b4[1] = fmaxf(fmaxf(t[0], t[1]), fmaxf(t[2], t[3]));
+    _mm_storeu_ps(t, cmin);
+    b4[2] = fminf(fminf(t[0], t[1]), fminf(t[2], t[3]));
+    _mm_storeu_ps(t, cmax);
+    b4[3] = fmaxf(fmaxf(t[0], t[1]), fmaxf(t[2], t[3]));
+    return i;
+}
+
 /* trilinear_maps for positions (c0 + j + kc·DC, r0 + i + kr·DR) at pixel (i, j) and blur
  * σ = s0 + s1·S, never formed as arrays (a refraction: the coverage box's pixel grid from
  * background pixel (r0, c0), the displacement field and d·|(x, y)|, render/_composite.py
@@ -117,11 +186,22 @@ void moved_maps(const float *scale, const float *bx, const float *by, float grid
                 float *ac0, float *ar0, float *ac1, float *ar1, float *frac, float *bounds)
 {
     float rmin = INFINITY, rmax = -INFINITY, cmin = INFINITY, cmax = -INFINITY;
+    int packed = dc_ps == 1 && dr_ps == 1 && s_ps == 1;
     for (int64_t r = r0; r < r1; r++) {
         const float *dcr = DC + r * dc_rs, *drr = DR + r * dr_rs, *sr = S + r * s_rs;
         float row = grid_r0 + (float)r; /* integers: exact */
         int64_t o = r * w;
-        for (int64_t i = 0; i < w; i++) {
+        int64_t i = 0;
+        if (packed) {
+            float b4[4];
+            i = moved_maps4(scale, bx, by, grid_c0, row, dcr, drr, sr, kc, kr, s0, s1, s2max, small, n_rows,
+                            n_cols, mode, w, ac0 + o, ar0 + o, ac1 + o, ar1 + o, frac + o, b4);
+            rmin = b4[0] < rmin ? b4[0] : rmin;
+            rmax = b4[1] > rmax ? b4[1] : rmax;
+            cmin = b4[2] < cmin ? b4[2] : cmin;
+            cmax = b4[3] > cmax ? b4[3] : cmax;
+        }
+        for (; i < w; i++) { /* the rest, and strided fields */
             float fc = fold(grid_c0 + (float)i + kc * dcr[i * dc_ps], n_cols, mode);
             float fr = fold(row + kr * drr[i * dr_ps], n_rows, mode);
             cmin = fc < cmin ? fc : cmin;

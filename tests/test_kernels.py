@@ -149,3 +149,46 @@ def test_mix_layer_reads_two_levels_and_fresnel_tables_as_their_values():
     np.testing.assert_array_equal(got, want)  # the same arithmetic, in the same order
     one = _compiled.mix_layer(E, T, (t_code, lo, 1.0, None, 0.0), c, B, np.empty((h, w, 3), np.float32))
     np.testing.assert_array_equal(one, _compiled.mix_layer(E, T, lo[t_code], c, B, np.empty((h, w, 3), np.float32)))
+
+
+@pytest.mark.parametrize("small", [True, False])
+def test_the_levels_are_those_of_levels_of_variance_to_the_bit(small):
+    """The compiled level of σ² (its exponent and mantissa fields, summed once) is
+    _levels_of_variance's (the bit pattern·2⁻²³ − 126 in double, rounded once), for
+    2·10⁵ σ spread over the pyramid's range, on levels and between them."""
+    rng = np.random.default_rng(6)
+    sigma = np.concatenate([np.exp(rng.uniform(np.log(1e-3), np.log(128), 200_000)),
+                            [_pyramid.sigma_of_level(k) for k in range(16)], [0.0, 1e-20]]).astype(np.float32)
+    if not small:
+        sigma = np.maximum(sigma, 1)
+    sigma = sigma.reshape(1, -1)
+    cols = rows = np.zeros_like(sigma)
+    tables = [np.arange(256, dtype=np.float32), np.zeros(256, np.float32), np.zeros(256, np.float32)]
+    # the weights, then (bx[k] = k, scale 0) the lower level k as ac0
+    _, _, _, _, frac = _compiled.trilinear_maps(tables, cols, rows, sigma, s2max=2.0 ** 14, small=small,
+                                                size=(1, sigma.size), mode=0)
+    lower, _, _, _, _ = _compiled.trilinear_maps([np.zeros(256, np.float32), np.arange(256, dtype=np.float32),
+                                                  np.zeros(256, np.float32)], cols, rows, sigma, s2max=2.0 ** 14,
+                                                 small=small, size=(1, sigma.size), mode=0)
+    lo, weight = _pyramid._levels_of_variance(np.minimum(sigma * sigma, np.float32(2.0 ** 14)), small=small)
+    np.testing.assert_array_equal(frac, weight)
+    np.testing.assert_array_equal(lower, lo.astype(np.float32))
+
+
+def test_moved_maps_four_at_a_time_equal_one_at_a_time():
+    """moved_maps takes four pixels at a time (SSE2) where the fields are packed and the
+    positions need no folding, one at a time elsewhere: the same values either way."""
+    rng = np.random.default_rng(7)
+    h, w = 9, 23  # rows of 5 fours and a rest of 3
+    dcols, drows, field = (rng.uniform(-1, 1, (h, w)).astype(np.float32) for _ in range(3))
+    field = np.abs(field) * 3
+    tables = [rng.uniform(0.1, 2, 256).astype(np.float32) for _ in range(3)]
+    for mode in (0, 1, 2):
+        kw = dict(move=(-7.5, 6.25), blur=(0.25, 1.5), s2max=64.0, small=True, size=(15, 30), mode=mode)
+        packed, b1 = _compiled.moved_maps(tables, (2, 3), dcols, drows, field, **kw)
+        strided = [np.repeat(a, 2, axis=1)[:, ::2] for a in (dcols, drows, field)]  # pixel stride 2: one at a time
+        assert strided[0].strides[1] == 8
+        single, b2 = _compiled.moved_maps(tables, (2, 3), *strided, **kw)
+        for a, b in zip(packed, single):
+            np.testing.assert_array_equal(a, b)
+        assert b1 == b2
