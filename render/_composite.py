@@ -791,23 +791,35 @@ class _Fields:
     rows on the worker threads: a dozen passes of numpy arithmetic, each on one core).
 
     `data` is the shape map under the box, whose top-left pixel is background
-    pixel `origin` (row, column): `rows` and `cols` hold each pixel's background
-    row and column.
+    pixel `origin` (row, column): `rows` and `cols`, made when first asked for,
+    hold each pixel's background row and column.
     """
 
-    NAMES = ("x", "y", "d", "c", "dx", "dy", "length", "dlen", "cols", "rows")
+    NAMES = ("x", "y", "d", "c", "dx", "dy", "length", "dlen")
 
     def __init__(self, data, origin):
         h, w = data.shape[:2]
         for name in self.NAMES:
             setattr(self, name, np.empty((h, w), np.float32))
         self.origin = origin  # (the grid of rows and cols starts there)
-        self._grid = (np.arange(origin[0], origin[0] + h, dtype=np.float32),
-                      np.arange(origin[1], origin[1] + w, dtype=np.float32))
         n = _workers.threads() if h * w >= 1 << 17 else 1
         parts = [(slice(r0, r1), data[r0:r1]) for r0, r1 in _workers.bands(h, n)]
         list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
-        del self._grid
+
+    # the compiled lookups take the grid from `origin`: the full grids are for the others
+    @functools.cached_property
+    def rows(self):
+        """Each pixel's background row, float32 (h, w)."""
+        out = np.empty(self.c.shape, np.float32)
+        out[...] = np.arange(self.origin[0], self.origin[0] + out.shape[0], dtype=np.float32)[:, None]
+        return out
+
+    @functools.cached_property
+    def cols(self):
+        """Each pixel's background column, float32 (h, w)."""
+        out = np.empty(self.c.shape, np.float32)
+        out[...] = np.arange(self.origin[1], self.origin[1] + out.shape[1], dtype=np.float32)
+        return out
 
     # only the OpenCV passes of the layer's mix ask for these (the compiled one reads c)
     @functools.cached_property
@@ -838,9 +850,6 @@ class _Fields:
         length += dlen
         np.sqrt(length, out=length)
         np.multiply(d, length, out=dlen)
-        grid_r, grid_c = self._grid
-        self.rows[rows] = grid_r[rows, None]
-        self.cols[rows] = grid_c
 
 
 def _bbox(row_any, col_any, r0, c0):
