@@ -258,6 +258,58 @@ static inline float clip_unit(float v)
     return v < 1.0f ? v : 1.0f;
 }
 
+/* Four uint16 at p as four floats (SSE2). */
+static inline __m128 codes4(const uint16_t *p)
+{
+    return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_loadl_epi64((const __m128i *)p), _mm_setzero_si128()));
+}
+
+/* mix_layer's row for its common inputs (two levels stored as RGBA, Fresnel from tables,
+ * packed RGB), a pixel's three channels as one SSE2 vector; the same operations in the
+ * same order as the scalar loop, so the same values. A vector reads and writes a fourth
+ * float, the next pixel's first: so the row's last pixel is left to the scalar loop, a
+ * pixel's write is overwritten by the next pixel's, and the foreground's last column,
+ * whose next float may lie beyond its array, is blended one channel at a time. Returns
+ * where it stopped. */
+static int64_t mix_row4(const float *e, const uint16_t *lo, const uint16_t *up, const float *tr,
+                        const uint16_t *tcr, const float *lut0, const float *lut1, float w0, float w1,
+                        const float *cr, const float *b, const float *g, const float *ar, float alpha_g,
+                        int64_t fc0, int64_t fc1, int clip, int64_t w, float *o)
+{
+    const float unit = 1.0f / 65535.0f;
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    int64_t i = 0;
+    for (; i + 1 < w; i++) {
+        float cv = cr[i];
+        uint16_t k = tcr[i];
+        float fv = lut1 ? w0 * lut0[k] + w1 * lut1[k] : lut0[k];
+        float u = tr[i] * unit, l = unit - u;
+        __m128 tv = _mm_add_ps(_mm_mul_ps(_mm_set1_ps(l), codes4(lo + 4 * i)),
+                               _mm_mul_ps(_mm_set1_ps(u), codes4(up + 4 * i)));
+        __m128 inside = _mm_add_ps(_mm_mul_ps(_mm_set1_ps(fv), _mm_loadu_ps(e + 3 * i)),
+                                   _mm_mul_ps(_mm_set1_ps(1.0f - fv), tv));
+        __m128 v = _mm_add_ps(_mm_mul_ps(_mm_set1_ps(cv), inside),
+                              _mm_mul_ps(_mm_set1_ps(1.0f - cv), _mm_loadu_ps(b + 3 * i)));
+        if (g && i >= fc0 && i < fc1) {
+            float av = alpha_g * ar[i - fc0];
+            const float *gi = g + 3 * (i - fc0);
+            if (i + 1 < fc1) {
+                v = _mm_add_ps(_mm_mul_ps(_mm_set1_ps(av), _mm_loadu_ps(gi)), _mm_mul_ps(_mm_set1_ps(1.0f - av), v));
+            } else {
+                float x[4];
+                _mm_storeu_ps(x, v);
+                for (int ch = 0; ch < 3; ch++)
+                    x[ch] = av * gi[ch] + (1.0f - av) * x[ch];
+                v = _mm_loadu_ps(x);
+            }
+        }
+        if (clip)
+            v = _mm_min_ps(_mm_max_ps(v, zero), one);
+        _mm_storeu_ps(o + 3 * i, v);
+    }
+    return i;
+}
+
 /* Rows [r0, r1) of the layer over its coverage box (docs/format.md §4):
  *
  *     v = c·(f·E + (1 − f)·T) + (1 − c)·B    (exactly B where c = 0: E and T are finite)
@@ -284,6 +336,8 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
                int64_t r0, int64_t r1, int64_t w, float *out, int64_t o_rs, int64_t o_ps)
 {
     const float unit = 1.0f / 65535.0f;
+    int packed = !T && stored == 4 && !f && tc_ps == 1 && c_ps == 1 && e_ps == 3 && b_ps == 3 && o_ps == 3
+                 && (!FG || (g_ps == 3 && a_ps == 1));
     for (int64_t r = r0; r < r1; r++) {
         const float *e = E + r * e_rs, *b = B + r * b_rs, *cr = c + r * c_rs;
         const float *fr = f ? f + r * f_rs : NULL, *t = T ? T + r * t_rs : NULL;
@@ -293,7 +347,11 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
         int painted = FG && r >= fr0 && r < fr1 && fc1 > fc0;
         const float *g = painted ? FG + (r - fr0) * g_rs : NULL, *ar = painted ? A + (r - fr0) * a_rs : NULL;
         float *o = out + r * o_rs;
-        for (int64_t i = 0; i < w; i++) {
+        int64_t i = 0;
+        if (packed)
+            i = mix_row4(e, lo, up, tr, tcr, lut0, lut1, w0, w1, cr, b, painted ? g : NULL, ar, alpha_g, fc0, fc1,
+                         clip, w, o);
+        for (; i < w; i++) { /* the rest, and strided or other inputs */
             float cv = cr[i * c_ps], fv;
             if (fr) {
                 fv = fr[i * f_ps];

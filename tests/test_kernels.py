@@ -192,3 +192,36 @@ def test_moved_maps_four_at_a_time_equal_one_at_a_time():
         for a, b in zip(packed, single):
             np.testing.assert_array_equal(a, b)
         assert b1 == b2
+
+
+@pytest.mark.parametrize("two_tables", [False, True])
+def test_mix_layer_a_pixel_at_a_time_equals_its_vector_row(two_tables):
+    """mix_layer takes a pixel's channels as one SSE2 vector for its common inputs (two
+    levels stored as RGBA, Fresnel from tables, packed RGB) and a channel at a time
+    otherwise (here: a coverage of pixel stride 2): the same values, the foreground's
+    box and its last column (blended a channel at a time) and the clip included."""
+    rng = np.random.default_rng(8)
+    h, w = 7, 13
+    E = rng.uniform(-0.5, 1.5, (h, w, 3)).astype(np.float32)  # beyond [0, 1]: the clip counts
+    B = rng.random((h, w, 3), np.float32)
+    c = rng.random((h, w)).astype(np.float32)
+    c[0, :3] = (0, 1, 0.5)
+    lower, upper = (rng.integers(0, 65536, (h, w, 4)).astype(np.uint16) for _ in range(2))
+    frac = rng.random((h, w)).astype(np.float32)
+    t_code = rng.integers(0, 65536, (h, w)).astype(np.uint16)
+    lo, hi = rng.random(65536).astype(np.float32), rng.random(65536).astype(np.float32)
+    table = (t_code, lo, 0.25, hi, 0.75) if two_tables else (t_code, lo, 1.0, None, 0.0)
+    fg = rng.random((4, 6, 3)).astype(np.float32)  # over rows 2:6 and columns 7:13, the last one
+    alpha = rng.random((4, 6)).astype(np.float32)
+    strided_c = np.repeat(c, 2, axis=1)[:, ::2]
+    got = {}
+    for clip in (False, True):
+        kw = dict(foreground=(fg, alpha, 0.8, (2, 6, 7, 13)), clip=clip)
+        frame = np.full((h + 2, w + 2, 3), 7.0, np.float32)
+        vector = _compiled.mix_layer(E, (lower, upper, frac), table, c, B, frame[1:-1, 1:-1], **kw)
+        one = _compiled.mix_layer(E, (lower, upper, frac), table, strided_c, B, np.empty((h, w, 3), np.float32), **kw)
+        np.testing.assert_array_equal(vector, one)
+        assert (frame[[0, -1]] == 7).all() and (frame[:, [0, -1]] == 7).all()  # nothing beyond the box
+        got[clip] = vector
+    assert got[False].min() < 0 and got[False].max() > 1
+    np.testing.assert_array_equal(got[True], np.clip(got[False], 0, 1))
