@@ -2,7 +2,8 @@
 
 Everything else is in pyproject.toml. The extension is optional: where it cannot
 be built (no C compiler), the renderer makes the same passes with OpenCV, to the
-same values within 1e-6 (tests/test_kernels.py), only slower.
+same values but where a position rounds onto the next 1/32-pixel step of remap's
+grid (tests/test_kernels.py), only slower.
 """
 
 from setuptools import Extension, setup

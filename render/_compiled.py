@@ -2,16 +2,25 @@
 
 Each replaces a chain of OpenCV passes whose frame-sized temporaries cost more
 than their arithmetic. The extension is optional (setup.py): :data:`AVAILABLE`
-is False where it was not built, and the callers then take their OpenCV passes,
-which give the same values within 1e-6. Calls go through ctypes, which releases
-the GIL, so the bands run on the renderer's worker threads at once.
+is False where it was not built, or was built from another version of the
+source, and the callers then take their OpenCV passes, which give the same
+values but where a position rounds onto the neighbouring 1/32-pixel step of
+remap's grid (tests/test_kernels.py). Calls go through ctypes, which releases
+the GIL, so the bands run on the renderer's worker threads at once. Arrays are
+checked (and made packed where they are not) before any pointer is passed.
 """
 
 import ctypes
+import os
+import warnings
 
 import numpy as np
 
 from . import _workers
+
+#: The kernels' interface version; render/_kernels.c's kernels_abi() must return it.
+#: Raise both with any change of a kernel's arguments.
+ABI = 5
 
 
 def _load():
@@ -20,6 +29,14 @@ def _load():
     except ImportError:
         return None
     lib = ctypes.CDLL(_kernels.__file__)
+    source = os.path.join(os.path.dirname(__file__), "_kernels.c")
+    abi = lib.kernels_abi() if hasattr(lib, "kernels_abi") else None
+    stale = os.path.exists(source) and os.path.getmtime(source) > os.path.getmtime(_kernels.__file__)
+    if abi != ABI or stale:  # an editable install's extension built from an older _kernels.c
+        warnings.warn(f"shapemaps: the compiled passes ({_kernels.__file__}) were built from another version "
+                      "of render/_kernels.c; using the OpenCV passes. Rebuild them: pip install -e .",
+                      RuntimeWarning, stacklevel=2)
+        return None
     p, i64, f32, i32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float, ctypes.c_int
     lib.trilinear_maps.argtypes = [p, p, p] + [p, i64, i64] * 3 + [f32, i32, f32, f32, i32, i64, i64, i64] + [p] * 5
     lib.moved_maps.argtypes = ([p, p, p, f32, f32] + [p, i64, i64] * 3 + [f32] * 5 + [i32, f32, f32, i32, i64, i64, i64]
@@ -37,10 +54,35 @@ _LIB = _load()
 AVAILABLE = _LIB is not None
 
 
+def _packed(a, dtype=np.float32):
+    """`a` as `dtype` whose channels (the last axis of a 3-D array) lie side by side and
+    whose strides are whole elements: `a` itself if so (a view: a box of a frame, the RGB
+    of an RGBA image), else a contiguous copy (a planar or reversed image)."""
+    item = np.dtype(dtype).itemsize
+    if (a.dtype != dtype or (a.ndim == 3 and a.strides[2] != item)
+            or any(st % item for st in a.strides) or not a.flags.aligned):
+        a = np.ascontiguousarray(a, dtype)
+    return a
+
+
 def _view(a):
-    """Pointer, row stride and pixel stride (elements) of a float32 (h, w[, c]) array."""
-    assert a.dtype == np.float32 and (a.ndim == 2 or a.strides[2] == 4) and a.strides[0] % 4 == a.strides[1] % 4 == 0
-    return a.ctypes.data, a.strides[0] // 4, a.strides[1] // 4
+    """Pointer, row stride and pixel stride (elements) of a :func:`_packed` array."""
+    item = a.itemsize
+    if not (a.ndim in (2, 3) and (a.ndim == 2 or a.strides[2] == item) and a.strides[0] % item == 0
+            and a.strides[1] % item == 0):
+        raise ValueError(f"the compiled passes take packed (h, w[, c]) arrays; got strides {a.strides}")
+    return a.ctypes.data, a.strides[0] // item, a.strides[1] // item
+
+
+def _check(condition, what):
+    if not condition:  # (not an assert: these guard the pointers the kernels follow)
+        raise ValueError(f"the compiled passes: {what}")
+
+
+def _out(out, shape):
+    """`out` if the kernels can write into it, else a packed array to copy into it after."""
+    _check(out.shape == shape and out.dtype == np.float32 and out.flags.writeable, f"out must be float32 {shape}")
+    return out if _packed(out) is out else np.empty(shape, np.float32)
 
 
 def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
@@ -68,13 +110,16 @@ def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
         (recycled arrays).
     """
     scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
+    _check(scale.size == bx.size == by.size == 256, "tables of 256 entries")
+    cols, rows, sigma = (_packed(a) for a in (cols, rows, sigma))
     h, w = cols.shape
+    _check(rows.shape == sigma.shape == (h, w), "cols, rows and sigma of one shape")
     outs = [_workers.empty((h, w)) for _ in range(5)]
     views = [x for a in (cols, rows, sigma) for x in _view(a)]
 
     def band(cut):
-        _LIB.trilinear_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, *views, min(s2max, 3e38), int(small), size[0], size[1], mode, cut[0], cut[1], w,
-                            *(o.ctypes.data for o in outs))
+        _LIB.trilinear_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, *views, min(s2max, 3e38),
+                            int(small), size[0], size[1], mode, cut[0], cut[1], w, *(o.ctypes.data for o in outs))
 
     _workers.run(band, _workers.bands(h))
     return outs
@@ -92,7 +137,10 @@ def moved_maps(tables, origin, dcols, drows, field, *, move, blur, s2max, small,
         Of the folded positions.
     """
     scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
+    _check(scale.size == bx.size == by.size == 256, "tables of 256 entries")
+    dcols, drows, field = (_packed(a) for a in (dcols, drows, field))
     h, w = field.shape
+    _check(dcols.shape == drows.shape == (h, w) and h * w > 0, "dcols, drows and field of one shape, not empty")
     outs = [_workers.empty((h, w)) for _ in range(5)]
     views = [x for a in (dcols, drows, field) for x in _view(a)]
     cuts = _workers.bands(h)
@@ -100,13 +148,22 @@ def moved_maps(tables, origin, dcols, drows, field, *, move, blur, s2max, small,
 
     def band(i):
         _LIB.moved_maps(scale.ctypes.data, bx.ctypes.data, by.ctypes.data, origin[0], origin[1], *views,
-                        move[0], move[1], blur[0],
-                        blur[1], min(s2max, 3e38), int(small), size[0], size[1], mode, cuts[i][0], cuts[i][1], w,
-                        *(o.ctypes.data for o in outs), bounds[i].ctypes.data)
+                        move[0], move[1], blur[0], blur[1], min(s2max, 3e38), int(small), size[0], size[1], mode,
+                        cuts[i][0], cuts[i][1], w, *(o.ctypes.data for o in outs), bounds[i].ctypes.data)
 
     _workers.run(band, range(len(cuts)))
     lo, hi = bounds.min(axis=0), bounds.max(axis=0)
     return outs, (float(lo[0]), float(hi[1]), float(lo[2]), float(hi[3]))
+
+
+def _levels(lower, upper, frac):
+    """Two remapped levels and the upper one's weight, checked: what the kernels read whole."""
+    _check(lower.dtype == upper.dtype == np.uint16 and lower.shape == upper.shape and lower.ndim == 3
+           and 3 <= lower.shape[2] <= 4 and lower.flags.c_contiguous and upper.flags.c_contiguous,
+           "two levels of uint16 (h, w, 3 or 4), contiguous")
+    frac = np.ascontiguousarray(frac, np.float32)
+    _check(frac.shape == lower.shape[:2], "the weight of the levels' (h, w)")
+    return lower, upper, frac
 
 
 def blend_levels(lower, upper, frac, out):
@@ -115,16 +172,19 @@ def blend_levels(lower, upper, frac, out):
     `lower`, `upper`: (h, w, stored) uint16, contiguous; `frac`: (h, w) float32;
     `out`: (h, w, channels ≤ stored) float32 (a view will do). Returns `out`.
     """
+    lower, upper, frac = _levels(lower, upper, frac)
     h, w, stored = lower.shape
-    assert upper.shape == lower.shape and lower.flags.c_contiguous and upper.flags.c_contiguous
-    assert frac.flags.c_contiguous and out.shape[:2] == (h, w)
-    view = _view(out)
+    _check(out.ndim == 3 and out.shape[2] <= stored, "out of at most the levels' channels")
+    target = _out(out, (h, w, out.shape[2]))
+    view = _view(target)
 
     def band(cut):
         _LIB.blend_levels(lower.ctypes.data, upper.ctypes.data, stored, out.shape[2], frac.ctypes.data,
                           cut[0], cut[1], w, *view)
 
     _workers.run(band, _workers.bands(h))
+    if target is not out:
+        out[...] = target
     return out
 
 
@@ -158,35 +218,45 @@ def mix_layer(reflection, refraction, f, c, base, out, *, foreground=None, clip=
     -------
     out
     """
+    c = _packed(c)
     h, w = c.shape
-    assert all(a.shape == (h, w, 3) for a in (reflection, base, out))
+    reflection, base = _packed(reflection), _packed(base)
+    _check(reflection.shape == base.shape == (h, w, 3), "reflection and base (h, w, 3) over c's (h, w)")
+    target = _out(out, (h, w, 3))
     if isinstance(refraction, np.ndarray):
-        assert refraction.shape == (h, w, 3)
+        refraction = _packed(refraction)
+        _check(refraction.shape == (h, w, 3), "the refraction (h, w, 3)")
         source = [*_view(refraction), 0, 0, 0, 0]
     else:
-        lower, upper, frac = refraction
-        assert lower.shape == upper.shape and lower.shape[:2] == (h, w) and lower.shape[2] >= 3
-        assert lower.flags.c_contiguous and upper.flags.c_contiguous and frac.flags.c_contiguous
+        lower, upper, frac = refraction = _levels(*refraction)
+        _check(lower.shape[:2] == (h, w), "the levels over c's (h, w)")
         source = [0, 0, 0, lower.ctypes.data, upper.ctypes.data, lower.shape[2], frac.ctypes.data]
     if isinstance(f, np.ndarray):
-        assert f.shape == (h, w)
+        f = _packed(f)
+        _check(f.shape == (h, w), "f over c's (h, w)")
         weight = [*_view(f), 0, 0, 0, 0, 0, 1.0, 0.0]
     else:
         t_code, lut0, w0, lut1, w1 = f
-        assert t_code.shape == (h, w) and t_code.dtype == np.uint16 and t_code.strides[1] == 2
+        t_code = _packed(t_code, np.uint16)
         tables = [np.ascontiguousarray(t, np.float32) for t in (lut0, lut1) if t is not None]
-        assert all(t.shape == (65536,) for t in tables)
+        _check(t_code.shape == (h, w) and all(t.shape == (65536,) for t in tables),
+               "Fresnel's codes over c's (h, w) and tables of 65536")
+        f = (t_code, tables)  # (held until the bands are done)
         weight = [0, 0, 0, t_code.ctypes.data, t_code.strides[0] // 2, t_code.strides[1] // 2,
                   tables[0].ctypes.data, tables[1].ctypes.data if len(tables) > 1 else 0, w0, w1]
     fg, alpha, alpha_g, (r0, r1, c0, c1) = foreground if foreground is not None else (None, None, 0.0, (0, 0, 0, 0))
-    assert fg is None or (fg.shape == (r1 - r0, c1 - c0, 3) and alpha.shape == fg.shape[:2]
-                          and 0 <= r0 <= r1 <= h and 0 <= c0 <= c1 <= w)
+    if fg is not None:
+        fg, alpha = _packed(fg), _packed(alpha)
+        _check(fg.shape == (r1 - r0, c1 - c0, 3) and alpha.shape == fg.shape[:2] and 0 <= r0 <= r1 <= h
+               and 0 <= c0 <= c1 <= w, "the foreground's box within c's (h, w)")
     args = [*_view(reflection), *source, *weight, *_view(c), *_view(base),
             *_maybe(fg), *_maybe(alpha), alpha_g, r0, r1, c0, c1, int(clip)]
-    view = _view(out)
+    view = _view(target)
 
     def band(cut):
         _LIB.mix_layer(*args, cut[0], cut[1], w, *view)
 
     _workers.run(band, _workers.bands(h))
+    if target is not out:
+        out[...] = target
     return out

@@ -72,6 +72,7 @@ static inline void level_positions(const float *scale, const float *bx, const fl
         float low = s2 < 1.0f ? s2 : 1.0f;
         lam = lam > low ? lam : low;
     }
+    lam = lam > 0.0f ? (lam < 254.0f ? lam : 254.0f) : 0.0f; /* the tables' range, whatever σ (NaN: 0) */
     int k = (int)lam;
     *frac = lam - (float)k;
     *ac0 = bx[k] + fc * scale[k];
@@ -146,6 +147,7 @@ static int64_t moved_maps4(const float *scale, const float *bx, const float *by,
         __m128 lam = _mm_add_ps(e, m);
         if (small)
             lam = _mm_max_ps(lam, _mm_min_ps(s2, one));
+        lam = _mm_min_ps(_mm_max_ps(lam, zero), _mm_set1_ps(254.0f)); /* as the scalar clamp (NaN: 0) */
         __m128i k = _mm_cvttps_epi32(lam);
         _mm_storeu_ps(frac + i, _mm_sub_ps(lam, _mm_cvtepi32_ps(k)));
         int32_t kk[4];
@@ -382,6 +384,13 @@ void mix_layer(const float *E, int64_t e_rs, int64_t e_ps, const float *T, int64
                 oi[ch] = clip ? clip_unit(v[ch]) : v[ch];
         }
     }
+}
+
+/* The kernels' interface version (render/_compiled.py ABI): a mismatch means an extension
+ * built from another version of this file, which the loader refuses. */
+int kernels_abi(void)
+{
+    return 5;
 }
 
 static struct PyModuleDef module = {

@@ -10,6 +10,7 @@ more than the arithmetic written into it; so frame-sized temporaries come from
 import os
 import sys
 import threading
+from concurrent import futures
 from concurrent.futures import ThreadPoolExecutor
 
 import cv2
@@ -42,11 +43,17 @@ def bands(height, n=None):
 
 
 def run(work, cuts):
-    """`work(cut)` for each of `cuts` (say from :func:`bands`) on the pool, the first in this thread."""
-    if len(cuts) > 1:
-        rest = [pool().submit(work, cut) for cut in cuts[1:]]
-    work(cuts[0])
-    for job in rest if len(cuts) > 1 else ():
+    """`work(cut)` for each of `cuts` (say from :func:`bands`) on the pool, the first in this
+    thread; returns when every one has ended, even when one raised (the bands of a compiled
+    pass read arrays that must outlive them), then raises the first band's error."""
+    cuts = list(cuts)
+    rest = [pool().submit(work, cut) for cut in cuts[1:]]
+    try:
+        if cuts:
+            work(cuts[0])
+    finally:
+        futures.wait(rest)
+    for job in rest:
         job.result()
 
 

@@ -225,3 +225,69 @@ def test_mix_layer_a_pixel_at_a_time_equals_its_vector_row(two_tables):
         got[clip] = vector
     assert got[False].min() < 0 and got[False].max() > 1
     np.testing.assert_array_equal(got[True], np.clip(got[False], 0, 1))
+
+
+@pytest.mark.parametrize("layout", ["planar", "fortran", "reversed"])
+def test_backgrounds_whose_channels_are_not_packed(monkeypatch, layout):
+    """A float32 background is taken as it is given: one stored as planes, in Fortran
+    order or with its channels reversed reaches the mix as a view whose channels are not
+    side by side; the compiled passes take a packed copy of it (found by review: they
+    read past its end)."""
+    shape, bg, env, fg = inputs(seed=9)
+    given = {"planar": np.moveaxis(np.ascontiguousarray(np.moveaxis(bg, -1, 0)), 0, -1),
+             "fortran": np.asfortranarray(bg), "reversed": np.ascontiguousarray(bg[..., ::-1])[..., ::-1]}[layout]
+    assert given.strides[2] != 4 and np.array_equal(given, bg)
+    params = dict(a=0.7, at=(4, 6), adaptive_blur=0.3)
+    got, _, other = both(monkeypatch, shape, given, env, fg, **params)
+    assert_two_methods_agree(got, other, bg, "clamp")
+    np.testing.assert_array_equal(got, render.composite(shape, bg, env, fg, **params))
+
+
+def test_the_kernels_interface_is_the_loaders(monkeypatch, recwarn):
+    """The extension's kernels_abi() is the loader's ABI, and an extension older than its
+    source (an editable install not rebuilt after a change of _kernels.c) is refused with
+    a warning: ctypes would call its kernels with the new arguments (found by review: a bus
+    error)."""
+    assert _compiled._LIB.kernels_abi() == _compiled.ABI
+    import os
+
+    real = os.path.getmtime
+    monkeypatch.setattr(os.path, "getmtime", lambda p: real(p) + (1e6 if str(p).endswith(".c") else 0))
+    with pytest.warns(RuntimeWarning, match="pip install -e"):
+        assert _compiled._load() is None
+    monkeypatch.setattr(_compiled, "ABI", _compiled.ABI + 1)
+    monkeypatch.setattr(os.path, "getmtime", real)
+    with pytest.warns(RuntimeWarning, match="another version"):
+        assert _compiled._load() is None
+
+
+def test_run_returns_after_every_band_even_when_one_raises():
+    import threading
+    import time
+
+    from shapemaps.render import _workers
+
+    done = threading.Event()
+
+    def work(cut):
+        if cut[0] == 0:
+            raise KeyboardInterrupt
+        time.sleep(0.05)
+        done.set()
+
+    with pytest.raises(KeyboardInterrupt):
+        _workers.run(work, [(0, 1), (1, 2)])
+    assert done.is_set()  # the other band had ended before run gave up
+    _workers.run(work, [])  # no bands: nothing to do
+
+
+def test_levels_stay_in_the_tables_whatever_sigma():
+    """σ² below 1 without `small` clamps to level 0 instead of reading before the tables,
+    and NaN or infinite σ stay within them (found by review; composite's validation keeps
+    such σ out)."""
+    tables = [np.full(256, 2, np.float32), np.arange(256, dtype=np.float32), np.zeros(256, np.float32)]
+    sigma = np.array([[0.0, 0.3, np.nan, 1e30]], np.float32)
+    ac0, _, _, _, frac = _compiled.trilinear_maps(tables, np.zeros_like(sigma), np.zeros_like(sigma), sigma,
+                                                  s2max=np.inf, small=False, size=(1, 4), mode=0)
+    np.testing.assert_array_equal(ac0[0, :2], 0)  # bx[0]
+    assert ((0 <= ac0) & (ac0 <= 254)).all() and (frac >= 0).all() and (frac < 1).all()  # NaN, inf: in range
