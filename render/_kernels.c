@@ -9,9 +9,10 @@
  * NumPy passes over the coverage box (per level three LUTs and two products; two
  * conversions to float and a blend), each writing a frame-sized temporary; here it
  * is one pass before the remaps (`trilinear_maps`, or `moved_maps` from a displacement
- * field, without the positions as arrays) and one after (`blend_levels`).
- * The remaps stay OpenCV's: its SIMD gather beat a scalar one written here by three
- * times (measured: 31 against 11 ms of CPU for two levels over a 0.94 MP box).
+ * field, without the positions as arrays) and one after (`blend_levels`, or blended
+ * as `mix_layer` reads them). The remaps stay OpenCV's: its SIMD gather beat one written
+ * here (measured on one core for two levels over a 0.94 MP box: 47 ms scalar, 31 with
+ * SSE2 over a pixel's channels, against 11 ms of CPU for OpenCV's two remaps).
  *
  * 2. The layer's mix c·(f·EI(R) + (1 − f)·BI(T)) + (1 − c)·BI (docs/format.md §4) in one
  *    pass instead of two blends and a copy (render/_composite.py, _refract_reflect).

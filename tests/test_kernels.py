@@ -251,8 +251,10 @@ def test_the_kernels_interface_is_the_loaders(monkeypatch, recwarn):
     assert _compiled._LIB.kernels_abi() == _compiled.ABI
     import os
 
-    real = os.path.getmtime
-    monkeypatch.setattr(os.path, "getmtime", lambda p: real(p) + (1e6 if str(p).endswith(".c") else 0))
+    from shapemaps.render import _kernels
+
+    real = os.path.getmtime  # the source a second newer than the extension
+    monkeypatch.setattr(os.path, "getmtime", lambda p: real(_kernels.__file__) + 1 if str(p).endswith(".c") else real(p))
     with pytest.warns(RuntimeWarning, match="pip install -e"):
         assert _compiled._load() is None
     monkeypatch.setattr(_compiled, "ABI", _compiled.ABI + 1)
