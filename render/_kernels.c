@@ -25,7 +25,13 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
-#include <emmintrin.h> /* SSE2: in every x86-64 */
+/* SSE2 is in every x86-64; elsewhere (ARM) the scalar loops do all (the same values) */
+#if defined(__SSE2__) && !defined(SHAPEMAPS_SCALAR)
+#define SIMD 1
+#include <emmintrin.h>
+#else
+#define SIMD 0
+#endif
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -111,6 +117,7 @@ void trilinear_maps(const float *scale, const float *bx, const float *by,
 /* moved_maps's row, four pixels at a time with SSE2, as far as a whole four and positions
  * that need no folding (clamp folds with min and max) reach; returns where it stopped.
  * Every lane computes what the scalar loop does, in the same order: the same values. */
+#if SIMD
 static int64_t moved_maps4(const float *scale, const float *bx, const float *by, float grid_c0, float row,
                            const float *dcr, const float *drr, const float *sr, float kc, float kr, float s0,
                            float s1, float s2max, int small, float n_rows, float n_cols, int mode, int64_t w,
@@ -175,6 +182,20 @@ static int64_t moved_maps4(const float *scale, const float *bx, const float *by,
     b4[3] = fmaxf(fmaxf(t[0], t[1]), fmaxf(t[2], t[3]));
     return i;
 }
+#else
+static int64_t moved_maps4(const float *scale, const float *bx, const float *by, float grid_c0, float row,
+                           const float *dcr, const float *drr, const float *sr, float kc, float kr, float s0,
+                           float s1, float s2max, int small, float n_rows, float n_cols, int mode, int64_t w,
+                           float *ac0, float *ar0, float *ac1, float *ar1, float *frac, float *b4)
+{
+    (void)scale, (void)bx, (void)by, (void)grid_c0, (void)row, (void)dcr, (void)drr, (void)sr, (void)kc, (void)kr;
+    (void)s0, (void)s1, (void)s2max, (void)small, (void)n_rows, (void)n_cols, (void)mode, (void)w, (void)ac0;
+    (void)ar0, (void)ac1, (void)ar1, (void)frac;
+    b4[0] = b4[2] = INFINITY;
+    b4[1] = b4[3] = -INFINITY;
+    return 0;
+}
+#endif
 
 /* trilinear_maps for positions (c0 + j + kc·DC, r0 + i + kr·DR) at pixel (i, j) and blur
  * σ = s0 + s1·S, never formed as arrays (a refraction: the coverage box's pixel grid from
@@ -261,6 +282,7 @@ static inline float clip_unit(float v)
     return v < 1.0f ? v : 1.0f;
 }
 
+#if SIMD
 /* Four uint16 at p as four floats (SSE2). */
 static inline __m128 codes4(const uint16_t *p)
 {
@@ -312,6 +334,17 @@ static int64_t mix_row4(const float *e, const uint16_t *lo, const uint16_t *up, 
     }
     return i;
 }
+#else
+static int64_t mix_row4(const float *e, const uint16_t *lo, const uint16_t *up, const float *tr,
+                        const uint16_t *tcr, const float *lut0, const float *lut1, float w0, float w1,
+                        const float *cr, const float *b, const float *g, const float *ar, float alpha_g,
+                        int64_t fc0, int64_t fc1, int clip, int64_t w, float *o)
+{
+    (void)e, (void)lo, (void)up, (void)tr, (void)tcr, (void)lut0, (void)lut1, (void)w0, (void)w1, (void)cr;
+    (void)b, (void)g, (void)ar, (void)alpha_g, (void)fc0, (void)fc1, (void)clip, (void)w, (void)o;
+    return 0;
+}
+#endif
 
 /* Rows [r0, r1) of the layer over its coverage box (docs/format.md §4):
  *
