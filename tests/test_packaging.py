@@ -73,3 +73,19 @@ def test_editable_install_exposes_only_shapemaps(tmp_path):
             "shapemaps.authoring; print([n for n in ('render', 'authoring', 'studio', 'tools') "
             "if u.find_spec(n) is not None])")
     assert _run(sys.executable, "-c", code, cwd=tmp_path).strip() == "[]"
+
+
+@pytest.mark.compiled
+def test_wheel_holds_the_compiled_passes(wheel):
+    """setup.py builds render/_kernels.c into the wheel (where a C compiler is: the marker),
+    and the wheel's extension answers the loader's interface version."""
+    import ctypes
+
+    from shapemaps.render import _compiled
+
+    with zipfile.ZipFile(wheel) as zf:
+        (so,) = [n for n in zf.namelist() if n.startswith("shapemaps/render/_kernels.") and n.endswith(".so")]
+        data = zf.read(so)
+    path = Path(wheel).parent / Path(so).name
+    path.write_bytes(data)
+    assert ctypes.CDLL(str(path)).kernels_abi() == _compiled.ABI
