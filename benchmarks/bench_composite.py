@@ -49,7 +49,7 @@ import numpy as np
 from scipy import ndimage as ndi
 
 import shapemaps.render as render
-from _timing import interleaved
+from _timing import cores_free, interleaved
 from shapemaps.render._fresnel import blend_curves
 from shapemaps.render._pyramid import level_of_sigma, sigma_of_level
 
@@ -215,8 +215,8 @@ def against(ref, args):
                                 for c in comps], args.repeat)
             tc, tw = (t if name == "1080p" else None for t in TARGETS[case])
             print(f"{name:>6} {case:<25} {ms(cold[0])} {ms(cold[1]):>17} {str(tc or '-'):>6}  "
-                  f"{ms(warm[0])} {ms(warm[1]):>17} {str(tw or '-'):>6} {diff:9.2g} {l0:5.1f}-{os.getloadavg()[0]:<5.1f}",
-                  flush=True)
+                  f"{ms(warm[0])} {ms(warm[1]):>17} {str(tw or '-'):>6} {diff:9.2g} {l0:5.1f}-{os.getloadavg()[0]:<5.1f}"
+                  f" cores free {cores_free():.2f}", flush=True)
 
 
 def ms(wall_cpu):
@@ -242,7 +242,8 @@ def main(argv=None):
     import cv2
 
     print(f"numpy {np.__version__}, OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads), "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}, "
+          f"cores free {cores_free():.2f} (docs/speed.md: the second core comes and goes)")
     if args.against:
         against(load_checkout(args.against), args)
     if args.no_baseline:
