@@ -85,6 +85,13 @@ def _out(out, shape):
     return out if _packed(out) is out else np.empty(shape, np.float32)
 
 
+def _tables(tables):
+    """The three 256-entry level tables (scale, bx, by) as contiguous float32, checked."""
+    scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
+    _check(scale.size == bx.size == by.size == 256, "tables of 256 entries")
+    return scale, bx, by
+
+
 def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
     """Both levels' atlas positions and the upper one's weight for each pixel.
 
@@ -109,8 +116,7 @@ def trilinear_maps(tables, cols, rows, sigma, *, s2max, small, size, mode):
         Atlas columns and rows of the lower and the upper level, the upper's weight
         (recycled arrays).
     """
-    scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
-    _check(scale.size == bx.size == by.size == 256, "tables of 256 entries")
+    scale, bx, by = _tables(tables)
     cols, rows, sigma = (_packed(a) for a in (cols, rows, sigma))
     h, w = cols.shape
     _check(rows.shape == sigma.shape == (h, w), "cols, rows and sigma of one shape")
@@ -136,8 +142,7 @@ def moved_maps(tables, origin, dcols, drows, field, *, move, blur, s2max, small,
     bounds : (rmin, rmax, cmin, cmax)
         Of the folded positions.
     """
-    scale, bx, by = (np.ascontiguousarray(t, np.float32).ravel() for t in tables)
-    _check(scale.size == bx.size == by.size == 256, "tables of 256 entries")
+    scale, bx, by = _tables(tables)
     dcols, drows, field = (_packed(a) for a in (dcols, drows, field))
     h, w = field.shape
     _check(dcols.shape == drows.shape == (h, w) and h * w > 0, "dcols, drows and field of one shape, not empty")

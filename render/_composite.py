@@ -487,7 +487,8 @@ class Compositor:
             lo, hi = g.dlen_range
             refraction = pyramid.sample_moved(g.origin, g.dx, g.dy, g.dlen, move=(-k, k), blur=blur,
                                               sigma_range=(blur[0] + blur[1] * lo, blur[0] + blur[1] * hi),
-                                              levels=True)  # blended as the mix reads them
+                                              levels=True,  # blended as the mix reads them
+                                              grid=lambda: (g.rows, g.cols))  # the layout's, kept
             return self._tinted(lay, p, refraction)
         cols = cv2.scaleAdd(g.dx, -k, g.cols, dst=_workers.empty(g.cols.shape))
         rows = cv2.scaleAdd(g.dy, k, g.rows, dst=_workers.empty(g.rows.shape))
@@ -782,7 +783,7 @@ def _copy_outside(image, box):
 
     n = _workers.threads() if image.size >= 1 << 19 else 1
     cuts = _workers.bands(image.shape[0], n)
-    list(_workers.pool().map(band, cuts) if n > 1 else map(band, cuts))
+    _workers.run(band, cuts)
     return out
 
 
@@ -804,7 +805,7 @@ class _Fields:
         self.origin = origin  # (the grid of rows and cols starts there)
         n = _workers.threads() if h * w >= 1 << 17 else 1
         parts = [(slice(r0, r1), data[r0:r1]) for r0, r1 in _workers.bands(h, n)]
-        list(_workers.pool().map(self._band, parts) if n > 1 else map(self._band, parts))
+        _workers.run(self._band, parts)
 
     # the compiled lookups take the grid from `origin`: the full grids are for the others
     @functools.cached_property
@@ -911,7 +912,7 @@ class _Layout:
             return found
 
         cuts = [(r0 + a, r0 + b) for a, b in _workers.bands(r1 - r0, n)]
-        found = list(_workers.pool().map(band, cuts) if n > 1 else map(band, cuts))
+        found = _workers.run(band, cuts)
         boxes = [_bbox(np.concatenate([f[k][0] for f in found]), np.logical_or.reduce([f[k][1] for f in found]),
                        r0, c0) for k in range(len(planes))]
         return boxes[0], (boxes[1] if len(planes) > 1 else None)

@@ -158,7 +158,7 @@ def _gaussian(image, sigma, border, *, bands=None):
         res = cv2.GaussianBlur(image[a0:a1], (0, 0), sigma, borderType=border)
         out[r0:r1] = res[r0 - a0 : r1 - a0]
 
-    list(_workers.pool().map(band, range(n)))
+    _workers.run(band, range(n))
     return out
 
 
@@ -386,21 +386,24 @@ class BlurPyramid:
             self._sample(cols[part], rows[part], sigma if np.ndim(sigma) == 0 else sigma[part], out=out[part])
         return out
 
-    def sample_moved(self, origin, dcols, drows, field, *, move, blur, sigma_range, levels=False):
+    def sample_moved(self, origin, dcols, drows, field, *, move, blur, sigma_range, levels=False, grid=None):
         """:meth:`sample` at (c₀ + j + move[0]·dcols, r₀ + i + move[1]·drows) for pixel (i, j)
         with blur σ = blur[0] + blur[1]·field (blur[1] ≥ 0), all (h, w) float32: a refraction
         of the box whose top-left pixel is image pixel `origin` = (r₀, c₀). With the compiled
         passes the positions and σ are never arrays; `sigma_range` is σ's (min, max), which
         the caller knows without a pass over σ. With `levels`, the result may be a
-        :class:`TwoLevels` (the compiled passes), not yet blended.
+        :class:`TwoLevels` (the compiled passes), not yet blended. Where the positions must
+        be arrays (no compiled passes, a box beyond one band), `grid()` gives the box's
+        (rows, cols) grid if the caller keeps one (else it is made here).
         """
         h, w = field.shape
         need = _levels_needed_between(*sigma_range)
         if not (_compiled.AVAILABLE and need is not None and h * w <= _BAND_PIXELS
                 and self._storage() and self._atlas is not None):
-            grid = np.mgrid[origin[0] : origin[0] + h, origin[1] : origin[1] + w].astype(np.float32)
-            cols = cv2.scaleAdd(dcols, move[0], grid[1], dst=_workers.empty((h, w)))
-            rows = cv2.scaleAdd(drows, move[1], grid[0], dst=_workers.empty((h, w)))
+            rows, cols = (grid() if grid is not None else
+                          np.mgrid[origin[0] : origin[0] + h, origin[1] : origin[1] + w].astype(np.float32))
+            cols = cv2.scaleAdd(dcols, move[0], cols, dst=_workers.empty((h, w)))
+            rows = cv2.scaleAdd(drows, move[1], rows, dst=_workers.empty((h, w)))
             sigma = cv2.addWeighted(field, blur[1], field, 0.0, blur[0], dst=_workers.empty(field.shape))
             return self.sample(cols, rows, sigma)
         self._rgba()
@@ -719,13 +722,10 @@ class _Window:
         Temporaries are recycled (render/_workers.py): fresh pages would cost more.
         """
         scale, bx, by = self._tables()
-        atlas = self.pyr._atlas
         channels = self.pyr._image.shape[2]
         if out is None:
             out = _workers.empty(fc.shape + (channels,))
-        atlas = atlas[:, :, 0] if channels == 1 else atlas
         h, w = fc.shape
-        stored = atlas.shape[2] if atlas.ndim == 3 else 1
         samples = []
         upper = np.add(lo, np.uint8(1), out=_workers.empty((h, w), np.uint8))
         s, ac, ar = (_workers.empty((h, w)) for _ in range(3))
@@ -735,10 +735,7 @@ class _Window:
             cv2.accumulateProduct(fc, s, ac)  # ac += fc·s in one pass
             cv2.LUT(k, by, dst=ar)
             cv2.accumulateProduct(fr, s, ar)
-            got = _workers.empty((h, w, stored), np.uint16)
-            cv2.remap(atlas, ac, ar, cv2.INTER_LINEAR, dst=got.reshape(h, w, -1) if stored > 1 else got[:, :, 0],
-                      borderMode=cv2.BORDER_REPLICATE)
-            samples.append(_to_float(got, channels))
+            samples.append(_to_float(self._remap_atlas(ac, ar), channels))
         # blendLinear divides by (w1 + w2 + 1e-5): weights of 1e5 keep that negligible
         w1 = np.multiply(frac, np.float32(1e5), out=s)
         w0 = np.subtract(np.float32(1e5), w1, out=ac)
@@ -747,6 +744,15 @@ class _Window:
         else:
             out[...] = cv2.blendLinear(samples[1], samples[0], w1, w0)
         return out
+
+    def _remap_atlas(self, ac, ar):
+        """The atlas at atlas positions (ac, ar): (h, w, stored) uint16 codes (recycled)."""
+        atlas = self.pyr._atlas
+        h, w = ac.shape
+        codes = _workers.empty((h, w, atlas.shape[2]), np.uint16)
+        cv2.remap(atlas if atlas.shape[2] > 1 else atlas[:, :, 0], ac, ar, cv2.INTER_LINEAR,
+                  dst=codes if atlas.shape[2] > 1 else codes[:, :, 0], borderMode=cv2.BORDER_REPLICATE)
+        return codes
 
     def trilinear_compiled(self, cols, rows, sigma, *, s2max, small, out=None):
         """:meth:`trilinear` from the unfolded positions and σ, with the passes around
@@ -761,16 +767,9 @@ class _Window:
         """The atlas remapped at both levels' positions and blended by the upper one's
         weight `frac` (:func:`_compiled.trilinear_maps`'s outputs), into `out` if given;
         without `blend`, the two remapped levels as a :class:`TwoLevels`."""
-        atlas, channels = self.pyr._atlas, self.pyr._image.shape[2]
+        channels = self.pyr._image.shape[2]
         h, w = ac0.shape
-        stored = atlas.shape[2]
-        src = atlas[:, :, 0] if stored == 1 else atlas
-        got = []
-        for ac, ar in ((ac0, ar0), (ac1, ar1)):
-            codes = _workers.empty((h, w, stored), np.uint16)
-            cv2.remap(src, ac, ar, cv2.INTER_LINEAR, dst=codes if stored > 1 else codes[:, :, 0],
-                      borderMode=cv2.BORDER_REPLICATE)
-            got.append(codes)
+        got = [self._remap_atlas(ac0, ar0), self._remap_atlas(ac1, ar1)]
         if not blend:
             return TwoLevels(*got, frac, channels)
         return _compiled.blend_levels(*got, frac, _workers.empty((h, w, channels)) if out is None else out)

@@ -43,18 +43,17 @@ def bands(height, n=None):
 
 
 def run(work, cuts):
-    """`work(cut)` for each of `cuts` (say from :func:`bands`) on the pool, the first in this
-    thread; returns when every one has ended, even when one raised (the bands of a compiled
-    pass read arrays that must outlive them), then raises the first band's error."""
+    """[work(cut) for cut in cuts] (say from :func:`bands`), on the pool but for the first,
+    which runs in this thread (one cut: no thread at all). Returns when every one has
+    ended, even when one raised (the bands of a compiled pass read arrays that must
+    outlive them), then raises the first band's error."""
     cuts = list(cuts)
     rest = [pool().submit(work, cut) for cut in cuts[1:]]
     try:
-        if cuts:
-            work(cuts[0])
+        first = [work(cuts[0])] if cuts else []
     finally:
         futures.wait(rest)
-    for job in rest:
-        job.result()
+    return first + [job.result() for job in rest]
 
 
 class Recycler:
