@@ -397,9 +397,8 @@ class BlurPyramid:
         (rows, cols) grid if the caller keeps one (else it is made here).
         """
         h, w = field.shape
-        need = _levels_needed_between(*sigma_range)
-        if not (_compiled.AVAILABLE and need is not None and h * w <= _BAND_PIXELS
-                and self._storage() and self._atlas is not None):
+        need = _levels_between(*sigma_range)
+        if not (need is not None and h * w <= _BAND_PIXELS and self._uses_compiled()):
             rows, cols = (grid() if grid is not None else
                           np.mgrid[origin[0] : origin[0] + h, origin[1] : origin[1] + w].astype(np.float32))
             cols = cv2.scaleAdd(dcols, move[0], cols, dst=_workers.empty((h, w)))
@@ -416,6 +415,11 @@ class BlurPyramid:
             move=move, blur=blur, s2max=s2max, small=kmin == 0, size=self._image.shape[:2],
             mode=_FOLD_MODES[self._border])
         return self._ensure(bounds, top, kmin).remap_blend(*maps, blend=not levels)
+
+    def _uses_compiled(self):
+        """Whether lookups go through the compiled passes: the extension is there and the
+        levels lie in one atlas (they do unless it would pass remap's 32767 rows)."""
+        return _compiled.AVAILABLE and self._storage() is not None and self._atlas is not None
 
     def _reach(self, cols, rows):
         """(rmin, rmax, cmin, cmax) holding every folded position of (cols, rows)."""
@@ -445,7 +449,7 @@ class BlurPyramid:
         if self._exact(sigma):
             return self._blurred_lookup(cols, rows, float(sigma))
         s2max = sigma_of_level(_TOP) ** 2 if top == _TOP else math.inf
-        if _compiled.AVAILABLE and np.ndim(sigma) and self._storage() and self._atlas is not None:
+        if np.ndim(sigma) and self._uses_compiled():
             win = self._ensure(self._reach(cols, rows), top, kmin)
             return win.trilinear_compiled(cols, rows, sigma, s2max=s2max, small=kmin == 0, out=out)
         fc, fr = self._fold(cols, rows)
@@ -539,15 +543,14 @@ def _levels_needed(sigma):
         k = min(int(math.floor(lam)), _TOP - 1)
         top = k + 1 if lam > k else k
         return None if top == 0 else (max(k, 1), top)
-    smin, smax = cv2.minMaxLoc(sigma)[:2]
+    return _levels_between(*cv2.minMaxLoc(sigma)[:2])
+
+
+def _levels_between(smin, smax):
+    """:func:`_levels_needed` for blurs σ anywhere in [smin, smax]."""
     top = min(int(math.ceil(float(level_of_sigma(smax)))), _TOP)
     kmin = min(int(math.floor(float(level_of_sigma(smin)))), top)
     return None if top == 0 else (kmin, top)
-
-
-def _levels_needed_between(smin, smax):
-    """:func:`_levels_needed` for blurs σ in [smin, smax], from the two alone."""
-    return _levels_needed(np.array([[smin, smax]], np.float32))
 
 
 def _bounds(fc, fr):
