@@ -56,7 +56,7 @@ import numpy as np
 
 from . import _validate as V
 from ._errors import ShapemapError
-from ._workers import pool as _pool  # the renderer's worker threads
+from . import _workers  # the renderer's worker threads
 
 #: Rows per band of the banded evaluation (as render/_shading.py).
 _BAND = 64
@@ -192,16 +192,12 @@ def blend(backdrop, source, mask, *, mode):
 
 
 def _in_bands(rows, task):
-    """``task(band)`` for bands of :data:`_BAND` rows, on the shading pool's threads.
+    """``task(band)`` for bands of :data:`_BAND` rows, on the renderer's worker threads.
 
     numpy releases the GIL, and a band's temporaries stay in the cache, so the
     arithmetic costs less CPU time as well as less wall time.
     """
-    bands = [slice(r, min(rows, r + _BAND)) for r in range(0, rows, _BAND)]
-    if len(bands) == 1:
-        task(bands[0])
-    else:
-        list(_pool().map(task, bands))
+    _workers.run(task, [slice(r, min(rows, r + _BAND)) for r in range(0, rows, _BAND)])
 
 
 def mix_reflection(reflection, refraction, f, mode):
