@@ -161,11 +161,12 @@ def moved_maps(tables, origin, dcols, drows, field, *, move, blur, s2max, small,
     return outs, (float(lo[0]), float(hi[1]), float(lo[2]), float(hi[3]))
 
 
-def _levels(lower, upper, frac):
-    """Two remapped levels and the upper one's weight, checked: what the kernels read whole."""
+def _levels(lower, upper, frac, channels):
+    """Two remapped levels and the upper one's weight, checked: what the kernels read whole
+    (at least `channels` of at most four stored a pixel)."""
     _check(lower.dtype == upper.dtype == np.uint16 and lower.shape == upper.shape and lower.ndim == 3
-           and 3 <= lower.shape[2] <= 4 and lower.flags.c_contiguous and upper.flags.c_contiguous,
-           "two levels of uint16 (h, w, 3 or 4), contiguous")
+           and channels <= lower.shape[2] <= 4 and lower.flags.c_contiguous and upper.flags.c_contiguous,
+           f"two levels of uint16 (h, w, {channels} to 4), contiguous")
     frac = np.ascontiguousarray(frac, np.float32)
     _check(frac.shape == lower.shape[:2], "the weight of the levels' (h, w)")
     return lower, upper, frac
@@ -177,9 +178,9 @@ def blend_levels(lower, upper, frac, out):
     `lower`, `upper`: (h, w, stored) uint16, contiguous; `frac`: (h, w) float32;
     `out`: (h, w, channels ≤ stored) float32 (a view will do). Returns `out`.
     """
-    lower, upper, frac = _levels(lower, upper, frac)
+    _check(out.ndim == 3, "out (h, w, channels)")
+    lower, upper, frac = _levels(lower, upper, frac, out.shape[2])
     h, w, stored = lower.shape
-    _check(out.ndim == 3 and out.shape[2] <= stored, "out of at most the levels' channels")
     target = _out(out, (h, w, out.shape[2]))
     view = _view(target)
 
@@ -233,7 +234,7 @@ def mix_layer(reflection, refraction, f, c, base, out, *, foreground=None, clip=
         _check(refraction.shape == (h, w, 3), "the refraction (h, w, 3)")
         source = [*_view(refraction), 0, 0, 0, 0]
     else:
-        lower, upper, frac = refraction = _levels(*refraction)
+        lower, upper, frac = refraction = _levels(*refraction, 3)
         _check(lower.shape[:2] == (h, w), "the levels over c's (h, w)")
         source = [0, 0, 0, lower.ctypes.data, upper.ctypes.data, lower.shape[2], frac.ctypes.data]
     if isinstance(f, np.ndarray):

@@ -293,3 +293,21 @@ def test_levels_stay_in_the_tables_whatever_sigma():
                                                   s2max=np.inf, small=False, size=(1, 4), mode=0)
     np.testing.assert_array_equal(ac0[0, :2], 0)  # bx[0]
     assert ((0 <= ac0) & (ac0 <= 254)).all() and (frac >= 0).all() and (frac < 1).all()  # NaN, inf: in range
+
+
+@pytest.mark.parametrize("channels", [1, 2, 3, 4])
+def test_a_pyramid_of_any_channel_count(monkeypatch, channels):
+    """render.BlurPyramid with a per-pixel blur, through the compiled passes and through
+    OpenCV's, for images of one to four channels (a grey one: the compiled passes once
+    refused any but three or four stored channels; found in review)."""
+    rng = np.random.default_rng(10)
+    img = smooth(rng, (64, 80, channels), 0, 1)
+    cols, rows = np.meshgrid(np.linspace(-5, 85, 40, dtype=np.float32), np.linspace(-4, 70, 30, dtype=np.float32))
+    sigma = rng.uniform(0, 6, (30, 40)).astype(np.float32)
+    got = render.BlurPyramid(img).sample(cols, rows, sigma)
+    with monkeypatch.context() as m:
+        m.setattr(_compiled, "AVAILABLE", False)
+        other = render.BlurPyramid(img).sample(cols, rows, sigma)
+    assert got.shape == other.shape == (30, 40, channels)
+    diff = np.abs(got - other).max(axis=2)
+    assert (diff > ALMOST_ALL).mean() <= 0.005 and diff.max() <= 2 * remap_error_bound(img, "clamp")
