@@ -9,12 +9,13 @@ import statistics
 import time
 
 
-def interleaved(fns, repeat, *, scale=1.0):
+def interleaved(fns, repeat, *, scale=1.0, samples=False):
     """Median wall and CPU time of each of `fns`, called in turn `repeat` times.
 
     `fns` is a dict of name -> function or a sequence of functions, called with
     no argument. Returns the same kind (dict or list) of (wall, CPU) pairs, in
-    seconds times `scale` (``scale=1e3``: milliseconds).
+    seconds times `scale` (``scale=1e3``: milliseconds); with `samples`, each pair
+    holds the lists of all `repeat` times instead of their medians.
     """
     items = list(fns.items()) if isinstance(fns, dict) else list(enumerate(fns))
     wall = {k: [] for k, _ in items}
@@ -25,7 +26,10 @@ def interleaved(fns, repeat, *, scale=1.0):
             fn()
             wall[k].append(time.perf_counter() - t0)
             cpu[k].append(time.process_time() - c0)
-    out = {k: (statistics.median(wall[k]) * scale, statistics.median(cpu[k]) * scale) for k, _ in items}
+    if samples:
+        out = {k: ([t * scale for t in wall[k]], [t * scale for t in cpu[k]]) for k, _ in items}
+    else:
+        out = {k: (statistics.median(wall[k]) * scale, statistics.median(cpu[k]) * scale) for k, _ in items}
     return out if isinstance(fns, dict) else [out[k] for k, _ in items]
 
 

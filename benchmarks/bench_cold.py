@@ -25,7 +25,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 
 import cv2
 import numpy as np
@@ -133,16 +132,9 @@ def main(argv=None):
         equal = same(outs["this"], outs["other"]) if "other" in outs else None
         del outs
         l0 = os.getloadavg()[0]
-        walls = {k: [] for k in fns}
-        cpus = {k: [] for k in fns}
-        for _ in range(args.repeat):
-            for k, fn in fns.items():
-                t0, c0 = time.perf_counter(), time.process_time()
-                fn()
-                walls[k].append(time.perf_counter() - t0)
-                cpus[k].append(time.process_time() - c0)
+        times = interleaved(fns, args.repeat, samples=True)
         note = f"  target ≤ {TARGET}" if name == "cold, r+r+F" else ""
-        print(f"{name:<14} " + " ".join(f"{fmt_ms(walls[k], cpus[k]):>30}" for k in fns)
+        print(f"{name:<14} " + " ".join(f"{fmt_ms(*times[k]):>30}" for k in fns)
               + f" {'-' if equal is None else 'yes' if equal else 'NO':>5} {l0:5.1f}-{os.getloadavg()[0]:<5.1f}{note}",
               flush=True)
     return 0
