@@ -17,6 +17,7 @@ import pytest
 
 import shapemaps.render as render
 from reference_composite import remap_error_bound
+from test_composite_reference import smooth as smooth_noise
 from shapemaps.render import _compiled, _pyramid
 
 pytestmark = pytest.mark.compiled
@@ -31,10 +32,7 @@ def assert_two_methods_agree(got, other, bg, edge):
 
 
 def smooth(rng, shape, lo, hi):
-    from scipy.ndimage import gaussian_filter
-
-    g = gaussian_filter(rng.random(shape), (4, 4) + (0,) * (len(shape) - 2), mode="wrap")
-    return (lo + (hi - lo) * (g - g.min()) / (g.max() - g.min())).astype(np.float32)
+    return smooth_noise(rng, shape, 4, lo, hi)
 
 
 def inputs(seed=0, h=48, w=56, H=60, W=72, bg_channels=3):
